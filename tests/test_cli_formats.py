@@ -53,7 +53,7 @@ def test_openpose_folder_to_trc_and_exports(tmp_path, walk):
         "nc",
         "--output-format",
         "npz",
-        "--up",
+        "--up-axis",
         "z",
     )
     assert process.returncode == 0, process.stderr
@@ -79,11 +79,11 @@ def test_openpose_folder_to_trc_and_exports(tmp_path, walk):
     for exported in (trc, c3d, csv):
         error = point_error(exported.xyz[:, :15], walk.points3d, allow_reflection=True)
         assert error.relative < 1e-5  # C3D stores float32
-    # --up z: the simulator's world is Z up, so the exported vertical is its vertical
+    # --up-axis z: the simulator's world is Z up, so the exported vertical is its vertical
     transform = point_error(trc.xyz[:, :15], walk.points3d, allow_reflection=True).transform
     np.testing.assert_allclose(np.abs(transform.rotation[2, 2]), 1.0, atol=1e-6)
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["exports"]["up_axis"] == "z"
+    assert summary["world"]["up_axis"] == "z"
 
 
 def test_per_camera_files_with_a_frame_offset(tmp_path, walk):

@@ -7,7 +7,12 @@ rank 3 and factors into camera rows times 3-D points.
 
 Main entry points:
 
-- :func:`reconstruct` -- 2-D tracks in, 3-D points and cameras out.
+- :func:`reconstruct` -- 2-D tracks in, 3-D points and cameras out (affine cameras by
+  the paper's factorization, or pinhole cameras self-calibrated from it with
+  ``camera="perspective"``).
+- :func:`read_calibration`, :func:`triangulate` -- known (anipose / Pose2Sim) cameras,
+  and 3-D points from them.
+- :func:`to_world` -- a levelled, floored, optionally metric world frame.
 - :class:`Tracks` -- the validated container for 2-D tracks.
 - :func:`read_tracks` -- tracks from a file (generic CSV, NPZ).
 - :func:`simulate` -- the paper's experiment: a walking or sitting human in
@@ -30,16 +35,20 @@ from mvfactor.errors import (
     MvfactorError,
 )
 from mvfactor.io import read_tracks
+from mvfactor.io.calibration import CalibratedCamera, read_calibration, write_calibration
 from mvfactor.metrics import point_error, relative_recovery_error, reprojection_error
 from mvfactor.reconstruct import Reconstruction, reconstruct
 from mvfactor.simulate import Simulation, simulate
 from mvfactor.temporal import butterworth, fill_gaps
 from mvfactor.tracks import Tracks, as_tracks
+from mvfactor.triangulation import triangulate
+from mvfactor.world import to_world
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AffineCamera",
+    "CalibratedCamera",
     "DegenerateDataWarning",
     "FactorizationError",
     "InputError",
@@ -55,9 +64,13 @@ __all__ = [
     "butterworth",
     "fill_gaps",
     "point_error",
+    "read_calibration",
     "read_tracks",
     "reconstruct",
     "relative_recovery_error",
     "reprojection_error",
     "simulate",
+    "to_world",
+    "triangulate",
+    "write_calibration",
 ]

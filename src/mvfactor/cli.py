@@ -20,11 +20,12 @@ from mvfactor.errors import MvfactorError
 from mvfactor.io.load import TRACK_FORMATS
 from mvfactor.io.results import EXPORT_FORMATS
 from mvfactor.tracks import Tracks
-from mvfactor.world import UP_AXES
+from mvfactor.world import UP_AXES, UP_MODES
 
 EXIT_USER_ERROR = 2
 
-_CAMERA_CHOICES = ("weak-perspective", "orthographic")
+_CAMERA_CHOICES = ("weak-perspective", "orthographic", "perspective")
+_DISTORTION_CHOICES = ("none", "k1", "k1k2")
 
 _seed_option = click.option(
     "--seed", type=int, default=0, show_default=True, help="Random seed of the simulation."
@@ -225,11 +226,66 @@ def _read_inputs(
     "frame rate is known.",
 )
 @click.option(
+    "--image-size",
+    "image_sizes",
+    type=(click.IntRange(min=1), click.IntRange(min=1)),
+    multiple=True,
+    metavar="W H",
+    help="Perspective: image width and height in pixels; once for all cameras, or once per "
+    "camera in order. Without it the principal points are estimated (poorly).",
+)
+@click.option(
+    "--distortion",
+    type=click.Choice(_DISTORTION_CHOICES),
+    default="none",
+    show_default=True,
+    help="Perspective: radial distortion coefficients to estimate.",
+)
+@click.option(
+    "--shared-intrinsics",
+    is_flag=True,
+    help="Perspective: one focal length and distortion for all cameras (identical cameras).",
+)
+@click.option(
+    "--refine-principal-point",
+    is_flag=True,
+    help="Perspective: estimate the principal points (default: the image centres).",
+)
+@click.option(
+    "--calibration",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Known cameras (anipose/Pose2Sim calibration TOML, cameras in view order): no "
+    "self-calibration, every frame triangulated with them.",
+)
+@click.option(
     "--up",
+    type=click.Choice(UP_MODES),
+    default="auto",
+    show_default=True,
+    help="auto: level the world from the cameras (assumed level), origin on the floor below "
+    "the subject at the first frame; none: camera 1's axes.",
+)
+@click.option(
+    "--up-axis",
     type=click.Choice(UP_AXES),
     default="y",
     show_default=True,
-    help="Up axis of the TRC/C3D/NetCDF (nc) exports (y: OpenSim; z: most mocap systems).",
+    help="The world axis that points up (y: OpenSim; z: most mocap systems).",
+)
+@click.option(
+    "--known-length",
+    type=(str, str, float),
+    default=None,
+    metavar="A B METRES",
+    help="Metric scale: the mean distance between points A and B over the recording.",
+)
+@click.option(
+    "--subject-height",
+    type=float,
+    default=None,
+    metavar="METRES",
+    help="Metric scale from the subject's height (rougher than --known-length).",
 )
 @click.option(
     "--fill-gaps",
@@ -275,7 +331,15 @@ def reconstruct(
     frame_offsets: tuple[str, ...],
     fps: float | None,
     output_formats: tuple[str, ...],
+    image_sizes: tuple[tuple[int, int], ...],
+    distortion: str,
+    shared_intrinsics: bool,
+    refine_principal_point: bool,
+    calibration: Path | None,
     up: str,
+    up_axis: str,
+    known_length: tuple[str, str, float] | None,
+    subject_height: float | None,
     fill_gaps: int | None,
     filter_name: str,
     cutoff: float | None,
@@ -288,20 +352,53 @@ def reconstruct(
     JSON files per camera, as Pose2Sim lays them out), or one file or folder per
     camera in camera order (OpenPose folders, DeepLabCut CSV/H5, SLEAP analysis HDF5,
     movement NetCDF). Writes OUT/points3d.csv, OUT/cameras.json, OUT/summary.json,
-    OUT/points3d.trc when the frame rate is known, and the --output-format exports.
+    OUT/points3d.trc when the frame rate is known, OUT/calibration.toml for the
+    perspective model (anipose/Pose2Sim layout), and the --output-format exports.
     """
+    from mvfactor.io.calibration import read_calibration
     from mvfactor.io.results import write_reconstruction
     from mvfactor.reconstruct import reconstruct as run
+    from mvfactor.world import to_world
 
     if filter_name == "butterworth" and cutoff is None:
         raise click.UsageError("--filter butterworth needs --cutoff HZ.")
     if filter_name == "none" and cutoff is not None:
         raise click.UsageError("--cutoff applies to --filter butterworth only.")
     label = inputs[0] if len(inputs) == 1 else Path(os.path.commonpath(inputs))
+    if image_sizes and camera != "perspective":
+        raise click.UsageError("--image-size applies to --camera perspective only.")
+    if subject_height is not None and known_length is not None:
+        raise click.UsageError("Give --known-length or --subject-height, not both.")
+    for value, name in (
+        (subject_height, "--subject-height"),
+        (known_length[2] if known_length else None, "--known-length"),
+    ):
+        if value is not None and not value > 0:
+            raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
+    cameras = read_calibration(calibration) if calibration is not None else None
     tracks = _read_inputs(inputs, input_format, keypoints, person, individual, frame_offsets, fps)
+    if image_sizes and len(image_sizes) not in (1, tracks.n_views):
+        raise click.UsageError(
+            f"--image-size: give it once for all cameras or once per camera ({tracks.n_views}), "
+            f"got {len(image_sizes)}."
+        )
+    size: Any = None
+    if image_sizes:
+        size = image_sizes[0] if len(image_sizes) == 1 else list(image_sizes)
     try:
         result = run(
-            tracks, algorithm=algorithm.upper(), camera=camera, min_confidence=min_confidence
+            tracks,
+            algorithm=algorithm.upper(),
+            camera=camera,
+            min_confidence=min_confidence,
+            image_size=size,
+            distortion=distortion,
+            shared_intrinsics=shared_intrinsics,
+            refine_principal_point=refine_principal_point,
+            calibration=cameras,
+        )
+        result = to_world(
+            result, up, up_axis, known_length=known_length, subject_height=subject_height
         )
     except MvfactorError as exc:  # the data's fault: say which input
         raise type(exc)(f"{label}: {exc}") from None
@@ -314,11 +411,19 @@ def reconstruct(
         result,
         {
             "inputs": [str(p) for p in inputs],
+            "input": {
+                "paths": [str(p.resolve()) for p in inputs],
+                "format": input_format,
+                "keypoints": keypoints,
+                "person": person,
+                "individual": individual,
+                "frame_offsets": list(frame_offsets),
+                "fps": fps,
+            },
             "min_confidence": min_confidence,
             "postprocessing": postprocessing,
         },
         exports=exports,
-        up=up,
         units=units,
     )
     rms = ", ".join(
@@ -326,9 +431,14 @@ def reconstruct(
         for view, value in zip(result.views, result.reprojection_rms, strict=True)
     )
     click.echo(
-        f"Algorithm {result.algorithm}, {result.camera_model}: {result.n_reconstructed} of "
+        f"{result.camera_model} ({result.algorithm}): {result.n_reconstructed} of "
         f"{result.points3d[..., 0].size} points reconstructed; reprojection RMS px: {rms}."
     )
+    if result.calibration is not None and "intrinsics" in result.calibration:
+        focal = ", ".join(
+            f"{item['name']} {item['focal_px']:.0f}" for item in result.calibration["intrinsics"]
+        )
+        click.echo(f"Focal lengths px: {focal}.")
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 

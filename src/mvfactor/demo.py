@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mvfactor.cameras import project
+from mvfactor.cameras import AffineCamera, project
 from mvfactor.io.atomic import to_jsonable, write_json_atomic
 from mvfactor.measurement import image_centroids
 from mvfactor.metrics import point_error, relative_recovery_error
@@ -55,7 +55,9 @@ def recovery_error_camera1(result: Reconstruction, simulation: Simulation) -> np
     xy = simulation.tracks.xy
     centroid = image_centroids(xy)
     measured = xy[0] - centroid[0]  # m~_1p(t), Eq. 2
-    recovered = project(result.cameras[:1], result.points3d)[0] - result.cameras[0].offset
+    camera = result.cameras[0]
+    assert isinstance(camera, AffineCamera)  # the demo runs the factorization only
+    recovered = project([camera], result.points3d)[0] - camera.offset
     return relative_recovery_error(measured, recovered)
 
 

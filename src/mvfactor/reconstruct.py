@@ -2,20 +2,26 @@
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.cameras import AffineCamera
 from mvfactor.cameras import project as project_points
-from mvfactor.errors import InputError
+from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.factorization import AffineFit, algorithm_r, algorithm_s
-from mvfactor.metric import CAMERA_MODELS
+from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.metric import CAMERA_MODELS as AFFINE_MODELS
 from mvfactor.tracks import Tracks, as_tracks
 
-__all__ = ["ALGORITHMS", "Reconstruction", "reconstruct"]
+__all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "reconstruct"]
+
+#: ``camera=``: the affine models of the factorization, and the full pinhole model.
+CAMERA_MODELS = (*AFFINE_MODELS, "perspective")
 
 FloatArray = NDArray[np.float64]
 
@@ -26,10 +32,25 @@ _UNITS = {
     "is one image pixel",
     "weak-perspective": "arbitrary: one 3-D unit is one pixel at the cameras' mean scale "
     "(the mean of s_f^2 is 1); the true size is not recoverable",
+    "perspective": "arbitrary: one 3-D unit is the mean distance of the cameras from the "
+    "subject; images alone cannot tell the true size (give a known length)",
+    "calibrated": "those of the calibration file's translations (metres for anipose and Pose2Sim)",
 }
 
 
 def _ambiguities(camera: str, first_view: str, robust: bool = False) -> tuple[str, ...]:
+    if camera == "calibrated":
+        return ("none beyond the calibration's: the world frame and unit are the file's",)
+    if camera == "perspective":
+        return (
+            "rotation and translation: the world axes are those of camera "
+            f"{first_view!r} (x right, y down, z along its viewing direction) and the origin "
+            "the centroid of the points, by convention (see the output's world frame)",
+            "scale: arbitrary unless a known length or the subject's height is given; "
+            "the shape, the focal lengths and the cameras' relative positions are not",
+            "mirror: resolved by perspective (see calibration.mirror in the summary for "
+            "how clearly)",
+        )
     origin = (
         "translation: the origin is the centroid of the reconstructed points"
         if robust
@@ -59,8 +80,10 @@ class Reconstruction:
     points3d : (n_frames, n_points, 3) array
         3-D points in the world frame (see ``ambiguities``), NaN where a point
         could not be reconstructed (seen by fewer than two views).
-    cameras : tuple of AffineCamera
-        One per view, in the input's order.
+    cameras : tuple of AffineCamera, or of CalibratedCamera
+        One per view, in the input's order: affine cameras for the orthographic and
+        weak-perspective models, pinhole cameras (OpenCV's model) for ``"perspective"``
+        and a given calibration.
     singular_values : array
         Of the centred measurement matrix W, (min(2F, PT),) for Algorithm S;
         of every W(t), (n_frames, min(2F, P)), for Algorithm R.
@@ -98,6 +121,11 @@ class Reconstruction:
         because their views disagree (a gross error that cannot be located).
     robust_sigma : float or None
         The robust standard deviation of the reprojection residuals, pixels per axis.
+    calibration : dict or None
+        Perspective model: how the cameras were calibrated (mirror test, bundle
+        adjustment, intrinsics), JSON-ready.
+    world : dict or None
+        Set by :func:`mvfactor.world.to_world`: how the world frame and scale were chosen.
     units : str
     ambiguities : tuple of str
         What the data cannot determine.
@@ -105,7 +133,7 @@ class Reconstruction:
     """
 
     points3d: FloatArray
-    cameras: tuple[AffineCamera, ...]
+    cameras: tuple[AffineCamera, ...] | tuple[CalibratedCamera, ...]
     singular_values: FloatArray
     residual_rms: float
     reprojection_rms: FloatArray
@@ -126,6 +154,8 @@ class Reconstruction:
     observation_status: NDArray[np.int8] | None = None
     withheld: NDArray[np.bool_] | None = None
     robust_sigma: float | None = None
+    calibration: dict[str, Any] | None = None
+    world: dict[str, Any] | None = None
 
     @property
     def n_reconstructed(self) -> int:
@@ -139,7 +169,7 @@ class Reconstruction:
 
     def reproject(self) -> FloatArray:
         """Return the 3-D points projected into every camera, (n_views, n_frames, n_points, 2)."""
-        return project_points(self.cameras, self.points3d)
+        return project_any(self.cameras, self.points3d)
 
     def summary(self) -> dict[str, Any]:
         """Return what ``summary.json`` holds: a JSON-ready description of the result."""
@@ -179,6 +209,10 @@ class Reconstruction:
                 "metric_upgrade_forced": self.metric_forced,
             }
         )
+        if self.calibration is not None:
+            summary["calibration"] = self.calibration
+        if self.world is not None:
+            summary["world"] = self.world
         if self.observation_status is not None and self.withheld is not None:
             from mvfactor.robust import ALONE, DOWN_WEIGHTED, REJECTED, USED
 
@@ -197,6 +231,16 @@ class Reconstruction:
         return summary
 
 
+def project_any(
+    cameras: tuple[AffineCamera, ...] | tuple[CalibratedCamera, ...], points3d: FloatArray
+) -> FloatArray:
+    """Project (n_frames, n_points, 3) points into every camera: (n_views, ..., 2) pixels."""
+    affine = [camera for camera in cameras if isinstance(camera, AffineCamera)]
+    if len(affine) == len(cameras):
+        return project_points(affine, points3d)
+    return np.stack([camera.project(points3d) for camera in cameras])
+
+
 def _check_choice(value: str, choices: tuple[str, ...], name: str) -> str:
     if value not in choices:
         raise InputError(
@@ -213,8 +257,20 @@ def reconstruct(
     *,
     min_confidence: float = 0.0,
     robust: bool | None = None,
+    image_size: tuple[int, int] | Sequence[tuple[int, int]] | None = None,
+    distortion: str = "none",
+    shared_intrinsics: bool = False,
+    refine_principal_point: bool = False,
+    bones: Sequence[tuple[str, str]] | None = None,
+    calibration: Sequence[CalibratedCamera] | None = None,
 ) -> Reconstruction:
-    """Recover 3-D motion and affine cameras from 2-D tracks, by factorization.
+    """Recover 3-D motion and cameras from 2-D tracks, by factorization.
+
+    The affine models are the paper's factorization. ``camera="perspective"`` starts
+    from the weak-perspective factorization and calibrates pinhole cameras by bundle
+    adjustment (:mod:`mvfactor.perspective`), then triangulates every frame with them
+    (:func:`mvfactor.triangulation.triangulate`). With ``calibration`` the cameras are
+    given and every frame is triangulated with them.
 
     Parameters
     ----------
@@ -226,10 +282,12 @@ def reconstruct(
         Algorithm S, Eq. 4-5), one common frame for the whole motion.
         ``"R"``: one factorization per frame (Algorithm R, Eq. 1-3), the frames
         then aligned onto a common reference by orthogonal Procrustes.
-    camera : {"weak-perspective", "orthographic"}
+    camera : {"weak-perspective", "orthographic", "perspective"}
         The camera model. ``"weak-perspective"`` (scaled orthography) allows each
         camera its own scale, as cameras at different distances have;
-        ``"orthographic"`` (the paper) assumes one scale for all.
+        ``"orthographic"`` (the paper) assumes one scale for all; ``"perspective"`` the
+        pinhole model with focal lengths, principal points and radial distortion,
+        calibrated from the tracks (best for cameras within a few metres).
     confidence : (n_views, n_frames, n_points) array_like, optional
         Detection confidence in [0, 1]; replaces that of ``tracks``.
     min_confidence : float
@@ -240,6 +298,23 @@ def reconstruct(
         (:mod:`mvfactor.robust`). Default: when some points are missing or a confidence
         below 1 is given. ``False`` runs the paper's plain Algorithm S on the complete
         columns, with the partly seen points triangulated afterwards.
+    image_size : (width, height) or sequence of them, optional
+        Perspective: the image size in pixels, for all cameras or one per camera; the
+        principal points start (and by default stay) at the image centres. Without it
+        they are estimated, poorly, and a warning says so.
+    distortion : {"none", "k1", "k1k2"}
+        Perspective: the radial distortion coefficients estimated.
+    shared_intrinsics : bool
+        Perspective: one focal length (and distortion, principal point offset) for all
+        cameras -- identical cameras -- instead of one per camera.
+    refine_principal_point : bool
+        Perspective: estimate the principal points too.
+    bones : sequence of (str, str), optional
+        Perspective: pairs of point names whose distance stays constant (the body's
+        segments), an extra constraint on the calibration.
+    calibration : sequence of CalibratedCamera, optional
+        Known cameras, one per view in order (e.g. :func:`mvfactor.read_calibration`):
+        no factorization, every frame triangulated with them.
 
     Returns
     -------
@@ -260,6 +335,23 @@ def reconstruct(
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
     camera = _check_choice(camera, CAMERA_MODELS, "camera")
+    if calibration is not None:
+        return _with_calibration(tracks, tuple(calibration))
+    if camera == "perspective":
+        from mvfactor.perspective import Intrinsics
+
+        intrinsics = Intrinsics(
+            distortion=distortion,
+            shared=shared_intrinsics,
+            principal_point=refine_principal_point,
+        )
+        sizes = _image_sizes(image_size, tracks.n_views)
+        bone_index = _bone_indices(bones, tracks.points)
+        with warnings.catch_warnings():
+            # the affine start of a perspective scene is expected to misfit
+            warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
+            affine = reconstruct(tracks, algorithm="S", camera="weak-perspective", robust=robust)
+        return _perspective(tracks, affine, sizes, intrinsics, bone_index)
     if tracks.n_views < 2:
         raise InputError(
             f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
@@ -333,3 +425,147 @@ def reconstruct(
         withheld=withheld,
         robust_sigma=sigma,
     )
+
+
+def _image_sizes(
+    image_size: tuple[int, int] | Sequence[tuple[int, int]] | None, n_views: int
+) -> list[tuple[int, int]] | None:
+    """One (width, height) per camera, from one size or one per camera."""
+    if image_size is None:
+        return None
+    array = np.asarray(image_size, dtype=np.float64)
+    if array.shape == (2,):
+        array = np.tile(array, (n_views, 1))
+    if (
+        array.shape != (n_views, 2)
+        or not np.isfinite(array).all()
+        or (array <= 0).any()
+        or (array != np.round(array)).any()
+    ):
+        raise InputError(
+            "Expected `image_size` to be (width, height) in whole pixels, for all cameras or "
+            f"one per camera ({n_views}), got {image_size!r}."
+        )
+    return [(int(w), int(h)) for w, h in array]
+
+
+def _bone_indices(
+    bones: Sequence[tuple[str, str]] | None, points: tuple[str, ...]
+) -> tuple[tuple[int, int], ...]:
+    """Point-name pairs -> index pairs; an unknown name is an error."""
+    if not bones:
+        return ()
+    index = {name: n for n, name in enumerate(points)}
+    pairs = []
+    for a, b in bones:
+        for name in (a, b):
+            if name not in index:
+                raise InputError(
+                    f"Unknown point {name!r} in `bones`; the points are {', '.join(points)}."
+                )
+        pairs.append((index[a], index[b]))
+    return tuple(pairs)
+
+
+def _calibrated_result(
+    tracks: Tracks,
+    cameras: tuple[CalibratedCamera, ...],
+    points3d: FloatArray,
+    camera_model: str,
+    affine: Reconstruction | None,
+    calibration: dict[str, Any] | None,
+) -> Reconstruction:
+    """Return a Reconstruction of points triangulated with pinhole cameras."""
+    from mvfactor.triangulation import reprojection_errors
+
+    distance = reprojection_errors(cameras, points3d, tracks.xy)
+    used = np.isfinite(distance)
+    count = np.count_nonzero(used, axis=(1, 2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rms = np.sqrt(np.nansum(distance**2, axis=(1, 2)) / count)
+    observed = tracks.observed
+    finite = distance[used]
+    sigma = float(np.median(finite) / np.sqrt(2.0 * np.log(2.0))) if finite.size else None
+    return Reconstruction(
+        points3d=points3d,
+        cameras=cameras,
+        singular_values=affine.singular_values if affine else np.zeros(0),
+        residual_rms=affine.residual_rms if affine else float("nan"),
+        reprojection_rms=rms,
+        n_reprojected=count.astype(np.int64),
+        algorithm="S" if affine else "triangulation",
+        camera_model=camera_model,
+        views=tracks.views,
+        points=tracks.points,
+        frames=tracks.frames,
+        fps=tracks.fps,
+        n_observations=int(np.count_nonzero(observed)),
+        n_complete_columns=int(np.count_nonzero(np.all(observed, axis=0))),
+        raw_points3d=None,
+        frame_transforms=None,
+        metric_forced=affine.metric_forced if affine else 0,
+        units=_UNITS[camera_model],
+        ambiguities=_ambiguities(camera_model, tracks.views[0]),
+        robust_sigma=sigma,
+        calibration=calibration,
+    )
+
+
+def _with_calibration(tracks: Tracks, cameras: tuple[CalibratedCamera, ...]) -> Reconstruction:
+    """Triangulate every frame with known cameras."""
+    from mvfactor.triangulation import triangulate
+
+    if len(cameras) != tracks.n_views:
+        raise InputError(
+            f"Expected one calibrated camera per view ({tracks.n_views}: "
+            f"{', '.join(tracks.views)}), got {len(cameras)}."
+        )
+    points3d = triangulate(tracks, cameras)
+    info = {"source": "given", "cameras": [camera.name for camera in cameras]}
+    return _calibrated_result(tracks, cameras, points3d, "calibrated", None, info)
+
+
+def _perspective(
+    tracks: Tracks,
+    affine: Reconstruction,
+    sizes: list[tuple[int, int]] | None,
+    intrinsics: Any,
+    bones: tuple[tuple[int, int], ...],
+) -> Reconstruction:
+    """Self-calibrate pinhole cameras from the affine result, then triangulate every frame."""
+    from mvfactor.perspective import self_calibrate
+    from mvfactor.triangulation import triangulate
+
+    affine_cameras = [c for c in affine.cameras if isinstance(c, AffineCamera)]
+    calibration = self_calibrate(
+        tracks.xy,
+        tracks.confidence,
+        np.stack([c.rotation for c in affine_cameras]),
+        np.array([c.scale for c in affine_cameras]),
+        np.stack([c.offset for c in affine_cameras]),
+        affine.points3d,
+        views=tracks.views,
+        image_sizes=sizes,
+        intrinsics=intrinsics,
+        bones=bones,
+    )
+    cameras = _normalised_world(calibration.cameras, calibration.bundle.points)
+    points3d = triangulate(tracks, cameras)
+    return _calibrated_result(
+        tracks, cameras, points3d, "perspective", affine, calibration.to_dict()
+    )
+
+
+def _normalised_world(
+    cameras: tuple[CalibratedCamera, ...], points: FloatArray
+) -> tuple[CalibratedCamera, ...]:
+    """Cameras in camera 1's axes, origin at the points' centroid, mean camera distance 1."""
+    from mvfactor.alignment import SimilarityTransform
+    from mvfactor.world import transform_camera
+
+    centroid = np.nanmean(points.reshape(-1, 3), axis=0)
+    rotation = cameras[0].rotation_matrix
+    distance = float(np.mean([np.linalg.norm(c.centre - centroid) for c in cameras]))
+    scale = 1.0 / distance
+    transform = SimilarityTransform(scale, rotation, -scale * rotation @ centroid)
+    return tuple(cast(CalibratedCamera, transform_camera(c, transform)) for c in cameras)

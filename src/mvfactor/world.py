@@ -1,4 +1,4 @@
-"""A world frame a user recognises: which way is up.
+"""A world frame a user recognises: which way is up, where the floor is, how big things are.
 
 A reconstruction comes out in camera 1's frame (x right, y down, z along its viewing
 direction). Lab cameras are nearly always mounted level: whatever their pitch, their
@@ -9,35 +9,71 @@ against the cameras' image-down axes j_f. When the cameras all face the same way
 (their i_f nearly parallel) the mean image-down axis is used instead.
 :func:`level_rotation` turns the reconstruction so that up is +Y (OpenSim's
 convention) or +Z, with camera 1's image x axis, made horizontal, as the world's X.
+
+:func:`to_world` applies that to a whole reconstruction (points and cameras, of any camera
+model): levelled, the origin on the floor (the lowest points of the recording) below the
+subject's centroid at the first frame, and metric when a known length or the subject's
+height is given. What it cannot know: the levelling assumes level cameras (no roll);
+without a known length the scale stays arbitrary and the summary says so.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor.alignment import SimilarityTransform
 from mvfactor.cameras import AffineCamera
 from mvfactor.errors import InputError
+from mvfactor.io.calibration import CalibratedCamera
 
-__all__ = ["UP_AXES", "down_from_cameras", "level_rotation"]
+if TYPE_CHECKING:
+    from mvfactor.reconstruct import Reconstruction
+
+__all__ = [
+    "UP_AXES",
+    "UP_MODES",
+    "down_from_cameras",
+    "level_rotation",
+    "to_world",
+    "transform_camera",
+]
+
+Camera = AffineCamera | CalibratedCamera
 
 FloatArray = NDArray[np.float64]
 
 UP_AXES = ("y", "z")
+#: ``--up``: level the world from the cameras, or keep camera 1's axes.
+UP_MODES = ("auto", "none")
+#: The floor is this percentile of the points' heights (robust to a stray low point).
+FLOOR_PERCENTILE = 0.5
+#: The subject's height: this percentile over the frames of the points' vertical extent.
+HEIGHT_PERCENTILE = 95.0
 
 # Below this ratio of singular values the cameras' x axes span no plane: they all
 # face about the same way (within ~10 degrees) and do not fix the vertical.
 _PARALLEL_RIGHT_AXES = 0.15
 
 
-def down_from_cameras(cameras: Sequence[AffineCamera]) -> FloatArray:
+def _axes(camera: Camera) -> tuple[FloatArray, FloatArray]:
+    """Return a camera's image x (right) and y (down) axes in world coordinates, unit length."""
+    if isinstance(camera, CalibratedCamera):
+        rotation = camera.rotation_matrix
+        return rotation[0], rotation[1]
+    return camera.i / np.linalg.norm(camera.i), camera.j / np.linalg.norm(camera.j)
+
+
+def down_from_cameras(cameras: Sequence[Camera]) -> FloatArray:
     """Return the world's down direction, assuming level cameras.
 
     Parameters
     ----------
-    cameras : sequence of AffineCamera
+    cameras : sequence of AffineCamera or CalibratedCamera
 
     Returns
     -------
@@ -45,8 +81,8 @@ def down_from_cameras(cameras: Sequence[AffineCamera]) -> FloatArray:
         Perpendicular to every camera's image x axis (least squares), on the side of
         the image-down axes; their normalised mean if the x axes are nearly parallel.
     """
-    rights = np.stack([c.i / np.linalg.norm(c.i) for c in cameras])
-    downs = np.stack([c.j / np.linalg.norm(c.j) for c in cameras])
+    rights = np.stack([_axes(c)[0] for c in cameras])
+    downs = np.stack([_axes(c)[1] for c in cameras])
     mean_down = downs.mean(axis=0)
     _, s, vt = np.linalg.svd(rights)
     if len(s) < 2 or s[1] < _PARALLEL_RIGHT_AXES * s[0]:
@@ -55,12 +91,12 @@ def down_from_cameras(cameras: Sequence[AffineCamera]) -> FloatArray:
     return down if down @ mean_down > 0 else -down
 
 
-def level_rotation(cameras: Sequence[AffineCamera], up: str = "y") -> FloatArray:
+def level_rotation(cameras: Sequence[Camera], up: str = "y") -> FloatArray:
     """Return the rotation that makes the cameras' mean up direction a world axis.
 
     Parameters
     ----------
-    cameras : sequence of AffineCamera
+    cameras : sequence of AffineCamera or CalibratedCamera
         The cameras of a reconstruction (camera 1 first).
     up : {"y", "z"}
         The world axis that points up: ``"y"`` for OpenSim (X right, Y up, Z towards
@@ -75,7 +111,7 @@ def level_rotation(cameras: Sequence[AffineCamera], up: str = "y") -> FloatArray
     if up not in UP_AXES:
         raise InputError(f"Expected `up` to be one of {', '.join(UP_AXES)}, got {up!r}.")
     down = down_from_cameras(cameras)
-    right = cameras[0].i / np.linalg.norm(cameras[0].i)
+    right = _axes(cameras[0])[0]
     right = right - (right @ down) * down
     norm = np.linalg.norm(right)
     if norm < 1e-6:
@@ -85,3 +121,157 @@ def level_rotation(cameras: Sequence[AffineCamera], up: str = "y") -> FloatArray
     if up == "y":
         return np.stack([right, upward, np.cross(right, upward)])
     return np.stack([right, np.cross(upward, right), upward])
+
+
+def transform_camera(camera: Camera, transform: SimilarityTransform) -> Camera:
+    """Express a camera in the world ``X' = s R X + t`` (the same images of the same scene).
+
+    A pinhole camera ``x_cam = R_c X + t_c`` becomes ``R_c' = R_c R^T``,
+    ``t_c' = s t_c - R_c' t`` (its camera frame scaled by s, which leaves the pixels
+    unchanged); an affine camera ``x = i . X + o`` becomes ``i' = R i / s``,
+    ``o' = o - i' . t``.
+    """
+    s, rotation, shift = transform.scale, transform.rotation, transform.translation
+    if isinstance(camera, CalibratedCamera):
+        from scipy.spatial.transform import Rotation
+
+        new_rotation = camera.rotation_matrix @ rotation.T
+        return replace(
+            camera,
+            rotation=Rotation.from_matrix(new_rotation).as_rotvec(),
+            translation=s * camera.translation - new_rotation @ shift,
+        )
+    i = rotation @ camera.i / s
+    j = rotation @ camera.j / s
+    offset = camera.offset - np.array([i @ shift, j @ shift])
+    return replace(camera, i=i, j=j, offset=offset)
+
+
+def _mean_distance(points3d: FloatArray, a: int, b: int) -> float:
+    distance = np.linalg.norm(points3d[:, a] - points3d[:, b], axis=-1)
+    distance = distance[np.isfinite(distance)]
+    if distance.size == 0:
+        raise InputError("The two points of --known-length are never reconstructed together.")
+    return float(distance.mean())
+
+
+def to_world(
+    result: Reconstruction,
+    up: str = "auto",
+    up_axis: str = "y",
+    *,
+    known_length: tuple[str, str, float] | None = None,
+    subject_height: float | None = None,
+) -> Reconstruction:
+    """Return the reconstruction in a world a user recognises.
+
+    Parameters
+    ----------
+    result : Reconstruction
+        Any camera model.
+    up : {"auto", "none"}
+        ``"auto"``: the vertical from the cameras' image axes (:func:`level_rotation`,
+        which assumes level cameras), ``up_axis`` pointing up, camera 1's image x axis
+        made horizontal as X; the origin on the floor -- the
+        :data:`FLOOR_PERCENTILE` percentile of the points' heights -- below the centroid
+        of the first frame's points. ``"none"``: the reconstruction's own axes and origin.
+    up_axis : {"y", "z"}
+        ``"y"`` for OpenSim (X right, Y up, Z towards camera 1); ``"z"`` for most
+        motion-capture systems (X right, Y away from camera 1, Z up).
+    known_length : (str, str, float), optional
+        Two point names and their distance in metres: the scale makes the mean distance
+        between them over the recording that length.
+    subject_height : float, optional
+        The subject's height in metres, matched to the :data:`HEIGHT_PERCENTILE`
+        percentile over the frames of the points' vertical extent (keypoints stop short
+        of the top of the head and the soles, so this is rougher than a known length).
+        Needs ``up="auto"``.
+
+    Returns
+    -------
+    Reconstruction
+        Points and cameras moved together (the images are unchanged), ``units`` saying
+        whether the scale is metric, and ``world`` describing the transform.
+
+    """
+    if up not in UP_MODES:
+        raise InputError(f"Expected `up` to be one of {', '.join(UP_MODES)}, got {up!r}.")
+    if up_axis not in UP_AXES:
+        raise InputError(f"Expected `up_axis` to be one of {', '.join(UP_AXES)}, got {up_axis!r}.")
+    if known_length is not None and subject_height is not None:
+        raise InputError("Give either a known length or the subject's height, not both.")
+    if subject_height is not None and up != "auto":
+        raise InputError("The subject's height needs the vertical: use up='auto'.")
+    points = result.points3d
+    if not np.isfinite(points[..., 0]).any():
+        raise InputError("No point was reconstructed: there is no world to set up.")
+    rotation = np.eye(3)
+    shift = np.zeros(3)
+    vertical = 1 if up_axis == "y" else 2
+    info: dict[str, Any] = {"up": up}
+    if up == "auto":
+        rotation = level_rotation(result.cameras, up=up_axis)
+        levelled = points @ rotation.T
+        heights = levelled[..., vertical]
+        floor = float(np.nanpercentile(heights, FLOOR_PERCENTILE))
+        first = next(t for t in range(len(points)) if np.isfinite(levelled[t, :, 0]).any())
+        centre = np.nanmean(levelled[first], axis=0)
+        centre[vertical] = floor
+        shift = -centre
+        info.update(
+            {
+                "up_axis": up_axis,
+                "vertical": "from the cameras' image axes, assuming level cameras (no roll)",
+                "origin": f"on the floor (the {FLOOR_PERCENTILE}th percentile of the heights) "
+                f"below the centroid of the points at frame {int(result.frames[first])}",
+            }
+        )
+    scale = 1.0
+    units = result.units
+    if known_length is not None:
+        a, b, metres = known_length
+        index = {name: n for n, name in enumerate(result.points)}
+        for name in (a, b):
+            if name not in index:
+                raise InputError(
+                    f"Unknown point {name!r} in --known-length; the points are "
+                    f"{', '.join(result.points)}."
+                )
+        if not (np.isfinite(metres) and metres > 0):
+            raise InputError(f"Expected a known length above 0 metres, got {metres}.")
+        scale = metres / _mean_distance(points, index[a], index[b])
+        units = f"m (the mean distance {a}-{b} over the recording set to {metres} m)"
+        info["scale"] = {"known_length": [a, b, metres], "factor": scale}
+    elif subject_height is not None:
+        if not (np.isfinite(subject_height) and subject_height > 0):
+            raise InputError(f"Expected a subject height above 0 metres, got {subject_height}.")
+        heights = (points @ rotation.T)[..., vertical]
+        with np.errstate(invalid="ignore"):
+            extent = np.nanmax(heights, axis=1) - np.nanmin(heights, axis=1)
+        measured = float(np.nanpercentile(extent, HEIGHT_PERCENTILE))
+        if not measured > 0:
+            raise InputError("The points have no vertical extent: the height cannot set a scale.")
+        scale = subject_height / measured
+        units = (
+            f"m (the {HEIGHT_PERCENTILE:.0f}th percentile of the points' vertical extent "
+            f"set to the subject's height, {subject_height} m)"
+        )
+        info["scale"] = {"subject_height": subject_height, "factor": scale}
+    else:
+        info["scale"] = "arbitrary: give a known length or the subject's height for metres"
+    transform = SimilarityTransform(scale, rotation, scale * shift)
+    info["transform"] = {
+        "note": "X_world = scale * rotation @ X + translation, X in the reconstruction's "
+        "own frame",
+        "scale": scale,
+        "rotation": rotation.tolist(),
+        "translation": (scale * shift).tolist(),
+    }
+    cameras = tuple(transform_camera(camera, transform) for camera in result.cameras)
+    return replace(
+        result,
+        points3d=transform(points),
+        cameras=cameras,  # type: ignore[arg-type]
+        units=units,
+        world=info,
+    )

@@ -148,6 +148,23 @@ class CalibratedCamera:
         """(3,) the camera centre in world coordinates, ``-R^T t``."""
         return np.asarray(-self.rotation_matrix.T @ self.translation, dtype=np.float64)
 
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-ready description (what ``cameras.json`` holds)."""
+        return {
+            "name": self.name,
+            "model": "fisheye" if self.fisheye else "pinhole",
+            "size": list(self.size),
+            "matrix": self.matrix.tolist(),
+            "focal_px": float(0.5 * (self.matrix[0, 0] + self.matrix[1, 1])),
+            "principal_point_px": self.matrix[:2, 2].tolist(),
+            "distortions": self.distortions.tolist(),
+            "rotation": self.rotation.tolist(),
+            "rotation_matrix": self.rotation_matrix.tolist(),
+            "translation": self.translation.tolist(),
+            "centre": self.centre.tolist(),
+            "viewing_direction": self.rotation_matrix[2].tolist(),
+        }
+
     def project(self, points: ArrayLike) -> FloatArray:
         r"""Project world points to pixels with OpenCV's camera model.
 

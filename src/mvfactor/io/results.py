@@ -1,10 +1,9 @@
 """Writing a reconstruction to a folder: points3d.csv, cameras.json, summary.json, exports.
 
-``points3d.csv``, ``cameras.json`` and the 3-D NPZ are in the reconstruction's own frame
-(camera 1's axes, see ``summary.json``). The exports for other tools -- TRC (OpenSim), C3D,
-movement NetCDF -- are turned to a level frame with a chosen up axis
-(:func:`mvfactor.world.level_rotation`), because those tools expect the vertical to be a
-world axis; the rotation used is recorded in ``summary.json``.
+Every file is in the same world frame: the reconstruction's own, or the levelled, floored
+and scaled one of :func:`mvfactor.world.to_world` when it was applied (``summary.json``
+says which, under ``world``). Pinhole cameras (the perspective model or a given
+calibration) are also written as ``calibration.toml`` in the anipose / Pose2Sim layout.
 """
 
 from __future__ import annotations
@@ -15,27 +14,36 @@ from typing import Any
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import to_jsonable, write_json_atomic
+from mvfactor.io.calibration import CalibratedCamera, write_calibration
 from mvfactor.io.load import write_points3d
 from mvfactor.io.points3d import Points3D, write_points3d_csv
 from mvfactor.reconstruct import Reconstruction
-from mvfactor.world import level_rotation
 
-__all__ = ["EXPORT_FORMATS", "RESULT_FILES", "write_reconstruction"]
+__all__ = ["CALIBRATION_FILE", "EXPORT_FORMATS", "RESULT_FILES", "write_reconstruction"]
 
 #: The extra formats points3d can be exported to (``--output-format``).
 EXPORT_FORMATS = ("trc", "c3d", "npz", "nc")
-_LEVELLED = ("trc", "c3d", "nc")
 
 #: The files :func:`write_reconstruction` writes into its folder.
 RESULT_FILES = ("points3d.csv", "cameras.json", "summary.json")
+#: Written too when the cameras are pinhole cameras.
+CALIBRATION_FILE = "calibration.toml"
 
 
 def cameras_document(result: Reconstruction) -> dict[str, Any]:
     """Return what ``cameras.json`` holds: every camera's model and parameters."""
+    pinhole = all(isinstance(camera, CalibratedCamera) for camera in result.cameras)
+    projection = (
+        "OpenCV: x_cam = R X + t (R from the Rodrigues vector `rotation`), then K and the "
+        "distortion (k1, k2, p1, p2); pixels x right, y down; X in the world frame of "
+        "points3d.csv"
+        if pinhole
+        else "x = projection @ X + offset (pixels, x right, y down; X in the world frame of "
+        "points3d.csv)"
+    )
     return {
         "camera_model": result.camera_model,
-        "projection_model": "x = projection @ X + offset (pixels, x right, y down; X in "
-        "the world frame of points3d.csv)",
+        "projection_model": projection,
         "units": result.units,
         "ambiguities": list(result.ambiguities),
         "cameras": [camera.to_dict() for camera in result.cameras],
@@ -48,7 +56,6 @@ def write_reconstruction(
     extra_summary: dict[str, Any] | None = None,
     *,
     exports: Sequence[str] = (),
-    up: str = "y",
     units: str = "m",
 ) -> list[Path]:
     """Write a reconstruction into ``folder`` (created if needed).
@@ -62,12 +69,11 @@ def write_reconstruction(
         Added to ``summary.json`` (e.g. the input file and options).
     exports : sequence of str
         Also write ``points3d.<format>`` for these of :data:`EXPORT_FORMATS`. TRC and
-        C3D need the frame rate; they are levelled with ``up`` as the up axis.
-    up : {"y", "z"}
-        The up axis of the levelled exports.
+        C3D need the frame rate.
     units : {"m", "mm"}
-        The unit the levelled exports are labelled with (nominal: the reconstruction's
-        scale is arbitrary unless it was made metric).
+        The unit the TRC / C3D / NetCDF exports are labelled with, and their coordinates
+        converted to when the reconstruction is metric (see ``result.units``); nominal
+        otherwise.
 
     Returns
     -------
@@ -90,9 +96,10 @@ def write_reconstruction(
     summary = result.summary()
     if extra_summary:
         summary.update(extra_summary)
-    rotation = level_rotation(result.cameras, up=up)
-    levelled = Points3D(
-        xyz=result.points3d @ rotation.T,
+    metric = result.units.startswith("m (") or result.camera_model == "calibrated"
+    factor = 1000.0 if (metric and units == "mm") else 1.0
+    exported = Points3D(
+        xyz=result.points3d * factor,
         frames=result.frames,
         points=result.points,
         fps=result.fps,
@@ -101,12 +108,11 @@ def write_reconstruction(
     if exports:
         summary["exports"] = {
             "formats": list(exports),
-            "levelled_formats": [name for name in exports if name in _LEVELLED],
-            "up_axis": up,
             "units_label": units,
-            "rotation_from_points3d_csv": rotation,
-            "note": "levelled exports hold points3d @ rotation.T: the vertical, estimated "
-            "from the cameras' horizontal image x axes, is the up axis",
+            "metric": metric,
+            "note": "the exports hold the points of points3d.csv"
+            + (" in millimetres" if factor != 1.0 else "")
+            + ("" if metric else "; the scale is arbitrary, so the unit label is nominal"),
         }
     paths = [folder / name for name in RESULT_FILES]
     write_points3d_csv(paths[0], result.points3d, result.frames, result.points)
@@ -115,13 +121,30 @@ def write_reconstruction(
         if name == "nc":
             from mvfactor.io.movement import write_movement_points3d
 
-            write_movement_points3d(path, levelled)
-        elif name in _LEVELLED:
-            write_points3d(path, levelled, format=name)
+            write_movement_points3d(path, exported)
+        elif name == "npz":
+            plain = Points3D(result.points3d, result.frames, result.points, result.fps, None)
+            write_points3d(path, plain, format=name)
         else:
-            unlevelled = Points3D(result.points3d, result.frames, result.points, result.fps, None)
-            write_points3d(path, unlevelled, format=name)
+            write_points3d(path, exported, format=name)
         paths.append(path)
+    if all(isinstance(camera, CalibratedCamera) for camera in result.cameras):
+        calibration_path = folder / CALIBRATION_FILE
+        write_calibration(
+            calibration_path,
+            result.cameras,  # type: ignore[arg-type]
+            {"adjusted": result.camera_model == "perspective", "error": _mean_rms(result)},
+        )
+        paths.append(calibration_path)
     write_json_atomic(paths[1], to_jsonable(cameras_document(result)))
     write_json_atomic(paths[2], to_jsonable(summary))
     return paths
+
+
+def _mean_rms(result: Reconstruction) -> float:
+    """Return the mean over cameras of the reprojection RMS, pixels (Pose2Sim's ``error``)."""
+    import numpy as np
+
+    values = np.asarray(result.reprojection_rms, dtype=np.float64)
+    values = values[np.isfinite(values)]
+    return float(values.mean()) if values.size else 0.0
