@@ -442,6 +442,124 @@ def reconstruct(
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 
+@cli.command()
+@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.option(
+    "--reference-calibration",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The reference cameras (anipose/Pose2Sim TOML, e.g. a wand calibration), in the "
+    "order of the reconstruction's views.",
+)
+@click.option(
+    "--reference-points",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Reference 3-D points (TRC, C3D, 3-D CSV or NPZ), matched by point name and "
+    "frame; default: the same detections triangulated with the reference cameras.",
+)
+def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path | None) -> None:
+    """Compare a reconstruction in OUTDIR with a reference calibration (and 3-D points).
+
+    Our cameras are moved into the reference's world by one similarity transform fitted
+    to the camera centres and orientations; printed per camera: focal length, principal
+    point, centre and orientation errors. Then the 3-D error of points3d.csv against the
+    reference points, after that transform and after the points' own best similarity.
+    Writes OUTDIR/evaluation.json.
+    """
+    import json
+
+    import numpy as np
+
+    from mvfactor.evaluate import compare_calibrations, compare_points
+    from mvfactor.io.atomic import to_jsonable, write_json_atomic
+    from mvfactor.io.calibration import read_calibration
+    from mvfactor.io.load import read_points3d
+    from mvfactor.io.results import CALIBRATION_FILE
+    from mvfactor.triangulation import triangulate
+
+    calibration_path = outdir / CALIBRATION_FILE
+    if not calibration_path.is_file():
+        raise click.UsageError(
+            f"{calibration_path}: not found; evaluate needs the output folder of "
+            "`mvfactor reconstruct --camera perspective` (or --calibration)."
+        )
+    estimated = read_calibration(calibration_path)
+    reference = read_calibration(reference_calibration)
+    cameras = compare_calibrations(estimated, reference)
+    ours = read_points3d(outdir / "points3d.csv")
+    if reference_points is not None:
+        theirs = read_points3d(reference_points)
+        source = str(reference_points)
+    else:
+        summary_path = outdir / "summary.json"
+        try:
+            summary = json.loads(summary_path.read_text(encoding="utf-8"))
+            recorded = summary["input"]
+            min_confidence = float(summary.get("min_confidence", 0.0))
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise click.UsageError(
+                f"{summary_path}: cannot tell which detections were used ({exc}); give "
+                "--reference-points."
+            ) from None
+        tracks = _read_inputs(
+            tuple(Path(p) for p in recorded["paths"]),
+            recorded["format"],
+            recorded["keypoints"],
+            recorded["person"],
+            recorded["individual"],
+            tuple(recorded["frame_offsets"]),
+            recorded["fps"],
+        )
+        from mvfactor.io.points3d import Points3D
+
+        theirs = Points3D(
+            triangulate(tracks, reference, min_confidence=min_confidence),
+            tracks.frames,
+            tracks.points,
+            tracks.fps,
+            None,
+        )
+        source = f"the same detections triangulated with {reference_calibration}"
+    names = [name for name in ours.points if name in theirs.points]
+    frames = np.intersect1d(ours.frames, theirs.frames)
+    if not names or frames.size == 0:
+        raise click.UsageError(
+            f"{source}: no point name and frame in common with {outdir / 'points3d.csv'}."
+        )
+
+    def pick(points: Any) -> Any:
+        rows = np.searchsorted(points.frames, frames)
+        order = np.argsort(points.frames)
+        rows = order[np.searchsorted(points.frames[order], frames)]
+        columns = [points.points.index(name) for name in names]
+        return points.xyz[rows][:, columns]
+
+    with_cameras = compare_points(pick(ours), pick(theirs), transform=cameras, names=names)
+    own = compare_points(pick(ours), pick(theirs), names=names)
+    click.echo(cameras.format_table())
+    click.echo(f"3-D against {source} ({len(names)} points, per point in evaluation.json):")
+    for comparison in (with_cameras, own):
+        overall = compare_points(pick(ours), pick(theirs), transform=comparison.transform)
+        click.echo(overall.format_table().replace("given transform", _aligned_by(comparison)))
+    write_json_atomic(
+        outdir / "evaluation.json",
+        to_jsonable(
+            {
+                "reference_calibration": str(reference_calibration),
+                "reference_points": source,
+                "cameras": cameras.to_dict(),
+                "points_after_camera_transform": with_cameras.to_dict(),
+                "points_after_own_similarity": own.to_dict(),
+            }
+        ),
+    )
+
+
+def _aligned_by(comparison: Any) -> str:
+    return "cameras' transform" if not comparison.fitted else "points' own similarity"
+
+
 def _postprocess(
     result: Any, fill_gaps: int | None, filter_name: str, cutoff: float | None
 ) -> tuple[Any, dict[str, Any]]:

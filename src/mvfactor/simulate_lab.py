@@ -1,0 +1,910 @@
+"""A seeded motion lab: a human moving in place, filmed by real (perspective, distorted) cameras.
+
+:mod:`mvfactor.simulate` rebuilds the paper's experiment (three identical,
+undistorted cameras, 15 points, a few seconds at 10 Hz). This module simulates a
+modern capture session instead, to test self-calibration against a known truth:
+
+- **The subject** (:func:`lab_motion`) is the skeleton of :mod:`mvfactor.simulate`
+  (constant bone lengths in anthropometric proportions of ``height``) moving in
+  place for the whole recording: a script of squats, arm raises, stepping on the
+  spot and trunk bending and twisting, repeated every :data:`SCRIPT_PERIOD`
+  seconds, each activity fading in and out through the neutral standing pose, while
+  the whole body turns slowly about the vertical (one turn every
+  :data:`TURN_PERIOD` seconds), so that every camera sees the front, the sides and
+  the back. The feet stay on the floor (the lower ankle at its standing height, the
+  stance foot in place).
+- **The points** are the 15 joint centres of :data:`mvfactor.simulate.POINT_NAMES`
+  followed by markers rigidly attached to the 11 body segments (:data:`SEGMENTS`),
+  like a marker set: each at a fixed place along its segment and around its axis,
+  in the segment's own frame. Their order and positions depend only on their
+  number, and a smaller set is always the beginning of a larger one
+  (:func:`lab_points`).
+- **The cameras** stand all around the subject at about ``distance`` from the
+  centre :data:`CENTRE_HEIGHT` ``* height`` above the origin, at 1 to 2.5 m above
+  the floor, look at that centre and are nearly level. Each has its own focal
+  length, principal point and radial distortion k1; they are
+  :class:`~mvfactor.io.calibration.CalibratedCamera` objects, and the pixels are
+  made by their :meth:`~mvfactor.io.calibration.CalibratedCamera.project` (OpenCV's
+  model), so the truth is exactly the model that produced the data.
+- **The damage**: Gaussian pixel noise, detections missing in occlusion-like blocks
+  of frames, and gross outliers with a lower confidence.
+
+Conventions are those of :mod:`mvfactor.simulate`: world frame in metres, Z up, X
+the subject's forward direction at the first frame, Y to its left, origin on the
+floor below the pelvis at the first frame; images with x to the right and y down
+from the top-left corner, pixel centres at whole numbers (OpenCV), so the image
+``(width, height)`` spans ``[0, width) x [0, height)`` and its centre is
+``((width - 1) / 2, (height - 1) / 2)``.
+
+Same arguments, same output, bit for bit: the cameras, the noise, the missing
+detections, the outliers and the confidences come from five independent streams
+spawned from ``np.random.default_rng``'s ``SeedSequence(seed)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mvfactor.errors import InputError
+from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.simulate import (
+    POINT_NAMES,
+    SKELETON_EDGES,
+    _apply,
+    _Body,
+    _count,
+    _finite,
+    _forward_kinematics,
+    _image_size,
+    _minimum_jerk,
+    _Pose,
+    _positive,
+    _rotation_x,
+    _rotation_y,
+    _rotation_z,
+    _seed,
+)
+from mvfactor.tracks import Tracks
+
+__all__ = [
+    "CENTRE_HEIGHT",
+    "SCRIPT",
+    "SCRIPT_PERIOD",
+    "SEGMENTS",
+    "TURN_PERIOD",
+    "LabSimulation",
+    "lab_motion",
+    "lab_points",
+    "simulate_lab",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: The activities of the script, in order, with their durations in seconds. Each
+#: starts and ends in the neutral standing pose.
+SCRIPT: tuple[tuple[str, float], ...] = (
+    ("squats", 5.0),
+    ("arm raises", 5.0),
+    ("stepping in place", 4.5),
+    ("bend and twist", 5.0),
+)
+
+#: Seconds after which the script repeats.
+SCRIPT_PERIOD: float = sum(duration for _, duration in SCRIPT)
+
+#: Seconds per full turn of the whole body about the vertical (counter-clockwise).
+TURN_PERIOD = 20.0
+
+#: Height of the point the cameras look at, as a fraction of the subject's height
+#: (the middle of the motion's vertical extent, ankles to raised hands).
+CENTRE_HEIGHT = 0.55
+
+#: The body segments: name -> the joints (names of :data:`POINT_NAMES`) that move
+#: rigidly with it. The markers of a segment move rigidly with these joints.
+SEGMENTS: Mapping[str, tuple[str, ...]] = {
+    "head": ("neck", "head"),
+    "trunk": ("pelvis", "neck", "right_shoulder", "left_shoulder"),
+    "pelvis": ("pelvis", "right_hip", "left_hip"),
+    "right_thigh": ("right_hip", "right_knee"),
+    "left_thigh": ("left_hip", "left_knee"),
+    "right_shank": ("right_knee", "right_ankle"),
+    "left_shank": ("left_knee", "left_ankle"),
+    "right_upper_arm": ("right_shoulder", "right_elbow"),
+    "left_upper_arm": ("left_shoulder", "left_elbow"),
+    "right_forearm": ("right_elbow", "right_wrist"),
+    "left_forearm": ("left_elbow", "left_wrist"),
+}
+
+#: The fewest and most points :func:`simulate_lab` places on the body.
+MIN_POINTS, MAX_POINTS = len(POINT_NAMES), 100
+
+#: The most cameras :func:`simulate_lab` places.
+MAX_VIEWS = 64
+
+#: Camera heights above the floor, metres, and the largest roll, degrees.
+CAMERA_HEIGHTS = (1.0, 2.5)
+MAX_ROLL_DEG = 1.0
+
+#: Relative jitter of the camera distances, and of the azimuths (fraction of the spacing).
+DISTANCE_JITTER = 0.10
+AZIMUTH_JITTER = 0.15
+
+#: Confidence ranges of the clean detections and of the outliers.
+INLIER_CONFIDENCE = (0.7, 1.0)
+OUTLIER_CONFIDENCE = (0.2, 0.6)
+
+_INDEX = {name: index for index, name in enumerate(POINT_NAMES)}
+_DEG = math.pi / 180.0
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+# ------------------------------------------------------------------------ markers
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """Where the markers of one segment go, lengths as fractions of the height.
+
+    A marker sits at ``(a cos phi, lateral * b sin phi, z)`` in the segment's frame
+    (x forward, y to the left, z along the segment, its origin at ``origin``), with
+    ``z`` from ``z_near`` (nearer the origin) to ``z_far``; ``lateral`` mirrors the left
+    and right sides.
+    """
+
+    name: str
+    origin: str
+    share: int  # markers among the first 32 extra points
+    z_near: float
+    z_far: float
+    a: float
+    b: float
+    phi0: float
+    lateral: float
+
+
+def _segments() -> tuple[_Segment, ...]:
+    body = _Body.of_height(1.0)
+    segments = [
+        _Segment("head", "neck", 2, 0.45 * body.head, 0.85 * body.head, 0.058, 0.046, 0.0, 1.0),
+        _Segment("trunk", "pelvis", 4, 0.25 * body.trunk, 0.9 * body.trunk, 0.06, 0.09, 0.0, 1.0),
+        _Segment("pelvis", "pelvis", 2, -0.02, 0.02, 0.065, 0.085, 0.25 * math.pi, 1.0),
+    ]
+    for name, origin, length, low, high, radius in (
+        ("thigh", "hip", body.thigh, 0.25, 0.8, 0.045),
+        ("shank", "knee", body.shank, 0.2, 0.8, 0.032),
+        ("upper_arm", "shoulder", body.upper_arm, 0.25, 0.8, 0.03),
+        ("forearm", "elbow", body.forearm, 0.2, 0.8, 0.024),
+    ):
+        for side, lateral in (("right_", -1.0), ("left_", 1.0)):
+            segments.append(
+                _Segment(
+                    side + name,
+                    side + origin,
+                    3,
+                    -low * length,
+                    -high * length,
+                    radius,
+                    radius,
+                    0.5 * math.pi,
+                    lateral,
+                )
+            )
+    return tuple(segments)
+
+
+_SEGMENTS = _segments()
+
+
+def _marker_plan(n_markers: int) -> list[tuple[int, int]]:
+    """Return (segment index, marker number on it) of the first ``n_markers`` markers.
+
+    Marker ``k`` of a segment with share ``s`` comes at ``(k + 1/2) / s``, ties in the
+    order of :data:`SEGMENTS`: the first 32 markers are exactly the shares (2 on the
+    head, 4 on the trunk, 2 on the pelvis, 3 on each limb segment) and further ones
+    are spread in the same proportions.
+    """
+    candidates = sorted(
+        ((k + 0.5) / segment.share, index, k)
+        for index, segment in enumerate(_SEGMENTS)
+        for k in range(n_markers)
+    )
+    return [(index, k) for _, index, k in candidates[:n_markers]]
+
+
+def _marker_offset(segment: _Segment, k: int, height: float) -> FloatArray:
+    """(3,) metres: marker ``k`` of ``segment`` in the segment's frame."""
+    along = (0.5 + k * _GOLDEN) % 1.0
+    phi = segment.phi0 + 2.0 * math.pi * (1.0 - _GOLDEN) * k  # the golden angle
+    z = segment.z_near + along * (segment.z_far - segment.z_near)
+    return height * np.array(
+        [segment.a * math.cos(phi), segment.lateral * segment.b * math.sin(phi), z]
+    )
+
+
+def lab_points(n_points: int = 47) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Return the names of the points of :func:`simulate_lab` and the segment of each.
+
+    Parameters
+    ----------
+    n_points : int
+        Number of points, 15 to 100: the 15 joint centres of
+        :data:`mvfactor.simulate.POINT_NAMES`, then ``n_points - 15`` markers named
+        ``"<segment>_<k>"`` (``"head_1"``, ``"right_thigh_2"``...). The first 32
+        markers put 2 on the head, 4 on the trunk, 2 on the pelvis and 3 on each of
+        the 8 limb segments; more are spread in the same proportions. A smaller set
+        is always the beginning of a larger one.
+
+    Returns
+    -------
+    names : tuple of str, length n_points
+        The point names.
+    segments : tuple of str, length n_points
+        For each marker the key of :data:`SEGMENTS` it is attached to; ``""`` for
+        the joint centres (each belongs to the segments that list it).
+
+    Raises
+    ------
+    InputError
+        If ``n_points`` is not an integer from 15 to 100.
+
+    """
+    n_points = _count(n_points, "n_points", MIN_POINTS, MAX_POINTS)
+    plan = _marker_plan(n_points - len(POINT_NAMES))
+    names = POINT_NAMES + tuple(f"{_SEGMENTS[i].name}_{k + 1}" for i, k in plan)
+    segments = ("",) * len(POINT_NAMES) + tuple(_SEGMENTS[i].name for i, _ in plan)
+    return names, segments
+
+
+# ------------------------------------------------------------------------- motion
+
+
+def _smooth_window(s: FloatArray, duration: float, taper: float) -> FloatArray:
+    """1 inside ``[taper, duration - taper]``, 0 outside ``[0, duration]``, minimum-jerk ramps."""
+    return _minimum_jerk(s / taper) * _minimum_jerk((duration - s) / taper)
+
+
+def _channels(time: FloatArray) -> dict[str, FloatArray]:
+    """Return the joint angles (radians) of the script at ``time`` seconds.
+
+    Keys: ``pelvis_pitch``, ``pelvis_roll``, ``trunk_flex``, ``trunk_side``,
+    ``trunk_twist``, ``head_flex``, ``head_yaw``, and with the prefixes ``r_`` and
+    ``l_``: ``shoulder_flex``, ``shoulder_abd``, ``elbow``, ``hip_flex``, ``hip_abd``,
+    ``knee``. Degrees in the script below.
+    """
+    zero = np.zeros_like(time)
+    c: dict[str, FloatArray] = {
+        name: zero.copy()
+        for name in (
+            "pelvis_pitch",
+            "pelvis_roll",
+            "trunk_flex",
+            "trunk_side",
+            "trunk_twist",
+            "head_flex",
+            "head_yaw",
+        )
+    }
+    for side in ("r_", "l_"):
+        c[side + "shoulder_flex"] = zero.copy()
+        c[side + "shoulder_abd"] = np.full_like(time, 6.0)
+        c[side + "elbow"] = np.full_like(time, 12.0)
+        c[side + "hip_flex"] = zero.copy()
+        c[side + "hip_abd"] = np.full_like(time, 4.0)
+        c[side + "knee"] = np.full_like(time, 2.0)
+    local = time % SCRIPT_PERIOD
+    start = 0.0
+    for name, duration in SCRIPT:
+        s = local - start
+        inside = (s >= 0.0) & (s <= duration)
+        s = np.where(inside, s, 0.0)
+        window = np.where(inside, _smooth_window(s, duration, 0.6), 0.0)
+        _ACTIVITIES[name](c, s, window)
+        start += duration
+    return {name: value * _DEG for name, value in c.items()}
+
+
+def _squats(c: dict[str, FloatArray], s: FloatArray, w: FloatArray) -> None:
+    """Two squats of 2.5 s, arms raised forward for balance."""
+    depth = w * np.sin(np.pi * s / 2.5) ** 2
+    c["pelvis_pitch"] += 20.0 * depth
+    c["trunk_flex"] += 15.0 * depth
+    c["head_flex"] -= 10.0 * depth
+    for side in ("r_", "l_"):
+        c[side + "hip_flex"] += 90.0 * depth
+        c[side + "knee"] += 100.0 * depth
+        c[side + "hip_abd"] += 6.0 * depth
+        c[side + "shoulder_flex"] += 80.0 * depth
+        c[side + "elbow"] -= 8.0 * depth
+
+
+def _arm_raises(c: dict[str, FloatArray], s: FloatArray, w: FloatArray) -> None:
+    """Right arm sideways and left arm forwards and up, then the other way round."""
+    first = w * np.where(s < 2.5, np.sin(np.pi * s / 2.5) ** 2, 0.0)
+    second = w * np.where(s >= 2.5, np.sin(np.pi * (s - 2.5) / 2.5) ** 2, 0.0)
+    c["r_shoulder_abd"] += 90.0 * first
+    c["l_shoulder_flex"] += 140.0 * first
+    c["l_shoulder_abd"] += 90.0 * second
+    c["r_shoulder_flex"] += 140.0 * second
+    for side in ("r_", "l_"):
+        c[side + "elbow"] += 25.0 * (first + second)
+    c["head_yaw"] += 25.0 * (second - first)
+    c["head_flex"] -= 10.0 * (first + second)
+    c["trunk_side"] += 5.0 * (second - first)
+
+
+def _stepping(c: dict[str, FloatArray], s: FloatArray, w: FloatArray) -> None:
+    """Marching on the spot, 1.6 s per stride, the arms swinging against the legs.
+
+    Each foot is up for 45 % of the stride (a sin^4 bump: smooth, and zero while
+    the foot is down), so both feet are down twice per stride.
+    """
+    lift = {}
+    for side, start in (("r_", 0.0), ("l_", 0.5)):
+        cycle = (s / 1.6 - start) % 1.0
+        lift[side] = w * np.where(cycle < 0.45, np.sin(np.pi * cycle / 0.45) ** 4, 0.0)
+    for side, other in (("r_", "l_"), ("l_", "r_")):
+        c[side + "hip_flex"] += 55.0 * lift[side]
+        c[side + "knee"] += 75.0 * lift[side]
+        c[side + "shoulder_flex"] += 30.0 * (lift[other] - lift[side])
+        c[side + "elbow"] += 35.0 * w
+    c["pelvis_roll"] += 3.0 * (lift["r_"] - lift["l_"])  # the swing side drops
+    c["trunk_side"] -= 2.0 * (lift["r_"] - lift["l_"])
+
+
+def _bend_and_twist(c: dict[str, FloatArray], s: FloatArray, w: FloatArray) -> None:
+    """Bend forward reaching down, then twist and bend sideways left and right."""
+    bend = w * np.where(s < 2.5, np.sin(np.pi * s / 2.5) ** 2, 0.0)
+    x = np.pi * np.clip(s - 2.5, 0.0, 2.5) / 2.5
+    sway = w * np.sin(2.0 * x) * np.sin(x)  # left then right, still at both ends
+    c["pelvis_pitch"] += 15.0 * bend
+    c["trunk_flex"] += 30.0 * bend
+    c["head_flex"] += 10.0 * bend
+    for side in ("r_", "l_"):
+        c[side + "hip_flex"] += 15.0 * bend  # the thighs stay vertical
+        c[side + "knee"] += 10.0 * bend
+        c[side + "shoulder_flex"] += 45.0 * bend
+    c["trunk_twist"] += 50.0 * sway
+    c["trunk_side"] += 20.0 * sway
+    c["head_yaw"] += 20.0 * sway
+    c["r_shoulder_abd"] += 30.0 * np.abs(sway)
+    c["l_shoulder_abd"] += 30.0 * np.abs(sway)
+
+
+_ACTIVITIES = {
+    "squats": _squats,
+    "arm raises": _arm_raises,
+    "stepping in place": _stepping,
+    "bend and twist": _bend_and_twist,
+}
+
+
+def _pose(c: dict[str, FloatArray], heading: FloatArray) -> _Pose:
+    """Segment orientations for the joint angles ``c`` (radians) and ``heading`` (rotations)."""
+    pelvis = heading @ _rotation_y(c["pelvis_pitch"]) @ _rotation_x(c["pelvis_roll"])
+    trunk = (
+        pelvis
+        @ _rotation_y(c["trunk_flex"])
+        @ _rotation_x(c["trunk_side"])
+        @ _rotation_z(c["trunk_twist"])
+    )
+    head = trunk @ _rotation_y(c["head_flex"]) @ _rotation_z(c["head_yaw"])
+    upper, fore, thigh, shank = [], [], [], []
+    for side, sign in (("r_", -1.0), ("l_", 1.0)):
+        arm = trunk @ _rotation_y(-c[side + "shoulder_flex"])
+        arm = arm @ _rotation_x(sign * c[side + "shoulder_abd"])
+        upper.append(arm)
+        fore.append(arm @ _rotation_y(-c[side + "elbow"]))
+        leg = pelvis @ _rotation_y(-c[side + "hip_flex"]) @ _rotation_x(sign * c[side + "hip_abd"])
+        thigh.append(leg)
+        shank.append(leg @ _rotation_y(c[side + "knee"]))
+    return _Pose(
+        pelvis=pelvis,
+        trunk=trunk,
+        head=head,
+        upper_arm=(upper[0], upper[1]),
+        forearm=(fore[0], fore[1]),
+        thigh=(thigh[0], thigh[1]),
+        shank=(shank[0], shank[1]),
+    )
+
+
+def _orientation(pose: _Pose, name: str) -> FloatArray:
+    if name in ("head", "trunk", "pelvis"):
+        rotation: FloatArray = getattr(pose, name)
+        return rotation
+    side, part = name.split("_", 1)
+    pair: tuple[FloatArray, FloatArray] = getattr(pose, part)
+    return pair[0 if side == "right" else 1]
+
+
+def lab_motion(
+    n_frames: int = 1400, *, fps: float = 60.0, n_points: int = 47, height: float = 1.7
+) -> FloatArray:
+    """Return the 3-D trajectories of the points of a subject moving in place.
+
+    The script (:data:`SCRIPT`, repeated every :data:`SCRIPT_PERIOD` = 19.5 s):
+    two squats (knees to 100 deg, arms forward), arm raises (one arm sideways to
+    horizontal while the other goes forwards and up to 140 deg, then swapped),
+    stepping on the spot (hips to 55 deg, knees to 75 deg, 1.6 s per stride) and a
+    forward bend followed by a twist with a side bend to the left and the right.
+    Every activity fades in and out over 0.6 s through the neutral standing pose, so
+    all joint angles are smooth. Meanwhile the whole body turns about the vertical,
+    one turn every :data:`TURN_PERIOD` seconds. The body is placed so that the lower
+    ankle is at its standing height and the feet stay where they are (the weighted
+    middle of the ankles, the lower one counting more, is fixed), then shifted so
+    that the origin is on the floor below the pelvis at frame 0.
+
+    Parameters
+    ----------
+    n_frames : int
+        Number of frames, at least 1.
+    fps : float
+        Sampling rate in Hz; frame ``f`` is at ``f / fps`` seconds.
+    n_points : int
+        Number of points, 15 to 100 (see :func:`lab_points`).
+    height : float
+        The subject's stature in metres.
+
+    Returns
+    -------
+    (n_frames, n_points, 3) array
+        Positions in metres in the world frame (Z up, X forward at frame 0). Bones
+        have constant lengths and every marker moves rigidly with its segment.
+
+    Raises
+    ------
+    InputError
+        For a bad argument.
+
+    """
+    n_frames = _count(n_frames, "n_frames", 1, 10**7)
+    fps = _positive(fps, "fps")
+    height = _positive(height, "height")
+    n_points = _count(n_points, "n_points", MIN_POINTS, MAX_POINTS)
+    return _lab_motion(n_frames, fps, n_points, height)
+
+
+def _lab_motion(n_frames: int, fps: float, n_points: int, height: float) -> FloatArray:
+    body = _Body.of_height(height)
+    time = np.arange(n_frames, dtype=np.float64) / fps
+    heading = _rotation_z(2.0 * np.pi * time / TURN_PERIOD)
+    pose = _pose(_channels(time), heading)
+    joints = _forward_kinematics(body, np.zeros((n_frames, 3)), pose)
+    plan = _marker_plan(n_points - len(POINT_NAMES))
+    points = np.empty((n_frames, n_points, 3))
+    points[:, : len(POINT_NAMES)] = joints
+    for column, (index, k) in enumerate(plan, start=len(POINT_NAMES)):
+        segment = _SEGMENTS[index]
+        offset = _marker_offset(segment, k, height)
+        points[:, column] = joints[:, _INDEX[segment.origin]] + _apply(
+            _orientation(pose, segment.name), (offset[0], offset[1], offset[2])
+        )
+    # Feet on the floor. Each ankle's place is where it is in the neutral standing
+    # pose (time 0), turned with the body; the body is moved so that the lower ankle
+    # is there (both, averaged, when they are level). The two agree whenever both
+    # feet are down, so the weights can switch quickly without a jump.
+    sides = [_INDEX["right_ankle"], _INDEX["left_ankle"]]
+    neutral = _forward_kinematics(
+        body, np.zeros((1, 3)), _pose(_channels(np.zeros(1)), _rotation_z(np.zeros(1)))
+    )[0, sides]
+    ankles = joints[:, sides]
+    home = np.einsum("nij,sj->nsi", heading, neutral)
+    z = ankles[..., 2]
+    right = 1.0 / (1.0 + np.exp((z[:, 0] - z[:, 1]) / 0.002))  # weight of the right ankle
+    weights = np.stack([right, 1.0 - right], axis=-1)
+    shift = np.einsum("ns,nsi->ni", weights, home - ankles)
+    # The lower ankle at its standing height: a smooth minimum, within 4 mm.
+    soft = 0.005
+    lowest = -soft * np.logaddexp(-z[:, 0] / soft, -z[:, 1] / soft)
+    shift[:, 2] = body.ankle_height - lowest
+    points += shift[:, None, :]
+    points[..., :2] -= points[0, _INDEX["pelvis"], :2]
+    return points
+
+
+def _edges(n_points: int) -> tuple[tuple[int, int], ...]:
+    """Return the 14 bones, then a link from each marker to the nearer end of its segment."""
+    edges = list(SKELETON_EDGES)
+    plan = _marker_plan(n_points - len(POINT_NAMES))
+    for column, (index, k) in enumerate(plan, start=len(POINT_NAMES)):
+        segment = _SEGMENTS[index]
+        # Trunk and pelvis markers hang on the pelvis; a limb or head marker on the
+        # distal half of its segment on the distal joint, otherwise on the origin.
+        distal = segment.name not in ("trunk", "pelvis") and (0.5 + k * _GOLDEN) % 1.0 > 0.5
+        joint = SEGMENTS[segment.name][1] if distal else segment.origin
+        edges.append((_INDEX[joint], column))
+    return tuple(edges)
+
+
+# ------------------------------------------------------------------------ cameras
+
+
+def _look_at(position: FloatArray, target: FloatArray, roll: float) -> FloatArray:
+    """World-to-camera rotation looking from ``position`` at ``target``, rolled by ``roll``."""
+    k = target - position
+    k = k / np.linalg.norm(k)
+    i = np.cross(k, [0.0, 0.0, 1.0])
+    i /= np.linalg.norm(i)
+    j = np.cross(k, i)
+    c, s = math.cos(roll), math.sin(roll)
+    return np.stack([c * i + s * j, -s * i + c * j, k])
+
+
+def _rotation_vector(rotation: FloatArray) -> FloatArray:
+    from scipy.spatial.transform import Rotation
+
+    return np.asarray(Rotation.from_matrix(rotation).as_rotvec(), dtype=np.float64)
+
+
+def _place_cameras(
+    rng: np.random.Generator,
+    n_views: int,
+    target: FloatArray,
+    distance: float,
+    focal: float,
+    focal_spread: float,
+    principal_offset: float,
+    k1_max: float,
+    image_size: tuple[int, int],
+) -> tuple[CalibratedCamera, ...]:
+    """Cameras all around ``target`` (see :func:`simulate_lab`), in order of azimuth."""
+    spacing = 2.0 * math.pi / n_views
+    azimuth = (
+        rng.uniform(0.0, 2.0 * math.pi)
+        + spacing * np.arange(n_views)
+        + AZIMUTH_JITTER * spacing * rng.uniform(-1.0, 1.0, n_views)
+    )
+    low, high = CAMERA_HEIGHTS
+    # One height per stratum of [low, high], in shuffled order: neighbours differ.
+    strata = rng.permutation(n_views)
+    heights = low + (high - low) * (strata + rng.uniform(0.0, 1.0, n_views)) / n_views
+    distances = distance * (1.0 + DISTANCE_JITTER * rng.uniform(-1.0, 1.0, n_views))
+    rolls = MAX_ROLL_DEG * _DEG * rng.uniform(-1.0, 1.0, n_views)
+    focals = focal * (1.0 + focal_spread * rng.uniform(-1.0, 1.0, n_views))
+    offsets = principal_offset * rng.uniform(-1.0, 1.0, (n_views, 2))
+    k1 = k1_max * rng.uniform(-1.0, 1.0, n_views)
+    width, height = image_size
+    centre = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
+    cameras = []
+    for number in range(n_views):
+        limit = 0.7 * distances[number]  # at most 44 deg up or down, for short distances
+        rise = float(np.clip(heights[number] - target[2], -limit, limit))
+        across = math.sqrt(distances[number] ** 2 - rise**2)
+        position = target + np.array(
+            [across * math.cos(azimuth[number]), across * math.sin(azimuth[number]), rise]
+        )
+        rotation = _look_at(position, target, float(rolls[number]))
+        cx, cy = centre + offsets[number]
+        cameras.append(
+            CalibratedCamera(
+                name=f"cam{number + 1}",
+                size=(width, height),
+                matrix=np.array(
+                    [[focals[number], 0.0, cx], [0.0, focals[number], cy], [0.0, 0.0, 1.0]]
+                ),
+                distortions=np.array([k1[number], 0.0, 0.0, 0.0]),
+                rotation=_rotation_vector(rotation),
+                translation=-rotation @ position,
+            )
+        )
+    return tuple(cameras)
+
+
+# ------------------------------------------------------------------------- damage
+
+
+def _occlusions(
+    rng: np.random.Generator, shape: tuple[int, int, int], fraction: float, block: int
+) -> BoolArray:
+    """Remove ``round(fraction * size)`` detections in blocks of ``block`` frames.
+
+    A block is one point in one view over ``block`` consecutive frames, starting
+    uniformly in ``[1 - block, n_frames - 1]`` (cut at the ends of the recording, so
+    every frame is as likely to be hit); blocks may overlap, and the last one is cut
+    to hit the count exactly.
+    """
+    n_views, n_frames, n_points = shape
+    removed = np.zeros(shape, dtype=bool)
+    n_remove = round(fraction * removed.size)
+    length = min(block, n_frames)
+    batch = n_remove // length + 16
+    n_done = 0
+    while n_done < n_remove:
+        views = rng.integers(n_views, size=batch).tolist()
+        points = rng.integers(n_points, size=batch).tolist()
+        starts = rng.integers(1 - length, n_frames, size=batch).tolist()
+        for view, point, start in zip(views, points, starts, strict=True):
+            cells = removed[view, max(start, 0) : start + length, point]  # a view
+            free = np.flatnonzero(~cells)[: n_remove - n_done]
+            cells[free] = True
+            n_done += free.size
+            if n_done == n_remove:
+                break
+    return removed
+
+
+# --------------------------------------------------------------------- simulation
+
+
+@dataclass(frozen=True, eq=False)
+class LabSimulation:
+    """A simulated lab recording with its ground truth.
+
+    Attributes
+    ----------
+    tracks : Tracks
+        The damaged 2-D detections: ``xy`` (n_views, n_frames, n_points, 2) in
+        pixels, NaN where missing; ``confidence`` in U(0.7, 1) for clean
+        detections, U(0.2, 0.6) for outliers, NaN where missing; views ``"cam1"``
+        ... , the point names of :func:`lab_points`, frames ``0 .. n_frames - 1``
+        and ``fps``.
+    points3d : (n_frames, n_points, 3) array
+        The true positions in world metres.
+    cameras : tuple of CalibratedCamera
+        The true cameras, in the order of the views.
+    clean_xy : (n_views, n_frames, n_points, 2) array
+        The noise-free projections ``camera.project(points3d)``, all inside the
+        images.
+    skeleton_edges : tuple of (int, int)
+        Rigid links, as pairs of point indices: the 14 bones of
+        :data:`mvfactor.simulate.SKELETON_EDGES` first, then one per marker, from a
+        joint of its segment to the marker.
+    segments : mapping of str to tuple of int
+        For each key of :data:`SEGMENTS`, the indices of the points that move
+        rigidly with the segment (its joints, then its markers).
+    centre : (3,) array
+        The world point every camera looks at, metres.
+    missing : (n_views, n_frames, n_points) bool array
+        True where the detection was removed.
+    outlier : (n_views, n_frames, n_points) bool array
+        True where the detection was moved by a gross error.
+
+    """
+
+    tracks: Tracks
+    points3d: FloatArray
+    cameras: tuple[CalibratedCamera, ...]
+    clean_xy: FloatArray
+    skeleton_edges: tuple[tuple[int, int], ...]
+    segments: Mapping[str, tuple[int, ...]]
+    centre: FloatArray
+    missing: BoolArray
+    outlier: BoolArray
+
+
+def simulate_lab(
+    *,
+    n_views: int = 6,
+    n_points: int = 47,
+    n_frames: int = 1400,
+    fps: float = 60.0,
+    distance: float = 3.5,
+    focal: float = 1700.0,
+    focal_spread: float = 0.15,
+    principal_offset: float = 30.0,
+    k1_max: float = 0.05,
+    image_size: tuple[int, int] = (1088, 1920),
+    noise_px: float = 2.0,
+    missing: float = 0.10,
+    block_frames: int = 15,
+    outliers: float = 0.02,
+    outlier_px: tuple[float, float] = (40.0, 200.0),
+    height: float = 1.7,
+    seed: int = 0,
+) -> LabSimulation:
+    """Simulate a motion-lab recording: a subject moving in place, seen by calibrated cameras.
+
+    The motion is :func:`lab_motion`. The cameras:
+
+    - stand all around the subject, at azimuths evenly spread over the full circle
+      from a random start, each jittered by up to 15 % of the spacing, and are
+      numbered counter-clockwise seen from above;
+    - are at ``distance * (1 + U(-0.1, 0.1))`` from the centre
+      ``(0, 0, CENTRE_HEIGHT * height)``, at heights above the floor spread over
+      1 to 2.5 m (one per stratum, in random order; at most ``0.7 * distance``
+      above or below the centre, for short distances), look exactly at the centre
+      and are rolled about their optical axis by U(-1, 1) deg;
+    - have square pixels and no skew, the focal length
+      ``focal * (1 + U(-focal_spread, focal_spread))`` pixels, the principal point
+      at the image centre plus U(-principal_offset, principal_offset) pixels in each
+      axis, and the distortion ``(k1, 0, 0, 0)`` with k1 U(-k1_max, k1_max).
+
+    The clean pixels are ``camera.project(points3d)``. Then, independently: Gaussian
+    noise of ``noise_px`` on each coordinate; ``round(missing * size)`` detections
+    removed in occlusion blocks (see below); ``round(outliers * remaining)`` of the
+    remaining detections moved by a gross error, a distance U(outlier_px) in a
+    uniformly random direction, reversed if it would leave the image.
+
+    The default image, 1088 x 1920 pixels (portrait, as the phones of Pose2Sim's
+    demo), frames a standing subject: from 3.5 m at 1700 pixels the body and its
+    raised hands span about half of the height and the spread arms two thirds of the
+    width, and every point stays inside every image for any seed, with the 10 %
+    distance and 15 % focal jitters, the principal point offsets and the distortion.
+
+    Parameters
+    ----------
+    n_views : int
+        Number of cameras, 2 to 64.
+    n_points : int
+        Number of points, 15 to 100 (see :func:`lab_points`).
+    n_frames : int
+        Number of frames, at least 1 (1400 at 60 Hz: 23.3 s, the whole script).
+    fps : float
+        Frame rate in Hz.
+    distance : float
+        Nominal distance in metres from the cameras to the centre.
+    focal : float
+        Nominal focal length in pixels.
+    focal_spread : float
+        Relative spread of the focal lengths, in [0, 1).
+    principal_offset : float
+        Largest offset in pixels of the principal point from the image centre, per
+        axis, non-negative.
+    k1_max : float
+        Largest magnitude of the radial distortion k1, in [0, 0.5].
+    image_size : (int, int)
+        ``(width, height)`` of the images in pixels.
+    noise_px : float
+        Standard deviation of the pixel noise, non-negative.
+    missing : float
+        Fraction in [0, 1) of the detections removed.
+    block_frames : int
+        Length in frames of an occlusion block, at least 1 (1: independently at
+        random). A block is one point in one view over consecutive frames; blocks
+        start uniformly (those near the ends of the recording are cut), may overlap,
+        and the last is cut to remove exactly ``round(missing * size)`` detections.
+    outliers : float
+        Fraction in [0, 1) of the remaining detections made gross errors.
+    outlier_px : (float, float)
+        Smallest and largest distance of a gross error in pixels,
+        ``0 <= low <= high``.
+    height : float
+        The subject's stature in metres.
+    seed : int
+        Non-negative seed: same arguments, bit-identical result.
+
+    Returns
+    -------
+    LabSimulation
+        The damaged tracks, the truth (points, cameras, clean pixels) and the masks.
+
+    Raises
+    ------
+    InputError
+        For a bad argument, or when the subject would leave the image of a camera
+        (too near, too long a focal length or too small an image).
+
+    """
+    n_views = _count(n_views, "n_views", 2, MAX_VIEWS)
+    n_points = _count(n_points, "n_points", MIN_POINTS, MAX_POINTS)
+    n_frames = _count(n_frames, "n_frames", 1, 10**7)
+    fps = _positive(fps, "fps")
+    distance = _positive(distance, "distance")
+    focal = _positive(focal, "focal")
+    focal_spread = _fraction(focal_spread, "focal_spread")
+    principal_offset = _non_negative(principal_offset, "principal_offset")
+    k1_max = _non_negative(k1_max, "k1_max")
+    if k1_max > 0.5:
+        raise InputError(f"Expected `k1_max` to be at most 0.5, got {k1_max}.")
+    width, image_height = _image_size(image_size)
+    noise_px = _non_negative(noise_px, "noise_px")
+    missing = _fraction(missing, "missing")
+    block_frames = _count(block_frames, "block_frames", 1, 10**7)
+    outliers = _fraction(outliers, "outliers")
+    low, high = _outlier_px(outlier_px)
+    height = _positive(height, "height")
+    seed = _seed(seed)
+
+    names, point_segments = lab_points(n_points)
+    points3d = _lab_motion(n_frames, fps, n_points, height)
+    centre = np.array([0.0, 0.0, CENTRE_HEIGHT * height])
+    camera_rng, noise_rng, missing_rng, outlier_rng, confidence_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)
+    )
+    cameras = _place_cameras(
+        camera_rng,
+        n_views,
+        centre,
+        distance,
+        focal,
+        focal_spread,
+        principal_offset,
+        k1_max,
+        (width, image_height),
+    )
+    clean_xy = np.stack([camera.project(points3d) for camera in cameras])
+    for camera, xy in zip(cameras, clean_xy, strict=True):
+        inside = (xy >= 0.0) & (xy < np.array([width, image_height]))  # False for NaN
+        if not inside.all():
+            raise InputError(
+                f"Expected the subject to stay inside the image of every camera, but it "
+                f"leaves that of {camera.name}; increase `distance`, reduce `focal` or "
+                "enlarge `image_size`."
+            )
+
+    shape = clean_xy.shape[:3]
+    xy = clean_xy + noise_px * noise_rng.standard_normal(clean_xy.shape)
+    removed = _occlusions(missing_rng, shape, missing, block_frames)
+    remaining = np.flatnonzero(~removed)
+    n_outliers = round(outliers * remaining.size)
+    chosen = np.sort(outlier_rng.choice(remaining, size=n_outliers, replace=False))
+    outlier = np.zeros(shape, dtype=bool)
+    outlier.flat[chosen] = True
+    size = outlier_rng.uniform(low, high, n_outliers)
+    angle = outlier_rng.uniform(0.0, 2.0 * np.pi, n_outliers)
+    step = size[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    flat = xy.reshape(-1, 2)  # a view of xy
+    start = flat[chosen]
+    limit = np.array([width, image_height])
+    leaves = ((start + step < 0.0) | (start + step >= limit)).any(axis=1)
+    step[leaves] *= -1.0
+    flat[chosen] = start + step
+    confidence = np.where(
+        outlier,
+        confidence_rng.uniform(*OUTLIER_CONFIDENCE, size=shape),
+        confidence_rng.uniform(*INLIER_CONFIDENCE, size=shape),
+    )
+    xy[removed] = np.nan
+    confidence[removed] = np.nan
+
+    tracks = Tracks(
+        xy=xy,
+        confidence=confidence,
+        views=tuple(camera.name for camera in cameras),
+        points=names,
+        frames=np.arange(n_frames, dtype=np.int64),
+        fps=fps,
+    )
+    segments = {
+        name: tuple(_INDEX[joint] for joint in joints)
+        + tuple(i for i, segment in enumerate(point_segments) if segment == name)
+        for name, joints in SEGMENTS.items()
+    }
+    return LabSimulation(
+        tracks=tracks,
+        points3d=points3d,
+        cameras=cameras,
+        clean_xy=clean_xy,
+        skeleton_edges=_edges(n_points),
+        segments=segments,
+        centre=centre,
+        missing=removed,
+        outlier=outlier,
+    )
+
+
+# --------------------------------------------------------------------- validation
+
+
+def _non_negative(value: float, name: str) -> float:
+    value = _finite(value, name)
+    if value < 0:
+        raise InputError(f"Expected `{name}` to be non-negative, got {value}.")
+    return value
+
+
+def _fraction(value: float, name: str) -> float:
+    value = _finite(value, name)
+    if not 0.0 <= value < 1.0:
+        raise InputError(f"Expected `{name}` to lie in [0, 1), got {value}.")
+    return value
+
+
+def _outlier_px(outlier_px: tuple[float, float]) -> tuple[float, float]:
+    try:
+        low, high = outlier_px
+    except (TypeError, ValueError):
+        raise InputError(
+            f"Expected `outlier_px` to be (low, high) in pixels, got {outlier_px!r}."
+        ) from None
+    low = _non_negative(low, "outlier_px")
+    high = _non_negative(high, "outlier_px")
+    if low > high:
+        raise InputError(f"Expected `outlier_px` to have low <= high, got {outlier_px!r}.")
+    return low, high

@@ -1,0 +1,308 @@
+"""Perspective self-calibration, known calibrations and the world frame, on simulated labs.
+
+The truth is the simulator's: its pinhole cameras (converted to OpenCV's conventions
+here, independently of the code under test) and its 3-D motion in metres, Z up.
+"""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from helpers import run
+from scipy.spatial.transform import Rotation
+
+from mvfactor import (
+    CalibratedCamera,
+    point_error,
+    read_calibration,
+    reconstruct,
+    simulate,
+    to_world,
+    write_calibration,
+)
+from mvfactor.errors import DegenerateDataWarning, InputError
+from mvfactor.evaluate import compare_calibrations
+from mvfactor.io import write_tracks
+from mvfactor.perspective import (
+    PinholeParameters,
+    _observation_jacobian,
+    calibration_frames,
+    pinhole_from_affine,
+)
+
+
+def true_cameras(simulation):
+    """The simulator's cameras as OpenCV cameras: x_cam = R (X - C) = R X - R C."""
+    cameras = []
+    for camera in simulation.cameras:
+        matrix = np.array(
+            [
+                [camera.focal, 0.0, camera.principal_point[0]],
+                [0.0, camera.focal, camera.principal_point[1]],
+                [0.0, 0.0, 1.0],
+            ]
+        )
+        cameras.append(
+            CalibratedCamera(
+                name=camera.name,
+                size=camera.image_size,
+                matrix=matrix,
+                distortions=np.zeros(4),
+                rotation=Rotation.from_matrix(camera.rotation).as_rotvec(),
+                translation=-camera.rotation @ camera.position,
+            )
+        )
+    return tuple(cameras)
+
+
+@pytest.fixture(scope="module")
+def lab():
+    return simulate("sit-stand", n_views=5, camera="perspective", seed=1)
+
+
+@pytest.fixture(scope="module")
+def noisy_lab():
+    return simulate("sit-stand", n_views=5, camera="perspective", noise_px=1.0, seed=2)
+
+
+def test_the_truth_as_opencv_cameras_makes_the_tracks(lab):
+    for camera, xy in zip(true_cameras(lab), lab.tracks.xy, strict=True):
+        np.testing.assert_allclose(camera.project(lab.points3d), xy, atol=1e-9)
+
+
+def test_exact_perspective_data_give_the_true_cameras_and_motion(lab):
+    result = reconstruct(lab.tracks, camera="perspective", image_size=(640, 480))
+    error = point_error(result.points3d, lab.points3d)  # no mirror allowed
+    assert error.relative < 1e-9
+    comparison = compare_calibrations(result.cameras, true_cameras(lab))
+    assert comparison.max_focal_error < 1e-6  # percent
+    assert comparison.max_centre_error < 1e-9
+    assert comparison.max_orientation_error < 1e-6
+    assert result.calibration["mirror"]["cost_ratio"] > 1e6
+    assert max(result.reprojection_rms) < 1e-6
+
+
+def test_the_mirror_is_resolved_under_noise(noisy_lab):
+    result = reconstruct(noisy_lab.tracks, camera="perspective", image_size=(640, 480))
+    proper = point_error(result.points3d, noisy_lab.points3d)
+    mirrored = point_error(result.points3d, noisy_lab.points3d, allow_reflection=True)
+    assert not mirrored.transform.is_reflection
+    assert proper.relative == pytest.approx(mirrored.relative)
+    assert proper.relative < 0.02
+    assert result.calibration["mirror"]["cost_ratio"] > 2.0
+    comparison = compare_calibrations(result.cameras, true_cameras(noisy_lab))
+    assert comparison.max_focal_error < 5.0  # percent: 1 px of noise in 640 x 480 images
+    assert comparison.max_orientation_error < 0.5
+
+
+def test_weak_perspective_is_worse_than_perspective_on_near_cameras(noisy_lab):
+    affine = reconstruct(noisy_lab.tracks, camera="weak-perspective")
+    pinhole = reconstruct(noisy_lab.tracks, camera="perspective", image_size=(640, 480))
+    affine_error = point_error(affine.points3d, noisy_lab.points3d, allow_reflection=True)
+    pinhole_error = point_error(pinhole.points3d, noisy_lab.points3d)
+    assert pinhole_error.relative < 0.5 * affine_error.relative
+
+
+def test_without_the_image_size_a_warning_says_the_principal_point_is_estimated(lab):
+    with pytest.warns(DegenerateDataWarning, match="principal points are estimated"):
+        result = reconstruct(lab.tracks, camera="perspective")
+    assert result.calibration["principal_point_estimated"] is True
+
+
+def test_a_known_calibration_triangulates_exactly(lab):
+    result = reconstruct(lab.tracks, calibration=true_cameras(lab))
+    np.testing.assert_allclose(result.points3d, lab.points3d, atol=1e-9)
+    assert result.camera_model == "calibrated"
+    with pytest.raises(InputError, match="one calibrated camera per view"):
+        reconstruct(lab.tracks, calibration=true_cameras(lab)[:3])
+
+
+def test_the_observation_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(0)
+    rotations = Rotation.from_rotvec(rng.normal(0, 0.3, (2, 3))).as_matrix()
+    cams = PinholeParameters(
+        rotations=rotations,
+        translations=np.array([[0.1, -0.2, 4.0], [0.3, 0.1, 3.0]]),
+        focal=np.array([1500.0, 1700.0]),
+        principal=np.array([[500.0, 400.0], [520.0, 390.0]]),
+        radial=np.array([[-0.05, 0.01], [0.03, -0.02]]),
+    )
+    points = rng.normal(0, 0.5, (6, 3))
+    view = np.array([0, 1, 0, 1, 0, 1])
+    jc, jp = _observation_jacobian(cams, points, view, n_pp=2, n_radial=2)
+
+    def pixels(rot_inc, trans, log_f, pp, radial, pts):
+        moved = PinholeParameters(
+            Rotation.from_rotvec(rot_inc).as_matrix() @ cams.rotations,
+            trans,
+            np.exp(log_f),
+            pp,
+            radial,
+        )
+        return moved.project(pts, view)
+
+    base = (np.zeros((2, 3)), cams.translations, np.log(cams.focal), cams.principal, cams.radial)
+    h = 1e-6
+    for column in range(11):  # w (3), t (3), log f, c (2), k1, k2
+        plus, minus = [a.copy() for a in base], [a.copy() for a in base]
+        if column < 3:
+            plus[0][:, column] += h
+            minus[0][:, column] -= h
+        elif column < 6:
+            plus[1][:, column - 3] += h
+            minus[1][:, column - 3] -= h
+        elif column == 6:
+            plus[2] += h
+            minus[2] -= h
+        elif column < 9:
+            plus[3][:, column - 7] += h
+            minus[3][:, column - 7] -= h
+        else:
+            plus[4][:, column - 9] += h
+            minus[4][:, column - 9] -= h
+        numeric = (pixels(*plus, points) - pixels(*minus, points)) / (2 * h)
+        np.testing.assert_allclose(jc[:, :, column], numeric, rtol=1e-5, atol=1e-4)
+    for axis in range(3):
+        step = np.zeros(3)
+        step[axis] = h
+        numeric = (pixels(*base, points + step) - pixels(*base, points - step)) / (2 * h)
+        np.testing.assert_allclose(jp[:, :, axis], numeric, rtol=1e-5, atol=1e-4)
+
+
+def test_pinhole_from_affine_sees_the_origin_where_the_affine_camera_did():
+    rotation = Rotation.from_rotvec([0.1, 0.2, 0.3]).as_matrix()[None]
+    start = pinhole_from_affine(
+        rotation, np.array([0.5]), np.array([[300.0, 200.0]]), np.array([[320.0, 240.0]]), 800.0
+    )
+    np.testing.assert_allclose(start.project(np.zeros((1, 3)))[0, 0], [300.0, 200.0])
+    assert start.translations[0, 2] == pytest.approx(800.0 / 0.5)  # Z = f0 / s
+
+
+def test_calibration_frames_spread_over_the_recording():
+    observed = np.ones((3, 1000, 5), dtype=bool)
+    observed[:, 500:600] = False  # the subject hidden for a while
+    frames = calibration_frames(observed, limit=50)
+    assert len(frames) <= 50
+    assert frames.min() < 30 and frames.max() > 970
+    assert not np.any((frames >= 500) & (frames < 600))
+
+
+def test_to_world_levels_floors_and_scales(lab):
+    result = reconstruct(lab.tracks, camera="perspective", image_size=(640, 480))
+    names = lab.tracks.points
+    a, b = names.index("right_hip"), names.index("right_knee")
+    thigh = float(np.linalg.norm(lab.points3d[:, a] - lab.points3d[:, b], axis=-1).mean())
+    world = to_world(result, "auto", "z", known_length=("right_hip", "right_knee", thigh))
+    # metric, Z up, origin on the floor: the truth up to a rotation about Z and a shift
+    error = point_error(world.points3d, lab.points3d)
+    assert error.transform.scale == pytest.approx(1.0, rel=1e-6)
+    np.testing.assert_allclose(error.transform.rotation[2], [0, 0, 1], atol=1e-6)
+    heights = world.points3d[..., 2]
+    truth_heights = lab.points3d[..., 2]
+    lowest = np.percentile(truth_heights, 0.5)
+    np.testing.assert_allclose(heights, truth_heights - lowest, atol=1e-6)
+    assert world.units.startswith("m (")
+    # the images are unchanged: the cameras moved with the points
+    np.testing.assert_allclose(world.reproject(), lab.tracks.xy, atol=1e-6)
+    with pytest.raises(InputError, match="Unknown point"):
+        to_world(result, known_length=("nose", "right_knee", 0.4))
+    with pytest.raises(InputError, match="above 0"):
+        to_world(result, known_length=("right_hip", "right_knee", -1.0))
+
+
+def test_subject_height_gives_roughly_metric_units(lab):
+    result = reconstruct(lab.tracks, camera="perspective", image_size=(640, 480))
+    world = to_world(result, subject_height=1.7)
+    error = point_error(world.points3d, lab.points3d)
+    # standing, the points span head top to ankle joints, about 4% short of the stature
+    assert error.transform.scale == pytest.approx(1.0, rel=0.06)
+    assert error.transform.scale < 1.0
+
+
+def test_affine_reconstructions_move_to_the_world_too(lab):
+    affine = simulate("sit-stand", n_views=4, camera="weak-perspective", seed=3)
+    result = reconstruct(affine.tracks, camera="weak-perspective")
+    world = to_world(result, up_axis="z")
+    np.testing.assert_allclose(world.reproject(), result.reproject(), atol=1e-6)
+    error = point_error(world.points3d, affine.points3d, allow_reflection=True)
+    np.testing.assert_allclose(np.abs(error.transform.rotation[2, 2]), 1.0, atol=1e-3)
+
+
+def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    process = run(
+        tmp_path,
+        "reconstruct",
+        "tracks.csv",
+        "--camera",
+        "perspective",
+        "--image-size",
+        "640",
+        "480",
+        "--known-length",
+        "right_hip",
+        "right_knee",
+        "0.43",
+        "-o",
+        "out",
+    )
+    assert process.returncode == 0, process.stderr
+    cameras = read_calibration(tmp_path / "out" / "calibration.toml")
+    assert [c.name for c in cameras] == list(lab.tracks.views)
+    assert all(c.size == (640, 480) for c in cameras)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["camera_model"] == "perspective"
+    assert summary["calibration"]["mirror"]["kept"] in ("mirrored", "as factorized")
+    assert len(summary["calibration"]["intrinsics"]) == 5
+    assert summary["world"]["scale"]["known_length"] == ["right_hip", "right_knee", 0.43]
+    # evaluate against the truth written as a reference calibration
+    write_calibration(tmp_path / "truth.toml", true_cameras(lab))
+    process = run(tmp_path, "evaluate", "out", "--reference-calibration", "truth.toml")
+    assert process.returncode == 0, process.stderr
+    evaluation = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    assert evaluation["cameras"]["summary"]["max_abs_focal_error_percent"] < 1e-4
+    assert evaluation["points_after_own_similarity"]["mean"] < 1e-6
+    # and the calibration it wrote triangulates the same tracks again
+    process = run(
+        tmp_path, "reconstruct", "tracks.csv", "--calibration", "out/calibration.toml", "-o", "k"
+    )
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "k" / "calibration.toml").is_file()
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--image-size", "640", "480"], "--camera perspective only"),
+        (["--camera", "perspective", "--image-size", "1", "2", "--image-size", "3", "4"], "once"),
+        (["--known-length", "right_hip", "nose", "0.4"], "Unknown point 'nose'"),
+        (["--known-length", "right_hip", "right_knee", "0"], "above 0"),
+        (["--subject-height", "-1.7"], "above 0"),
+        (["--calibration", "missing.toml"], "missing.toml"),
+    ],
+)
+def test_cli_refuses_bad_perspective_options(tmp_path, lab, options, message):
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    process = run(tmp_path, "reconstruct", "tracks.csv", "-o", "out", *options)
+    assert process.returncode == 2
+    assert message in process.stderr
+    assert "Traceback" not in process.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_evaluate_needs_a_calibration(tmp_path, lab):
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    assert run(tmp_path, "reconstruct", "tracks.csv", "-o", "out").returncode == 0
+    write_calibration(tmp_path / "truth.toml", true_cameras(lab))
+    process = run(tmp_path, "evaluate", "out", "--reference-calibration", "truth.toml")
+    assert process.returncode == 2
+    assert "calibration.toml" in process.stderr
+
+
+def test_far_cameras_warn_that_perspective_cannot_be_measured():
+    far = simulate("walk", n_views=4, camera="weak-perspective", seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DegenerateDataWarning)
+        with pytest.raises(DegenerateDataWarning, match="affine limit"):
+            reconstruct(far.tracks, camera="perspective", image_size=(640, 480))
