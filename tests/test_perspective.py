@@ -9,9 +9,9 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import run
 from scipy.spatial.transform import Rotation
 
+from helpers import run
 from mvfactor import (
     CalibratedCamera,
     point_error,
