@@ -112,3 +112,107 @@ def test_shape_agrees_with_pose2sims_calibrated_triangulation(trial):
     # a wrong correspondence (markers shuffled) is far worse
     shuffled = point_error(result.points3d[:, index[::-1]], reference.xyz, allow_reflection=True)
     assert shuffled.mean > 3 * error.mean
+
+
+CALIBRATION = "pose2sim-demo/S00_Calibration/Calib_qualisys.toml"
+
+
+@pytest.fixture(scope="module")
+def self_calibrated(shared_data, tmp_path_factory):
+    """The issue's run: --camera perspective --image-size 1088 1920 --min-confidence 0.3."""
+    out = tmp_path_factory.mktemp("perspective") / "out"
+    command = [sys.executable, "-m", "mvfactor", "reconstruct"]
+    process = subprocess.run(
+        [
+            *command,
+            str(shared_data / TRIAL / "pose-associated"),
+            "--format",
+            "openpose",
+            "--camera",
+            "perspective",
+            "--image-size",
+            "1088",
+            "1920",
+            "--min-confidence",
+            str(MIN_CONFIDENCE),
+            "--fps",
+            "60",
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert process.returncode == 0, process.stderr
+    process = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mvfactor",
+            "evaluate",
+            str(out),
+            "--reference-calibration",
+            str(shared_data / CALIBRATION),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert process.returncode == 0, process.stderr
+    return out
+
+
+def test_self_calibration_against_the_qualisys_wand_calibration(self_calibrated):
+    """Independent reference: the wand calibration, and the triangulation with it.
+
+    The bounds are what this version reaches (BENCHMARKS.md), with a margin; the issue's
+    targets (3%, 10 cm, 1 degree, 10 mm) are not all met yet.
+    """
+    evaluation = json.loads((self_calibrated / "evaluation.json").read_text())
+    summary = evaluation["cameras"]["summary"]
+    assert evaluation["cameras"]["transform"]["mirrored"] is False
+    assert summary["max_abs_focal_error_percent"] < 15.0
+    assert summary["max_centre_error"] < 0.25  # metres
+    assert summary["max_orientation_error_deg"] < 2.0
+    assert evaluation["points_after_own_similarity"]["mean"] < 0.03  # metres
+    run_summary = json.loads((self_calibrated / "summary.json").read_text())
+    assert run_summary["calibration"]["mirror"]["cost_ratio"] > 1.5
+    focal = [item["focal_px"] for item in run_summary["calibration"]["intrinsics"]]
+    assert all(1400 < f < 2100 for f in focal)  # the wand gives 1674-1682 px
+
+
+def test_known_calibration_reproduces_pose2sims_triangulation(trial, shared_data, tmp_path):
+    """--calibration: our triangulation with the Qualisys cameras against Pose2Sim's TRC."""
+    out = tmp_path / "out"
+    process = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mvfactor",
+            "reconstruct",
+            str(trial / "pose-associated"),
+            "--format",
+            "openpose",
+            "--calibration",
+            str(shared_data / CALIBRATION),
+            "--min-confidence",
+            str(MIN_CONFIDENCE),
+            "--up",
+            "none",
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert process.returncode == 0, process.stderr
+    ours = read_points3d(out / "points3d.csv")
+    theirs = read_points3d(next((trial / "pose-3d").glob("*.trc")))
+    names = [name for name in theirs.points if name in ours.points]
+    assert len(names) >= 20
+    a = ours.xyz[:, [ours.points.index(n) for n in names]]
+    b = theirs.xyz[: len(a), [theirs.points.index(n) for n in names]]
+    # Pose2Sim turns the calibration's Z-up world to OpenSim's Y up: compare up to a
+    # rotation and shift, the scale must come out metric (1) by itself
+    error = point_error(a, b, allow_reflection=True)
+    assert error.transform.scale == pytest.approx(1.0, abs=0.04)  # measured 0.976
+    assert error.mean < 0.04  # metres (measured 0.031); Pose2Sim filters and weights its own way
