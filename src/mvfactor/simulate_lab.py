@@ -429,16 +429,18 @@ def lab_motion(
     """Return the 3-D trajectories of the points of a subject moving in place.
 
     The script (:data:`SCRIPT`, repeated every :data:`SCRIPT_PERIOD` = 19.5 s):
-    two squats (knees to 100 deg, arms forward), arm raises (one arm sideways to
-    horizontal while the other goes forwards and up to 140 deg, then swapped),
-    stepping on the spot (hips to 55 deg, knees to 75 deg, 1.6 s per stride) and a
-    forward bend followed by a twist with a side bend to the left and the right.
+    two squats (knees to 100 deg, trunk leaning 35 deg, arms forward), arm raises
+    (one arm sideways to horizontal while the other goes forwards and up to 140
+    deg, elbows a little bent, then swapped), stepping on the spot (hips to 55 deg,
+    knees to 75 deg, 1.6 s per stride, each foot up for 45 % of it) and a forward
+    bend (45 deg) followed by a twist with a side bend to the left and the right.
     Every activity fades in and out over 0.6 s through the neutral standing pose, so
     all joint angles are smooth. Meanwhile the whole body turns about the vertical,
     one turn every :data:`TURN_PERIOD` seconds. The body is placed so that the lower
-    ankle is at its standing height and the feet stay where they are (the weighted
-    middle of the ankles, the lower one counting more, is fixed), then shifted so
-    that the origin is on the floor below the pelvis at frame 0.
+    ankle is at its standing height and where it stands in the neutral pose, turned
+    with the body (both ankles, averaged, when they are level): a foot on the floor
+    stays in place, apart from the slow turn and a few millimetres at touchdown.
+    Frame 0 is the neutral pose, its pelvis above the origin.
 
     Parameters
     ----------
@@ -496,7 +498,7 @@ def _lab_motion(n_frames: int, fps: float, n_points: int, height: float) -> Floa
     ankles = joints[:, sides]
     home = np.einsum("nij,sj->nsi", heading, neutral)
     z = ankles[..., 2]
-    right = 1.0 / (1.0 + np.exp((z[:, 0] - z[:, 1]) / 0.002))  # weight of the right ankle
+    right = 0.5 - 0.5 * np.tanh((z[:, 0] - z[:, 1]) / 0.004)  # weight of the right ankle
     weights = np.stack([right, 1.0 - right], axis=-1)
     shift = np.einsum("ns,nsi->ni", weights, home - ankles)
     # The lower ankle at its standing height: a smooth minimum, within 4 mm.
@@ -613,6 +615,9 @@ def _occlusions(
     removed = np.zeros(shape, dtype=bool)
     n_remove = round(fraction * removed.size)
     length = min(block, n_frames)
+    if length == 1:  # independent dropouts: the same law, without a loop
+        removed.flat[rng.choice(removed.size, size=n_remove, replace=False)] = True
+        return removed
     batch = n_remove // length + 16
     n_done = 0
     while n_done < n_remove:
