@@ -47,7 +47,18 @@ from mvfactor.measurement import (
 )
 from mvfactor.metric import metric_upgrade
 
-__all__ = ["AffineFit", "algorithm_r", "algorithm_s", "triangulate_affine"]
+__all__ = [
+    "AffineFit",
+    "GramFit",
+    "GramSums",
+    "algorithm_r",
+    "algorithm_s",
+    "fit_from_gram",
+    "gram_sums",
+    "project_points",
+    "rough_centre",
+    "triangulate_affine",
+]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -167,12 +178,24 @@ def _distance2(block: FloatArray, motion: FloatArray, points: FloatArray) -> Flo
     return np.asarray(residual[:n_views] ** 2 + residual[n_views:] ** 2)
 
 
-def _rough_centre(xy: FloatArray) -> FloatArray:
-    """(F, 2) a point near each camera's centroid, from a subsample of frames."""
-    step = max(1, xy.shape[1] // 64)
+#: :func:`rough_centre` averages about this many frames spread over the recording.
+ROUGH_CENTRE_FRAMES = 64
+
+
+def rough_centre_frames(n_frames: int) -> slice:
+    """Return the frames :func:`rough_centre` averages: every ``n_frames // 64``-th."""
+    return slice(None, None, max(1, n_frames // ROUGH_CENTRE_FRAMES))
+
+
+def rough_centre(xy: FloatArray) -> FloatArray:
+    """(F, 2) a point near each camera's centroid, from a subsample of frames.
+
+    The shift of Algorithm S's sums of squares; any point near the centroid keeps
+    them free of cancellation (0 for a view no frame sees).
+    """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        centre = np.nanmean(xy[:, ::step], axis=(1, 2))
+        centre = np.nanmean(xy[:, rough_centre_frames(xy.shape[1])], axis=(1, 2))
         if np.isnan(centre).any():
             centre = np.nanmean(xy, axis=(1, 2))
     return np.where(np.isnan(centre), 0.0, centre)
@@ -283,52 +306,134 @@ def _check_columns(n_complete: int) -> None:
         )
 
 
-def algorithm_s(
-    xy: FloatArray, camera: str = "weak-perspective", chunk_columns: int = CHUNK_COLUMNS
-) -> AffineFit:
-    """Algorithm S: one rank-3 factorization of the stacked W (Eq. 4-5).
+@dataclass(frozen=True)
+class GramSums:
+    """Pass 1 of Algorithm S over some frames: what the factorization needs of W.
+
+    Sums over blocks of frames add up (``a + b``), so the pass can run over any
+    partition of the frames (in turn, or in parallel as :mod:`mvfactor.chunked` does).
+
+    Attributes
+    ----------
+    gram : (2F, 2F) array
+        ``sum w w^T`` over the complete columns w of W, each shifted by ``shift``.
+    sums : (2F,) array
+        ``sum w`` over the same columns.
+    n_complete : int
+        Their number.
+    gaps : frozenset of int
+        The first frames of the blocks of ``chunk_columns`` that hold an incomplete
+        column (frame numbers relative to the frames passed).
+
+    """
+
+    gram: FloatArray
+    sums: FloatArray
+    n_complete: int
+    gaps: frozenset[int] = frozenset()
+
+    def __add__(self, other: GramSums) -> GramSums:
+        return GramSums(
+            self.gram + other.gram, self.sums + other.sums, self.n_complete + other.n_complete
+        )
+
+
+def gram_sums(xy: FloatArray, shift: FloatArray, chunk_columns: int = CHUNK_COLUMNS) -> GramSums:
+    """Pass 1 of Algorithm S: the shifted Gram matrix of the complete columns of W.
 
     Parameters
     ----------
     xy : (F, n_frames, n_points, 2) array
-        Pixel coordinates, NaN where not seen.
-    camera : {"orthographic", "weak-perspective"}
+        Pixels, NaN where not seen (any frames of a recording).
+    shift : (F, 2) array
+        Subtracted from every camera's coordinates (a point near the centroid, the
+        same for every part of a recording).
     chunk_columns : int
         Columns of W handled at a time (memory, not results).
 
     Returns
     -------
-    AffineFit
+    GramSums
 
     """
-    n_views, n_frames, n_points, _ = xy.shape
-    n_rows = 2 * n_views
-    # Route: the 2F x 2F Gram matrix W W^T, accumulated over blocks of frames, and
-    # its eigenvectors. 2F is small and PT large, so the Gram costs one pass over W
-    # and the eigenproblem is tiny. Measured side by side on this 2-core machine
-    # (benchmarks/bench_core.py, 8 views x 25 points x 200,000 frames, W 16 x 5e6):
-    # the whole Gram-route fit 0.50 s, an economy SVD of W alone 6.8 s, one bare
-    # pass W @ W.T 0.11 s; the two routes' top-3 singular values agree to 1.4e-14
-    # and their column spaces to 2.5e-12 degrees. Squaring the condition number
-    # only costs precision in singular values far below the third, which rank 3
-    # discards (and the residual is taken from G directly, see below).
-    shift = _rough_centre(xy)
+    n_rows = 2 * xy.shape[0]
     gram = np.zeros((n_rows, n_rows))
     sums = np.zeros(n_rows)
     n_complete = 0
-    chunks_with_gaps: set[int] = set()
+    gaps: set[int] = set()
     for t0, _, block in iter_measurement_chunks(xy, shift, chunk_columns):
         block_sums = block.sum(axis=1)
         if np.isnan(block_sums).any():
-            chunks_with_gaps.add(t0)
+            gaps.add(t0)
             block = block[:, ~np.isnan(block).any(axis=0)]
             block_sums = block.sum(axis=1)
         gram += block @ block.T
         sums += block_sums
         n_complete += block.shape[1]
+    return GramSums(gram, sums, n_complete, frozenset(gaps))
+
+
+@dataclass(frozen=True)
+class GramFit:
+    """Algorithm S's cameras, from the Gram matrix alone (see :func:`fit_from_gram`).
+
+    Attributes
+    ----------
+    motion : (2F, 3) array
+        Metric motion matrix in camera 1's frame.
+    offset : (F, 2) array
+        The Eq. 2 centroids (image of the world origin).
+    pinv : (3, 2F) array
+        Pseudo-inverse of ``motion``: a complete column w gives ``pinv (w - offset)``.
+    singular_values : (2F,) array
+    residual_rms : float
+    sq_sum, count : (F,) arrays
+        Reprojection sums of squares and counts over the complete columns.
+    n_complete : int
+    forced : bool
+
+    """
+
+    motion: FloatArray
+    offset: FloatArray
+    pinv: FloatArray
+    singular_values: FloatArray
+    residual_rms: float
+    sq_sum: FloatArray
+    count: FloatArray
+    n_complete: int
+    forced: bool
+
+
+def fit_from_gram(sums: GramSums, shift: FloatArray, camera: str = "weak-perspective") -> GramFit:
+    """Algorithm S from pass 1: eigenvectors of the Gram matrix, metric upgrade, gauge.
+
+    Parameters
+    ----------
+    sums : GramSums
+        Of every frame of the recording.
+    shift : (F, 2) array
+        The shift ``sums`` was taken with.
+    camera : {"orthographic", "weak-perspective"}
+
+    Returns
+    -------
+    GramFit
+
+    Raises
+    ------
+    InputError
+        Fewer than 4 complete columns.
+    FactorizationError
+        Rank below 3, or no metric upgrade.
+
+    """
+    n_views = shift.shape[0]
+    n_rows = 2 * n_views
+    n_complete = sums.n_complete
     _check_columns(n_complete)
-    mean_shifted = sums / n_complete
-    gram -= n_complete * np.outer(mean_shifted, mean_shifted)
+    mean_shifted = sums.sums / n_complete
+    gram = sums.gram - n_complete * np.outer(mean_shifted, mean_shifted)
     centroid_rows = shift.T.reshape(-1) + mean_shifted
     offset = centroid_rows.reshape(2, n_views).T
 
@@ -352,9 +457,52 @@ def algorithm_s(
     row_sq = np.clip(np.einsum("ij,jk,ik->i", residual_map, gram, residual_map), 0.0, None)
     complete_sq = row_sq[:n_views] + row_sq[n_views:]
     residual_rms = float(np.sqrt(complete_sq.sum() / (n_rows * n_complete)))
-    sq_sum = complete_sq.copy()
-    count = np.full(n_views, float(n_complete))
+    return GramFit(
+        motion=motion,
+        offset=offset,
+        pinv=pinv,
+        singular_values=singular_values,
+        residual_rms=residual_rms,
+        sq_sum=complete_sq.copy(),
+        count=np.full(n_views, float(n_complete)),
+        n_complete=n_complete,
+        forced=forced,
+    )
 
+
+def project_points(
+    xy: FloatArray,
+    fit: GramFit,
+    chunk_columns: int = CHUNK_COLUMNS,
+    gaps: frozenset[int] | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Pass 2 of Algorithm S: every point of some frames, with the cameras of ``fit``.
+
+    Complete columns are projected by the pseudo-inverse; a point seen by two or more
+    views but not all is triangulated (:func:`triangulate_affine`).
+
+    Parameters
+    ----------
+    xy : (F, n_frames, n_points, 2) array
+        Pixels, NaN where not seen (any frames of the recording).
+    fit : GramFit
+    chunk_columns : int
+        Columns of W handled at a time; the same as pass 1's when ``gaps`` is given.
+    gaps : frozenset of int, optional
+        Pass 1's ``GramSums.gaps`` for these frames; by default each block is checked.
+
+    Returns
+    -------
+    points3d : (n_frames, n_points, 3) array
+        NaN where fewer than two views see a point.
+    sq_sum, count : (F,) arrays
+        Reprojection sums of squares (px^2) and counts over the partly seen points.
+
+    """
+    n_views, n_frames, n_points, _ = xy.shape
+    motion, pinv, offset = fit.motion, fit.pinv, fit.offset
+    sq_sum = np.zeros(n_views)
+    count = np.zeros(n_views)
     # Every chunk is written below; only the gaps of incomplete chunks stay NaN.
     points3d = np.empty((n_frames, n_points, 3))
     # Complete chunks are projected straight from the tracks' memory, read as F
@@ -365,14 +513,19 @@ def algorithm_s(
         xy = np.ascontiguousarray(xy)
     pinv_complex = (pinv[:, :n_views] - 1j * pinv[:, n_views:]).T  # (F, 3)
     pinv_offset = pinv @ offset.T.reshape(-1)
-    frames_per_chunk = max(1, chunk_columns // n_points)
+    frames_per_chunk = max(1, chunk_columns // max(n_points, 1))
+    with_gaps: set[int] = set()
     for t0 in range(0, n_frames, frames_per_chunk):
-        if t0 in chunks_with_gaps:
+        if gaps is not None and t0 in gaps:
             continue
         t1 = min(t0 + frames_per_chunk, n_frames)
         out = points3d[t0:t1].reshape(-1, 3)
         np.subtract((complex_rows(xy, t0, t1).T @ pinv_complex).real, pinv_offset, out=out)
-    for t0, t1, block in iter_measurement_chunks(xy, offset, chunk_columns, chunks_with_gaps):
+        if gaps is None and np.isnan(out[:, 0].sum()):
+            with_gaps.add(t0)
+    for t0, t1, block in iter_measurement_chunks(
+        xy, offset, chunk_columns, with_gaps if gaps is None else gaps
+    ):
         out = points3d[t0:t1].reshape(-1, 3)
         out[:] = np.nan
         observed: BoolArray = ~np.isnan(block[:n_views])
@@ -386,16 +539,56 @@ def algorithm_s(
         distance2 = np.where(used, _distance2(partial, motion, partial_points), 0.0)
         sq_sum += distance2.sum(axis=1)
         count += used.sum(axis=1)
+    return points3d, sq_sum, count
+
+
+def algorithm_s(
+    xy: FloatArray, camera: str = "weak-perspective", chunk_columns: int = CHUNK_COLUMNS
+) -> AffineFit:
+    """Algorithm S: one rank-3 factorization of the stacked W (Eq. 4-5).
+
+    Parameters
+    ----------
+    xy : (F, n_frames, n_points, 2) array
+        Pixel coordinates, NaN where not seen.
+    camera : {"orthographic", "weak-perspective"}
+    chunk_columns : int
+        Columns of W handled at a time (memory, not results).
+
+    Returns
+    -------
+    AffineFit
+
+    Notes
+    -----
+    Two passes over W: :func:`gram_sums`, then :func:`fit_from_gram` (the small
+    problem) and :func:`project_points`. :mod:`mvfactor.chunked` runs the same three
+    on recordings larger than memory.
+
+    """
+    # Route: the 2F x 2F Gram matrix W W^T, accumulated over blocks of frames, and
+    # its eigenvectors. 2F is small and PT large, so the Gram costs one pass over W
+    # and the eigenproblem is tiny. Measured side by side on this 2-core machine
+    # (benchmarks/bench_core.py, 8 views x 25 points x 200,000 frames, W 16 x 5e6):
+    # the whole Gram-route fit 0.50 s, an economy SVD of W alone 6.8 s, one bare
+    # pass W @ W.T 0.11 s; the two routes' top-3 singular values agree to 1.4e-14
+    # and their column spaces to 2.5e-12 degrees. Squaring the condition number
+    # only costs precision in singular values far below the third, which rank 3
+    # discards (and the residual is taken from G directly, see fit_from_gram).
+    shift = rough_centre(xy)
+    sums = gram_sums(xy, shift, chunk_columns)
+    fit = fit_from_gram(sums, shift, camera)
+    points3d, sq_sum, count = project_points(xy, fit, chunk_columns, sums.gaps)
     return AffineFit(
-        motion=motion,
-        offset=offset,
+        motion=fit.motion,
+        offset=fit.offset,
         points3d=points3d,
-        singular_values=singular_values,
-        residual_rms=residual_rms,
-        n_complete_columns=n_complete,
-        reprojection_sq_sum=sq_sum,
-        reprojection_count=count,
-        metric_forced=int(forced),
+        singular_values=fit.singular_values,
+        residual_rms=fit.residual_rms,
+        n_complete_columns=fit.n_complete,
+        reprojection_sq_sum=fit.sq_sum + sq_sum,
+        reprojection_count=fit.count + count,
+        metric_forced=int(fit.forced),
     )
 
 

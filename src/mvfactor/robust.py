@@ -29,8 +29,12 @@ reprojects well, see ``NOTES.md``) cannot enter. The steps:
    or more views that this empties is tried with each view left out in turn. Each
    observation is then classified as used, down-weighted, rejected or alone.
 
-Memory grows with the number of columns (frames x points) in step 3; recordings of
-millions of columns are for the Dask backend (a later issue).
+The cameras, the robust scale of each reweighting round and the jump limit are decided on
+the calibration frames (every frame of a recording of up to ``MAX_REFINE_COLUMNS``
+columns); every point is then triangulated from its own observations alone
+(:func:`robust_points`). Memory grows with the number of columns (frames x points) in
+step 3; :mod:`mvfactor.chunked` runs the same steps block by block on recordings larger
+than memory, with the same result.
 
 A point that only two views see, with one of them wrong, cannot be located from the
 geometry: when its two views disagree beyond ``REJECT`` both are rejected and the point is
@@ -67,7 +71,15 @@ __all__ = [
     "REJECTED",
     "USED",
     "RobustFit",
+    "RobustModel",
     "algorithm_s_robust",
+    "calibration_frames",
+    "finish_robust",
+    "fit_robust_model",
+    "model_frames",
+    "normalise_cameras",
+    "robust_points",
+    "robust_sums",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -299,24 +311,360 @@ def _bundle_adjust(
     return rot, scale, offset, refined
 
 
-def _normalise(
-    rotations: FloatArray,
-    scales: FloatArray,
-    offsets: FloatArray,
-    points: FloatArray,
+@dataclass(frozen=True)
+class RobustModel:
+    """Everything the robust triangulation of a point needs, fitted on calibration frames.
+
+    With a model, every (frame, point) is triangulated from its own observations alone
+    (:func:`robust_points`), so a recording can be processed in any blocks of frames, in
+    turn or in parallel, with the same result. :func:`fit_robust_model` fits it on the
+    calibration frames (:func:`calibration_frames`) and their neighbours.
+
+    Attributes
+    ----------
+    rotations, scales, offsets : (F, 3, 3), (F,), (F, 2) arrays
+        The metric affine cameras after the bundle adjustment (before the gauge is fixed).
+    sigmas : tuple of float
+        The robust standard deviation (pixels) of each reweighting round, estimated on
+        the calibration frames' observations.
+    last_applied : bool
+        Whether the weights of the last round are kept (False when the rounds stopped
+        because the calibration frames' weights no longer changed).
+    jump_limit : float or None
+        The distance off the local cubic beyond which a two-view point is withheld
+        (3-D units of the cameras); None: no test (fewer than 5 frames, or no point
+        three views confirm).
+    start : AffineFit
+        The plain Algorithm S of the calibration frames (singular values, rank-3
+        residual, complete columns, forced upgrade).
+    n_frames : int
+        Frames of the whole recording.
+
+    """
+
+    rotations: FloatArray
+    scales: FloatArray
+    offsets: FloatArray
+    sigmas: tuple[float, ...]
+    last_applied: bool
+    jump_limit: float | None
+    start: AffineFit
+    n_frames: int
+
+
+def calibration_frames(n_frames: int, n_points: int) -> NDArray[np.intp]:
+    """Return the frames the cameras are refined on: evenly spread, <= MAX_REFINE_COLUMNS columns.
+
+    Parameters
+    ----------
+    n_frames, n_points : int
+        Of the whole recording.
+
+    Returns
+    -------
+    (k,) int array
+        Sorted frame indices, the first and the last frame among them; every frame when
+        ``n_frames * n_points <= MAX_REFINE_COLUMNS``.
+
+    """
+    return _refine_columns(n_frames, n_points)
+
+
+def model_frames(n_frames: int, n_points: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Return the frames :func:`fit_robust_model` reads, and the calibration frames among them.
+
+    Returns
+    -------
+    gathered : (m,) int array
+        The calibration frames and the two frames either side of each (the temporal
+        jump test looks at a point's neighbours), sorted.
+    calibration : (k,) int array
+        :func:`calibration_frames`, a subset of ``gathered``.
+
+    """
+    calibration = calibration_frames(n_frames, n_points)
+    windows = calibration[:, None] + np.arange(-2, 3)[None, :]
+    gathered = np.unique(np.clip(windows, 0, max(n_frames - 1, 0)))
+    return gathered, calibration
+
+
+def _weights(xy: FloatArray, confidence: FloatArray | None) -> tuple[BoolArray, FloatArray]:
+    """Observed mask and base weights (confidence; NaN counts as 1), (F, n_frames, n_points)."""
+    observed = ~np.isnan(xy[..., 0])
+    base_weight = np.ones(observed.shape)
+    if confidence is not None:
+        base_weight = np.where(np.isnan(confidence), 1.0, confidence)
+    return observed, np.where(observed, base_weight, 0.0)
+
+
+def _reweight(
+    cameras: tuple[FloatArray, FloatArray, FloatArray],
+    xy_flat: FloatArray,
+    seen: BoolArray,
+    weight: FloatArray,
+    calibration: BoolArray | None = None,
+    schedule: tuple[tuple[float, ...], bool] | None = None,
+) -> tuple[FloatArray, tuple[float, ...], bool]:
+    """Step 3's reweighting rounds; each column's weights depend on its own data only.
+
+    Huber's M-estimate first (a convex problem: no early, wrong rejection), then the
+    rejection of what lies beyond REJECT, then the fit without it. The robust scale of
+    each round and when to stop are decided on the ``calibration`` columns; with a
+    ``schedule`` (the sigmas and ``last_applied`` of such a run) they are replayed.
+    Returns the robust weights (F, n), the sigmas and whether the last round was kept.
+    """
+    rotations, scales, offsets = cameras
+    robust_weight = np.ones(seen.shape)
+    sigmas: list[float] = []
+    n_rounds = 12 if schedule is None else len(schedule[0])
+    for round_ in range(n_rounds):
+        rejecting = round_ >= 8
+        points = _triangulate(rotations, scales, offsets, xy_flat, seen, weight * robust_weight)
+        distance = _standardised(
+            _distances(rotations, scales, offsets, points, xy_flat), weight * robust_weight
+        )
+        if schedule is None:
+            counted = seen & (robust_weight > 0)
+            if calibration is not None:
+                counted &= calibration[None, :]
+            sigma = _robust_sigma(distance[counted])
+        else:
+            sigma = schedule[0][round_]
+        sigmas.append(sigma)
+        updated = _huber_weights(distance, sigma, reject=rejecting)
+        updated = np.where(np.isnan(distance), robust_weight, updated)
+        if schedule is None:
+            mine = slice(None) if calibration is None else calibration
+            if rejecting and np.array_equal(updated[:, mine], robust_weight[:, mine]):
+                return robust_weight, tuple(sigmas), False
+        elif round_ == n_rounds - 1 and not schedule[1]:
+            return robust_weight, tuple(sigmas), False
+        robust_weight = updated
+    return robust_weight, tuple(sigmas), True
+
+
+def _classify(
+    cameras: tuple[FloatArray, FloatArray, FloatArray],
+    xy: FloatArray,
+    weight: FloatArray,
+    robust_weight: FloatArray,
+    sigma: float,
+) -> tuple[FloatArray, NDArray[np.int8], BoolArray]:
+    """Rescue, final triangulation and status of (F, n_frames, n_points) observations.
+
+    Returns the points (n_frames * n_points, 3), the status (F, n) and the two-view mask (n,).
+    """
+    rotations, scales, offsets = cameras
+    n_views = xy.shape[0]
+    xy_flat = xy.reshape(n_views, -1, 2)
+    seen = ~np.isnan(xy_flat[..., 0])
+    robust_weight = _rescue_by_leaving_one_out(
+        rotations, scales, offsets, xy, seen, weight, robust_weight, sigma
+    )
+    points = _triangulate(rotations, scales, offsets, xy_flat, seen, weight * robust_weight)
+    status = np.full(seen.shape, NOT_SEEN, dtype=np.int8)
+    status[seen & (robust_weight >= 1.0)] = USED
+    status[seen & (robust_weight > 0.0) & (robust_weight < 1.0)] = DOWN_WEIGHTED
+    status[seen & (robust_weight == 0.0)] = REJECTED
+    two_view = ((robust_weight > 0) & seen).sum(axis=0) == 2
+    return points, status, two_view
+
+
+def _withhold(
+    points: FloatArray, status: NDArray[np.int8], seen: BoolArray, jumps: BoolArray
+) -> BoolArray:
+    """Withhold the jumps and the emptied points, in place; return the withheld mask (n,)."""
+    points[jumps] = np.nan
+    reconstructed = np.isfinite(points[:, 0])
+    n_seen = seen.sum(axis=0)
+    withheld = (n_seen >= 2) & ~reconstructed
+    status[:, withheld] = np.where(seen[:, withheld], REJECTED, NOT_SEEN)
+    status[:, n_seen == 1] = np.where(seen[:, n_seen == 1], ALONE, NOT_SEEN)
+    return np.asarray(withheld)
+
+
+def fit_robust_model(
+    xy: FloatArray,
+    confidence: FloatArray | None,
     camera: str,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Fix the gauge: mean s_f^2 = 1, camera 1's axes, origin at the points' centroid."""
+    frames: NDArray[np.intp],
+    calibration: NDArray[np.intp],
+    n_frames: int,
+) -> tuple[RobustModel, FloatArray, NDArray[np.int8], BoolArray]:
+    """Fit the cameras, the robust scales and the jump limit on some frames of a recording.
+
+    Parameters
+    ----------
+    xy : (F, m, n_points, 2) array
+        The frames ``frames`` of the recording (pixels, NaN where not seen): at least
+        :func:`model_frames`'s, or every frame.
+    confidence : (F, m, n_points) array or None
+    camera : {"orthographic", "weak-perspective"}
+    frames : (m,) int array
+        Their indices in the recording, sorted.
+    calibration : (k,) int array
+        :func:`calibration_frames` of the recording, all among ``frames``.
+    n_frames : int
+        Frames of the recording.
+
+    Returns
+    -------
+    model : RobustModel
+    points : (m * n_points, 3) array
+        The given frames' points, before the gauge is fixed (:func:`robust_points`).
+    status : (F, m * n_points) int8 array
+    withheld : (m * n_points,) bool array
+
+    """
+    n_views, _, n_points, _ = xy.shape
+    observed, base_weight = _weights(xy, confidence)
+    at = np.searchsorted(frames, calibration)
+
+    # 1. Start: Algorithm S on the complete columns of the calibration frames, after
+    # trimming the columns that lie off their rank-3 subspace (robust PCA by trimming),
+    # so that gross errors bend neither the subspace nor the metric upgrade.
+    start_xy = xy[:, at]
+    outlying_columns = _outlying_columns(start_xy)
+    start_xy = np.where(outlying_columns[None, :, :, None], np.nan, start_xy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        start = algorithm_s(start_xy, camera)
+    rotations, scales, offsets = _metric_cameras(start, camera)
+    sigma = _robust_sigma(
+        _distances(rotations, scales, offsets, start.points3d.reshape(-1, 3), start_xy)
+    )
+    xy_cal = xy[:, at].reshape(n_views, -1, 2)
+    seen_cal = observed[:, at].reshape(n_views, -1)
+    weight_cal = base_weight[:, at].reshape(n_views, -1)
+    set_aside = outlying_columns.reshape(1, -1) & seen_cal
+    points = _triangulate(rotations, scales, offsets, xy_cal, seen_cal, weight_cal * ~set_aside)
+
+    # 2. Refine the cameras (and the points of the calibration frames) jointly.
+    rotations, scales, offsets, _ = _bundle_adjust(
+        rotations, scales, offsets, points, xy_cal, seen_cal, weight_cal, sigma, camera
+    )
+    cameras = (rotations, scales, offsets)
+
+    # 3. The given frames' points with the cameras fixed, the scales decided on the
+    # calibration frames' observations; then the jump limit from the calibration frames.
+    xy_flat = xy.reshape(n_views, -1, 2)
+    seen = observed.reshape(n_views, -1)
+    weight = base_weight.reshape(n_views, -1)
+    in_calibration = np.zeros((len(frames), n_points), dtype=bool)
+    in_calibration[at] = True
+    robust_weight, sigmas, last_applied = _reweight(
+        cameras, xy_flat, seen, weight, calibration=in_calibration.ravel()
+    )
+    points, status, two_view = _classify(cameras, xy, weight, robust_weight, sigmas[-1])
+    points3d = points.reshape(len(frames), n_points, 3)
+    two_view_2d = two_view.reshape(len(frames), n_points)
+    limit = _jump_limit(points3d, two_view_2d, frames, calibration, n_frames)
+    jumps = np.zeros(two_view_2d.shape, dtype=bool)
+    if limit is not None:
+        # frames whose four neighbours were given
+        inner = np.flatnonzero(
+            (frames >= 2)
+            & (frames < n_frames - 2)
+            & np.isin(frames - 2, frames)
+            & np.isin(frames + 2, frames)
+            & np.isin(frames - 1, frames)
+            & np.isin(frames + 1, frames)
+        )
+        jumps[inner] = two_view_2d[inner] & (
+            _off_cubic(points3d, np.searchsorted(frames, frames[inner]), frames, frames[inner])
+            > limit
+        )
+    withheld = _withhold(points, status, seen, jumps.ravel())
+    model = RobustModel(
+        rotations=rotations,
+        scales=scales,
+        offsets=offsets,
+        sigmas=sigmas,
+        last_applied=last_applied,
+        jump_limit=limit,
+        start=start,
+        n_frames=n_frames,
+    )
+    return model, points, status, withheld
+
+
+def robust_points(
+    model: RobustModel, xy: FloatArray, confidence: FloatArray | None, first_frame: int = 0
+) -> tuple[FloatArray, NDArray[np.int8], BoolArray]:
+    """Triangulate consecutive frames of a recording robustly, with a model's cameras fixed.
+
+    Parameters
+    ----------
+    model : RobustModel
+    xy : (F, m, n_points, 2) array
+        Frames ``first_frame .. first_frame + m - 1`` of the recording, pixels, NaN where
+        not seen. The temporal jump test of a frame needs the two frames either side:
+        the first and last two of these (unless they are the recording's own first and
+        last) get no test, so pass them with two extra frames each side and keep the
+        inner ones.
+    confidence : (F, m, n_points) array or None
+    first_frame : int
+        The recording's index of the first frame given.
+
+    Returns
+    -------
+    points : (m * n_points, 3) array
+        Before the gauge is fixed: :func:`algorithm_s_robust` then moves the origin to
+        the centroid of every reconstructed point.
+    status : (F, m * n_points) int8 array
+    withheld : (m * n_points,) bool array
+
+    """
+    n_views, n_local, n_points, _ = xy.shape
+    cameras = (model.rotations, model.scales, model.offsets)
+    observed, base_weight = _weights(xy, confidence)
+    xy_flat = xy.reshape(n_views, -1, 2)
+    seen = observed.reshape(n_views, -1)
+    weight = base_weight.reshape(n_views, -1)
+    robust_weight, _, _ = _reweight(
+        cameras, xy_flat, seen, weight, schedule=(model.sigmas, model.last_applied)
+    )
+    points, status, two_view = _classify(cameras, xy, weight, robust_weight, model.sigmas[-1])
+    jumps = np.zeros((n_local, n_points), dtype=bool)
+    if model.jump_limit is not None and n_local >= 5:
+        frames = first_frame + np.arange(n_local)
+        inner = np.arange(2, n_local - 2)
+        two_view_2d = two_view.reshape(n_local, n_points)
+        off = _off_cubic(points.reshape(n_local, n_points, 3), inner, frames, frames[inner])
+        jumps[inner] = two_view_2d[inner] & (off > model.jump_limit)
+    withheld = _withhold(points, status, seen, jumps.ravel())
+    return points, status, withheld
+
+
+def normalise_cameras(
+    model: RobustModel, camera: str, centre: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
+    """Fix the gauge of a model's cameras: mean s_f^2 = 1, camera 1's axes, origin ``centre``.
+
+    Parameters
+    ----------
+    model : RobustModel
+    camera : {"orthographic", "weak-perspective"}
+    centre : (3,) array
+        The centroid of the reconstructed points of :func:`robust_points`.
+
+    Returns
+    -------
+    rotations, scales, offsets : (F, 3, 3), (F,), (F, 2) arrays
+    transform : (3, 3) array, and k : float
+        A point X of :func:`robust_points` becomes ``k * (X - centre) @ transform.T``.
+
+    """
+    rotations, scales, offsets = model.rotations, model.scales, model.offsets
+    k = 1.0
     if camera != "orthographic":
         k = float(np.sqrt(np.mean(scales**2)))
         scales = scales / k
-        points = points * k
     gauge = rotations[0]
     rotations = rotations @ gauge.T
-    points = points @ gauge.T
-    centre = np.nanmean(points, axis=0)
-    offsets = offsets + np.einsum("fck,k->fc", _projection(rotations, scales), centre)
-    return rotations, scales, offsets, points - centre
+    # the centroid of the normalised points is k * gauge @ centre
+    offsets = offsets + np.einsum("fck,k->fc", _projection(rotations, scales), k * gauge @ centre)
+    return rotations, scales, offsets, gauge, k
 
 
 def algorithm_s_robust(
@@ -344,99 +692,89 @@ def algorithm_s_robust(
     InputError, FactorizationError
         As :func:`~mvfactor.factorization.algorithm_s` (the start needs 4 points seen by
         every view), and when a camera has no usable observation.
+
+    Notes
+    -----
+    The cameras, the robust scale of every reweighting round and the jump limit come
+    from the calibration frames (:func:`calibration_frames`, all frames of a recording
+    of up to ``MAX_REFINE_COLUMNS`` columns); every point is then triangulated from
+    its own observations with them (:func:`robust_points`), which is what lets
+    :mod:`mvfactor.chunked` process a recording in blocks with the same result.
+
     """
     n_views, n_frames, n_points, _ = xy.shape
-    observed = ~np.isnan(xy[..., 0])
-    base_weight = np.ones(observed.shape)
-    if confidence is not None:
-        base_weight = np.where(np.isnan(confidence), 1.0, confidence)
-    base_weight = np.where(observed, base_weight, 0.0)
-
-    # 1. Start: Algorithm S on the complete columns of a spread subset of frames, after
-    # trimming the columns that lie off their rank-3 subspace (robust PCA by trimming),
-    # so that gross errors bend neither the subspace nor the metric upgrade.
-    frames = _refine_columns(n_frames, n_points)
-    start_xy = xy[:, frames]
-    outlying_columns = _outlying_columns(start_xy)
-    start_xy = np.where(outlying_columns[None, :, :, None], np.nan, start_xy)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        start = algorithm_s(start_xy, camera)
-    rotations, scales, offsets = _metric_cameras(start, camera)
-    set_aside = np.zeros(observed.shape, dtype=bool)
-    set_aside[:, frames] = outlying_columns[None] & observed[:, frames]
-    sigma = _robust_sigma(
-        _distances(rotations, scales, offsets, start.points3d.reshape(-1, 3), start_xy)
-    )
-
-    xy_flat = xy.reshape(n_views, -1, 2)
-    seen = observed.reshape(n_views, -1)
-    weight0 = base_weight.reshape(n_views, -1) * ~set_aside.reshape(n_views, -1)
-    points = _triangulate(rotations, scales, offsets, xy_flat, seen, weight0)
-
-    # 2. Refine the cameras (and the points of a spread subset of frames) jointly.
-    columns = (frames[:, None] * n_points + np.arange(n_points)[None, :]).ravel()
-    rotations, scales, offsets, _ = _bundle_adjust(
-        rotations,
-        scales,
-        offsets,
-        points[columns],
-        xy_flat[:, columns],
-        seen[:, columns],
-        base_weight.reshape(n_views, -1)[:, columns],
-        sigma,
-        camera,
-    )
-
-    # 3. Every point with the cameras fixed: IRLS, then classify. An observation keeps
-    # its last robust weight while its point is undetermined, so that rejection settles.
-    weight = base_weight.reshape(n_views, -1)
-    robust_weight = np.ones(seen.shape)
-    # Huber's M-estimate first (a convex problem: no early, wrong rejection), then the
-    # rejection of what lies beyond REJECT, then the fit without it.
-    for round_ in range(12):
-        rejecting = round_ >= 8
-        points = _triangulate(rotations, scales, offsets, xy_flat, seen, weight * robust_weight)
-        distance = _standardised(
-            _distances(rotations, scales, offsets, points, xy), weight * robust_weight
+    gathered, calibration = model_frames(n_frames, n_points)
+    if gathered.size == n_frames:
+        model, points, status, withheld = fit_robust_model(
+            xy, confidence, camera, gathered, calibration, n_frames
         )
-        sigma = _robust_sigma(distance[seen & (robust_weight > 0)])
-        updated = _huber_weights(distance, sigma, reject=rejecting)
-        updated = np.where(np.isnan(distance), robust_weight, updated)
-        if rejecting and np.array_equal(updated, robust_weight):
-            break
-        robust_weight = updated
-    robust_weight = _rescue_by_leaving_one_out(
-        rotations, scales, offsets, xy, seen, weight, robust_weight, sigma
+    else:
+        model, _, _, _ = fit_robust_model(
+            xy[:, gathered],
+            None if confidence is None else confidence[:, gathered],
+            camera,
+            gathered,
+            calibration,
+            n_frames,
+        )
+        points, status, withheld = robust_points(model, xy, confidence)
+    return finish_robust(model, camera, xy, points, status, withheld)
+
+
+def robust_sums(
+    model: RobustModel,
+    xy: FloatArray,
+    points: FloatArray,
+    status: NDArray[np.int8],
+) -> tuple[FloatArray, int, FloatArray, FloatArray]:
+    """Return the sums over some frames that :func:`finish_robust` needs (they add up).
+
+    Returns the sum of the reconstructed points (3,), their number, and per camera the
+    sum of squared reprojection distances (px^2, cameras before the gauge is fixed:
+    distances do not depend on it) and the count of the used and down-weighted
+    observations.
+    """
+    n_views = xy.shape[0]
+    finite = np.isfinite(points[:, 0])
+    distance = _distances(model.rotations, model.scales, model.offsets, points, xy)
+    counted = (status == USED) | (status == DOWN_WEIGHTED)
+    distance2 = np.where(counted, distance, 0.0) ** 2
+    return (
+        points[finite].sum(axis=0),
+        int(np.count_nonzero(finite)),
+        distance2.reshape(n_views, -1).sum(axis=1),
+        counted.reshape(n_views, -1).sum(axis=1).astype(np.float64),
     )
-    points = _triangulate(rotations, scales, offsets, xy_flat, seen, weight * robust_weight)
-    reconstructed = np.isfinite(points[:, 0])
-    status = np.full(seen.shape, NOT_SEEN, dtype=np.int8)
-    status[seen & (robust_weight >= 1.0)] = USED
-    status[seen & (robust_weight > 0.0) & (robust_weight < 1.0)] = DOWN_WEIGHTED
-    status[seen & (robust_weight == 0.0)] = REJECTED
-    two_view = ((robust_weight > 0) & seen).sum(axis=0) == 2
-    jumps = _temporal_jumps(points.reshape(n_frames, n_points, 3), two_view.reshape(n_frames, -1))
-    points[jumps.ravel()] = np.nan
-    reconstructed = np.isfinite(points[:, 0])
-    n_seen = seen.sum(axis=0)
-    withheld = (n_seen >= 2) & ~reconstructed
-    status[:, withheld] = np.where(seen[:, withheld], REJECTED, NOT_SEEN)
-    status[:, n_seen == 1] = np.where(seen[:, n_seen == 1], ALONE, NOT_SEEN)
-    accepted = (status == USED) | (status == DOWN_WEIGHTED)
-    for view, n_used in enumerate(accepted.sum(axis=1)):
+
+
+def check_views(count: FloatArray) -> None:
+    """Raise when a view has no usable observation (``count`` of :func:`robust_sums`)."""
+    for view, n_used in enumerate(count):
         if n_used == 0:
             raise InputError(
                 f"View {view + 1} has no usable observation after outlier rejection; expected "
                 "detections consistent with the other views."
             )
 
-    rotations, scales, offsets, points = _normalise(rotations, scales, offsets, points, camera)
+
+def finish_robust(
+    model: RobustModel,
+    camera: str,
+    xy: FloatArray,
+    points: FloatArray,
+    status: NDArray[np.int8],
+    withheld: BoolArray,
+) -> RobustFit:
+    """Fix the gauge and gather the result of :func:`robust_points` over every frame."""
+    n_views, n_frames, n_points, _ = xy.shape
+    total, n_finite, sq_sum, count = robust_sums(model, xy, points, status)
+    check_views(count)
+    centre = total / n_finite if n_finite else np.zeros(3)
+    rotations, scales, offsets, gauge, k = normalise_cameras(model, camera, centre)
+    points = k * (points - centre) @ gauge.T
     motion = _motion(rotations, scales)
     _warn_if_model_misfits(motion, camera, "Algorithm S (robust)")
-    distance = _distances(rotations, scales, offsets, points, xy)
-    counted = (status == USED) | (status == DOWN_WEIGHTED)
-    distance2 = np.where(counted, distance, 0.0) ** 2
+    start = model.start
     fit = AffineFit(
         motion=motion,
         offset=offsets,
@@ -444,20 +782,43 @@ def algorithm_s_robust(
         singular_values=start.singular_values,
         residual_rms=start.residual_rms,
         n_complete_columns=start.n_complete_columns,
-        reprojection_sq_sum=distance2.sum(axis=1),
-        reprojection_count=counted.sum(axis=1).astype(np.float64),
+        reprojection_sq_sum=sq_sum,
+        reprojection_count=count,
         metric_forced=start.metric_forced,
     )
     return RobustFit(
         fit=fit,
         status=status.reshape(n_views, n_frames, n_points),
         withheld=withheld.reshape(n_frames, n_points),
-        sigma=sigma,
+        sigma=model.sigmas[-1],
     )
 
 
-def _temporal_jumps(points3d: FloatArray, two_view: BoolArray) -> BoolArray:
-    """(n_frames, n_points) mask of two-view points that jump off their own trajectory.
+def _off_cubic(
+    points3d: FloatArray, rows: NDArray[np.intp], frames: NDArray[np.intp], at: NDArray[np.intp]
+) -> FloatArray:
+    """(len(at), n_points) distances of points off the cubic through their neighbours.
+
+    ``points3d`` holds the frames ``frames`` (sorted); ``rows`` are the positions of the
+    frames ``at``, whose neighbours at -2, -1, +1, +2 must be among ``frames``.
+    """
+    x = points3d
+
+    def near(d: int) -> FloatArray:
+        return x[np.searchsorted(frames, at + d)]
+
+    predicted = (-near(-2) + 4.0 * near(-1) + 4.0 * near(1) - near(2)) / 6.0
+    return np.asarray(np.linalg.norm(x[rows] - predicted, axis=-1))
+
+
+def _jump_limit(
+    points3d: FloatArray,
+    two_view: BoolArray,
+    frames: NDArray[np.intp],
+    calibration: NDArray[np.intp],
+    n_frames: int,
+) -> float | None:
+    """Return the distance off the local cubic beyond which a two-view point jumps.
 
     Two views check a point only across their epipolar direction: a gross error along it
     passes. Such a point shows as a jump off its trajectory: its distance from the cubic
@@ -465,25 +826,26 @@ def _temporal_jumps(points3d: FloatArray, two_view: BoolArray) -> BoolArray:
     ``(-X[t-2] + 4 X[t-1] + 4 X[t+1] - X[t+2]) / 6`` (exact for cubic motion, so smooth
     movement leaves little), beyond both ``JUMP_LIMIT`` times the median of that distance
     over the points three or more views confirm and ``JUMP_FLOOR`` of the body's size (the
-    RMS distance of the points from their centroid in a frame, median over the frames).
+    RMS distance of the points from their centroid in a frame, median over the frames):
+    both medians over the calibration frames. None when there is nothing to measure.
     """
-    jumps = np.zeros(two_view.shape, dtype=bool)
-    if points3d.shape[0] < 5:
-        return jumps
-    x = points3d
-    predicted = (-x[:-4] + 4.0 * x[1:-3] + 4.0 * x[3:-1] - x[4:]) / 6.0
-    off = np.linalg.norm(x[2:-2] - predicted, axis=-1)  # NaN where a neighbour is missing
-    confirmed = ~two_view[2:-2] & np.isfinite(off)
+    if n_frames < 5:
+        return None
+    centres = calibration[(calibration >= 2) & (calibration < n_frames - 2)]
+    if centres.size == 0:
+        return None
+    rows = np.searchsorted(frames, centres)
+    off = _off_cubic(points3d, rows, frames, centres)  # NaN where a neighbour is missing
+    confirmed = ~two_view[rows] & np.isfinite(off)
     if not confirmed.any():
-        return jumps
+        return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # frames with no point
-        centre = np.nanmean(points3d, axis=1, keepdims=True)
-        spread = np.sqrt(np.nanmean(np.sum((points3d - centre) ** 2, axis=-1), axis=1))
+        at = points3d[np.searchsorted(frames, calibration)]
+        centre = np.nanmean(at, axis=1, keepdims=True)
+        spread = np.sqrt(np.nanmean(np.sum((at - centre) ** 2, axis=-1), axis=1))
     size = float(np.nanmedian(spread)) if np.isfinite(spread).any() else 0.0
-    limit = max(JUMP_LIMIT * float(np.median(off[confirmed])), JUMP_FLOOR * size)
-    jumps[2:-2] = two_view[2:-2] & (off > limit)
-    return jumps
+    return max(JUMP_LIMIT * float(np.median(off[confirmed])), JUMP_FLOOR * size)
 
 
 def _rescue_by_leaving_one_out(
