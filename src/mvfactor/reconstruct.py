@@ -277,6 +277,9 @@ def reconstruct(
     tracks : Tracks or (n_views, n_frames, n_points, 2) array_like
         Pixel coordinates of every point in every view and frame (x right,
         y down), NaN where not seen. The views must be synchronised.
+        A Dask array (or :class:`mvfactor.chunked.ChunkedTracks`), chunked along the
+        frames, is processed block by block and ``points3d`` comes back as a Dask array
+        (:mod:`mvfactor.chunked`).
     algorithm : {"S", "R"}
         ``"S"`` (default): one factorization of all frames together (the paper's
         Algorithm S, Eq. 4-5), one common frame for the whole motion.
@@ -332,6 +335,23 @@ def reconstruct(
         The data cannot determine the motion (rank below 3, no metric upgrade).
 
     """
+    if _is_chunked(tracks) or _is_chunked(confidence):  # larger than memory: Dask
+        from mvfactor.chunked import reconstruct_chunked
+
+        return reconstruct_chunked(
+            tracks,
+            algorithm,
+            camera,
+            confidence,
+            min_confidence=min_confidence,
+            robust=robust,
+            image_size=image_size,
+            distortion=distortion,
+            shared_intrinsics=shared_intrinsics,
+            refine_principal_point=refine_principal_point,
+            bones=bones,
+            calibration=calibration,
+        )
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
     camera = _check_choice(camera, CAMERA_MODELS, "camera")
@@ -425,6 +445,12 @@ def reconstruct(
         withheld=withheld,
         robust_sigma=sigma,
     )
+
+
+def _is_chunked(value: object) -> bool:
+    """Dask arrays and ChunkedTracks go to mvfactor.chunked (told without importing Dask)."""
+    module = type(value).__module__
+    return module.split(".")[0] == "dask" or module == "mvfactor.chunked"
 
 
 def _image_sizes(

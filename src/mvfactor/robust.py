@@ -737,7 +737,7 @@ def robust_sums(
     n_views = xy.shape[0]
     finite = np.isfinite(points[:, 0])
     distance = _distances(model.rotations, model.scales, model.offsets, points, xy)
-    counted = (status == USED) | (status == DOWN_WEIGHTED)
+    counted = ((status == USED) | (status == DOWN_WEIGHTED)).reshape(n_views, -1)
     distance2 = np.where(counted, distance, 0.0) ** 2
     return (
         points[finite].sum(axis=0),
