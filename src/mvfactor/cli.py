@@ -7,6 +7,7 @@ no traceback and no output files. Warnings are one line each on stderr.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import sys
@@ -66,6 +67,36 @@ def _print_version(ctx: click.Context, _param: click.Parameter, value: bool) -> 
     if value and not ctx.resilient_parsing:
         click.echo(_versions())
         ctx.exit(0)
+
+
+def _set_verbosity(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+    """``--quiet``: no progress bar, nothing on stdout; ``--verbose``: the steps' timings."""
+    if not value or ctx.resilient_parsing:
+        return
+    from mvfactor import progress
+
+    root = ctx.find_root()
+    chosen = str(param.name)
+    if root.meta.setdefault("mvfactor.verbosity", chosen) != chosen:
+        raise click.UsageError("Give --quiet or --verbose, not both.")
+    progress.configure(chosen)
+    if chosen == "quiet" and not root.meta.get("mvfactor.silenced"):
+        root.meta["mvfactor.silenced"] = True
+        stack = contextlib.ExitStack()
+        stack.enter_context(contextlib.redirect_stdout(open(os.devnull, "w", encoding="utf-8")))
+        root.with_resource(stack)
+
+
+def _verbosity_options(command: click.Command) -> click.Command:
+    """Give a command (or the group) the -q/--quiet and -v/--verbose flags."""
+    for flags, text in (
+        (("-q", "--quiet"), "Print nothing but warnings and errors; no progress bar."),
+        (("-v", "--verbose"), "Print each long step's duration (stderr) instead of a bar."),
+    ):
+        command.params.append(
+            click.Option(flags, is_flag=True, expose_value=False, callback=_set_verbosity, help=text)
+        )
+    return command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -226,6 +257,11 @@ def _read_inputs(
     "frame rate is known.",
 )
 @click.option(
+    "--report",
+    is_flag=True,
+    help="Also write OUT/report.html, the interactive report (see `mvfactor report`).",
+)
+@click.option(
     "--image-size",
     "image_sizes",
     type=(click.IntRange(min=1), click.IntRange(min=1)),
@@ -318,6 +354,28 @@ def _read_inputs(
     show_default=True,
     help="Unit label of the TRC/C3D exports (nominal until a known length sets the scale).",
 )
+@click.option(
+    "--backend",
+    type=click.Choice(["numpy", "dask"]),
+    default="numpy",
+    show_default=True,
+    help="dask: block by block, for recordings larger than memory (Algorithm S); writes "
+    "points3d.zarr. A .zarr INPUT implies it.",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    default=None,
+    help="Dask backend: the address of a running dask.distributed scheduler "
+    "(default: a local cluster of worker processes).",
+)
+@click.option(
+    "--chunk-frames",
+    type=click.IntRange(min=1),
+    default=None,
+    metavar="N",
+    help="Dask backend: frames per block (default: the zarr store's chunks, or 10000).",
+)
 def reconstruct(
     inputs: tuple[Path, ...],
     out: Path,
@@ -331,6 +389,7 @@ def reconstruct(
     frame_offsets: tuple[str, ...],
     fps: float | None,
     output_formats: tuple[str, ...],
+    report: bool,
     image_sizes: tuple[tuple[int, int], ...],
     distortion: str,
     shared_intrinsics: bool,
@@ -344,6 +403,9 @@ def reconstruct(
     filter_name: str,
     cutoff: float | None,
     units: str,
+    backend: str,
+    scheduler: str | None,
+    chunk_frames: int | None,
 ) -> None:
     """Reconstruct 3-D points and cameras from the 2-D tracks in INPUT.
 
@@ -376,6 +438,38 @@ def reconstruct(
         if value is not None and not value > 0:
             raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
     cameras = read_calibration(calibration) if calibration is not None else None
+    if backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs):
+        from mvfactor.io.zarr_store import reconstruct_to_zarr
+
+        numpy_only = {
+            "--output-format": output_formats,
+            "--fill-gaps": fill_gaps,
+            "--filter": filter_name != "none",
+            "--known-length": known_length,
+            "--subject-height": subject_height,
+        }
+        given = [name for name, value in numpy_only.items() if value]
+        if given:
+            raise click.UsageError(f"{', '.join(given)}: not with --backend dask.")
+        options = dict(
+            algorithm=algorithm.upper(),
+            camera=camera,
+            min_confidence=min_confidence,
+            calibration=cameras,
+            image_size=(image_sizes[0] if len(image_sizes) == 1 else list(image_sizes))
+            if image_sizes
+            else None,
+            distortion=distortion,
+            shared_intrinsics=shared_intrinsics,
+            refine_principal_point=refine_principal_point,
+        )
+        read = (input_format, keypoints, person, individual, frame_offsets, fps)
+        reconstruct_to_zarr(
+            inputs, out, options, _read_inputs, read, scheduler, chunk_frames, click.echo
+        )
+        return
+    if scheduler is not None or chunk_frames is not None:
+        raise click.UsageError("--scheduler and --chunk-frames apply to --backend dask only.")
     tracks = _read_inputs(inputs, input_format, keypoints, person, individual, frame_offsets, fps)
     if image_sizes and len(image_sizes) not in (1, tracks.n_views):
         raise click.UsageError(
@@ -440,6 +534,10 @@ def reconstruct(
         )
         click.echo(f"Focal lengths px: {focal}.")
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
+    if report:
+        from mvfactor.report import write_report
+
+        click.echo(f"Wrote {write_report(out)}.")
 
 
 @cli.command()
