@@ -306,3 +306,35 @@ def test_far_cameras_warn_that_perspective_cannot_be_measured():
         warnings.simplefilter("error", DegenerateDataWarning)
         with pytest.raises(DegenerateDataWarning, match="affine limit"):
             reconstruct(far.tracks, camera="perspective", image_size=(640, 480))
+
+
+def test_exact_lab_data_give_the_true_focal_lengths_and_distortion():
+    from mvfactor.simulate_lab import simulate_lab
+
+    lab = simulate_lab(
+        n_frames=60, noise_px=0.0, missing=0.0, outliers=0.0, principal_offset=0.0, seed=4
+    )
+    result = reconstruct(
+        lab.tracks, camera="perspective", image_size=lab.cameras[0].size, distortion="k1"
+    )
+    comparison = compare_calibrations(result.cameras, lab.cameras)
+    assert comparison.max_focal_error < 1e-4  # percent
+    for ours, truth in zip(result.cameras, lab.cameras, strict=True):
+        assert ours.distortions[0] == pytest.approx(truth.distortions[0], abs=1e-6)
+    assert point_error(result.points3d, lab.points3d).relative < 1e-7
+
+
+def test_bone_lengths_and_keypoint_offsets_keep_exact_data_exact(lab):
+    from mvfactor.perspective import Intrinsics
+    from mvfactor.reconstruct import _perspective
+
+    bones = (("right_hip", "right_knee"), ("right_knee", "right_ankle"), ("neck", "head"))
+    result = reconstruct(lab.tracks, camera="perspective", image_size=(640, 480), bones=bones)
+    assert point_error(result.points3d, lab.points3d).relative < 1e-8
+    affine = reconstruct(lab.tracks, camera="weak-perspective")
+    offsets = _perspective(
+        lab.tracks, affine, [(640, 480)] * 5, Intrinsics(keypoint_offsets_px=5.0), ()
+    )
+    assert point_error(offsets.points3d, lab.points3d).relative < 1e-6
+    with pytest.raises(InputError, match="Unknown point 'tail'"):
+        reconstruct(lab.tracks, camera="perspective", bones=[("tail", "head")])

@@ -259,7 +259,8 @@ def test_cameras_are_level_rotations_looking_at_the_motion(motion: str, n_views:
         towards = centroid - camera.position
         assert np.allclose(r[2], towards / np.linalg.norm(towards))
         assert 1.0 <= camera.position[2] <= 2.5
-        assert np.allclose(camera.principal_point, [WIDTH / 2, HEIGHT / 2])
+        # the image centre in OpenCV's convention (pixel centres at integers)
+        assert np.allclose(camera.principal_point, [(WIDTH - 1) / 2, (HEIGHT - 1) / 2])
         assert camera.image_size == (WIDTH, HEIGHT)
     assert [c.name for c in cameras] == [f"cam{f}" for f in range(1, n_views + 1)]
     distances = np.array([np.linalg.norm(c.position - centroid) for c in cameras])

@@ -38,7 +38,7 @@ transform; :mod:`mvfactor.world` fixes them by convention or from a known length
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,6 +74,11 @@ MAX_CALIBRATION_FRAMES = 150
 #: A focal length beyond this many times the image size is the affine limit: the
 #: perspective effects are too weak to measure (or the mirror start was wrong).
 AFFINE_LIMIT = 20.0
+#: Estimated principal points have a Gaussian prior of this standard deviation (pixels)
+#: about their start, the image centre: lenses put them within a few dozen pixels of it,
+#: and the detections of one subject determine them poorly (they trade off against the
+#: camera's rotation).
+PRINCIPAL_PRIOR_PX = 20.0
 #: Iterations of each mirror hypothesis before the better one is chosen.
 PROBE_ITERATIONS = 5
 
@@ -92,12 +97,17 @@ class Intrinsics:
     principal_point : bool
         Estimate the principal points; otherwise they stay at the start (the image
         centre when the image size is known).
+    keypoint_offsets_px : float or None
+        Also estimate, per camera and point, a constant 2-D offset of the detections (a
+        detector's view-dependent bias: a hip seen from the front and from the side),
+        with a Gaussian prior of this standard deviation in pixels; None: no offsets.
 
     """
 
     distortion: str = "none"
     shared: bool = False
     principal_point: bool = False
+    keypoint_offsets_px: float | None = None
 
     def __post_init__(self) -> None:
         if self.distortion not in DISTORTION_MODELS:
@@ -325,6 +335,8 @@ def bundle_adjust(
     bone_weight: float = 1.0,
     huber_px: float = HUBER_PX,
     bias_px: float | None = None,
+    principal_prior_px: float = PRINCIPAL_PRIOR_PX,
+    principal_centre: FloatArray | None = None,
     max_iterations: int = 100,
     tolerance: float = 1e-9,
 ) -> BundleResult:
@@ -358,6 +370,16 @@ def bundle_adjust(
         Weight of a bone-length residual relative to a reprojection residual.
     huber_px : float
         Huber threshold of the reprojection error, pixels.
+    principal_prior_px : float
+        Standard deviation of the prior of estimated principal points about
+        ``principal_centre``, pixels; the prior weighs like one observation per camera at
+        the Huber scale.
+    principal_centre : (F, 2) array, optional
+        The prior's centre; default the start's principal points.
+    bias_px : float, optional
+        Estimate a constant offset per camera and point (see
+        :attr:`Intrinsics.keypoint_offsets_px`) with a Gaussian prior of this standard
+        deviation, pixels.
     max_iterations : int
         Cap on the accepted steps.
     tolerance : float
@@ -393,7 +415,7 @@ def bundle_adjust(
     n_bones = len(bone_pairs)
     offset_bias = offset_bones + n_bones
     n_bias = 2 * n_views * n_points if bias_px else 0
-    prior = float(bias_px or 1.0)
+    bias_weight = (huber_px / bias_px) ** 2 if bias_px else 0.0  # data-term units
     n_c = offset_bias + n_bias
     block = 3 * n_points
     # camera-side columns of each observation: its extrinsics, then its intrinsics
@@ -453,20 +475,36 @@ def bundle_adjust(
         span = np.linalg.norm(x[:, a_idx] - x[:, b_idx], axis=-1)
         return image, np.where(pair_active, bone_scale * (span / bone_length - 1.0), 0.0)
 
-    def robust_cost(image: FloatArray, bone: FloatArray, bias: FloatArray) -> float:
+    principal_start = (
+        intr[:, 1 : 1 + n_pp].copy()
+        if principal_centre is None
+        else np.asarray(principal_centre, dtype=np.float64)[_first_of_group(group, n_groups)]
+    )
+    # priors in the units of the data term: pixels squared at the Huber scale
+    pp_weight = (huber_px / principal_prior_px) ** 2 if n_pp else 0.0
+    pp_columns = (
+        offset_intr + np.arange(n_groups)[:, None] * n_intr + 1 + np.arange(n_pp)
+    ).ravel()
+
+    def robust_cost(
+        image: FloatArray, bone: FloatArray, bias: FloatArray, values: FloatArray
+    ) -> float:
         distance = np.sqrt(np.sum(image**2, axis=1))
         rho = np.where(
             distance <= huber_px, 0.5 * distance**2, huber_px * (distance - 0.5 * huber_px)
         )
         value = float(np.sum(confidence * rho)) + 0.5 * float(np.sum(bone**2))
         if n_bias:
-            value += 0.5 * float(np.sum(bias**2)) / prior**2
+            value += 0.5 * bias_weight * float(np.sum(bias**2))
+        if n_pp:
+            drift = values[:, 1 : 1 + n_pp] - principal_start
+            value += 0.5 * pp_weight * float(np.sum(drift**2))
         return value if np.isfinite(value) else np.inf
 
     cams = cameras_of(rotations, translations, intr)
     bias = np.zeros(n_bias)
     image, bone = errors(cams, pts, lengths, bias)
-    cost = robust_cost(image, bone, bias)
+    cost = robust_cost(image, bone, bias, intr)
     if not np.isfinite(cost):
         raise FactorizationError("The starting cameras do not see every point in front of them.")
     damping = 1e-4
@@ -524,8 +562,12 @@ def bundle_adjust(
             )
         if n_bias:  # the prior b ~ N(0, bias_px^2) of the per-camera keypoint offsets
             index = np.arange(offset_bias, n_c)
-            u[index, index] += 1.0 / prior**2
-            g_c[offset_bias:] += bias / prior**2
+            u[index, index] += bias_weight
+            g_c[offset_bias:] += bias_weight * bias
+        if n_pp:  # the prior c ~ N(c_start, principal_prior_px^2) of the principal points
+            u[pp_columns, pp_columns] += pp_weight
+            drift = (intr[:, 1 : 1 + n_pp] - principal_start).ravel()
+            g_c[pp_columns] += pp_weight * drift
         inactive = np.repeat(~active, 3, axis=1)  # (n_frames, block)
         v_diag = np.diagonal(v_full, axis1=1, axis2=2).copy()
         u_diag = np.diagonal(u).copy()
@@ -545,7 +587,7 @@ def bundle_adjust(
             new_pts = pts + d_p.reshape(n_frames, n_points, 3)
             new_cams = cameras_of(new_rot, new_trans, new_intr)
             new_image, new_bone = errors(new_cams, new_pts, new_lengths, new_bias)
-            new_cost = robust_cost(new_image, new_bone, new_bias)
+            new_cost = robust_cost(new_image, new_bone, new_bias, new_intr)
             if new_cost < cost:
                 break
             damping *= 10.0
@@ -895,13 +937,11 @@ def self_calibrate(
         sizes = np.maximum(2.0 * high, 1.0)
     else:
         sizes = np.array(image_sizes, dtype=np.float64)
-        principal = sizes / 2.0
+        principal = (sizes - 1.0) / 2.0  # OpenCV: pixel centres at integers
     focal_guess = float(np.max(sizes))
-    model = Intrinsics(
-        distortion=intrinsics.distortion,
-        shared=intrinsics.shared,
-        principal_point=estimate_principal,
-    )
+    model = replace(intrinsics, principal_point=estimate_principal)
+    # without the image size the start (the detections' centre) is a guess: a weak prior
+    principal_prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))
     sub_xy = xy[:, frames]
     sub_weights = weights[:, frames]
     start_points = affine_points[frames]
@@ -931,6 +971,9 @@ def self_calibrate(
                 model,
                 bones=bones,
                 bone_weight=bone_weight,
+                bias_px=model.keypoint_offsets_px,
+                principal_prior_px=principal_prior,
+                principal_centre=principal,
                 max_iterations=PROBE_ITERATIONS,
             )
         )
@@ -945,6 +988,9 @@ def self_calibrate(
         model,
         bones=bones,
         bone_weight=bone_weight,
+        bias_px=model.keypoint_offsets_px,
+        principal_prior_px=principal_prior,
+        principal_centre=principal,
         max_iterations=max_iterations,
     )
     limit = AFFINE_LIMIT * float(np.max(sizes))

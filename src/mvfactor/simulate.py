@@ -438,7 +438,8 @@ class SimulatedCamera:
     focal : float
         Focal length in pixels of the perspective model.
     principal_point : (2,) array
-        Image of the optical axis in pixels, by default the image centre.
+        Image of the optical axis in pixels: the image centre, ``((w - 1) / 2, (h - 1) / 2)``
+        in OpenCV's convention (pixel centres at integer coordinates).
     image_size : (int, int)
         ``(width, height)`` in pixels.
     reference_point : (3,) array
@@ -663,7 +664,7 @@ def place_cameras(
             rotation=rotation,
             position=position,
             focal=focal,
-            principal_point=half,
+            principal_point=half - 0.5,  # OpenCV's centre: pixel centres at integers
             image_size=(width, height),
             reference_point=target,
             scale=common_scale if model == "orthographic" else focal / float(depth),
