@@ -212,11 +212,10 @@ def as_chunked_tracks(
     n_views, n_frames, n_points, _ = (int(n) for n in xy.shape)
     if n_frames == 0 or n_points == 0:
         raise InputError(f"Expected `tracks` to hold frames and points, got shape {xy.shape}.")
-    if chunk_frames is None:
-        chunk_frames = (
-            max(int(n) for n in xy.chunks[1]) if is_dask(tracks) else DEFAULT_CHUNK_FRAMES
-        )
-    xy = xy.astype(np.float64).rechunk({0: -1, 1: min(chunk_frames, n_frames), 2: -1, 3: -1})
+    frame_blocks: Any = xy.chunks[1] if is_dask(tracks) else DEFAULT_CHUNK_FRAMES
+    if chunk_frames is not None:
+        frame_blocks = min(chunk_frames, n_frames)
+    xy = xy.astype(np.float64).rechunk({0: -1, 1: frame_blocks, 2: -1, 3: -1})
     if confidence is not None:
         conf = (
             confidence
