@@ -84,7 +84,6 @@ def real_data() -> list[str]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         tracks = read_tracks(TRIAL, format="openpose").with_min_confidence(MIN_CONFIDENCE)
-        affine = reconstruct(tracks, camera="weak-perspective")
     truth3d = triangulate(tracks, reference)
     rows = [
         "| variant | focal err max (per camera) | centre err max | orientation err max | "
@@ -96,7 +95,7 @@ def real_data() -> list[str]:
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = _perspective(tracks, affine, [IMAGE_SIZE] * 4, intrinsics, bones)
+            result = _perspective(tracks, [IMAGE_SIZE] * 4, intrinsics, bones)
         elapsed = time.perf_counter() - start
         cameras = compare_calibrations(result.cameras, reference)  # type: ignore[arg-type]
         points = compare_points(result.points3d, truth3d)

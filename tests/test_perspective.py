@@ -331,10 +331,7 @@ def test_bone_lengths_and_keypoint_offsets_keep_exact_data_exact(lab):
     bones = (("right_hip", "right_knee"), ("right_knee", "right_ankle"), ("neck", "head"))
     result = reconstruct(lab.tracks, camera="perspective", image_size=(640, 480), bones=bones)
     assert point_error(result.points3d, lab.points3d).relative < 1e-8
-    affine = reconstruct(lab.tracks, camera="weak-perspective")
-    offsets = _perspective(
-        lab.tracks, affine, [(640, 480)] * 5, Intrinsics(keypoint_offsets_px=5.0), ()
-    )
+    offsets = _perspective(lab.tracks, [(640, 480)] * 5, Intrinsics(keypoint_offsets_px=5.0), ())
     assert point_error(offsets.points3d, lab.points3d).relative < 1e-6
     with pytest.raises(InputError, match="Unknown point 'tail'"):
         reconstruct(lab.tracks, camera="perspective", bones=[("tail", "head")])

@@ -572,7 +572,9 @@ def bundle_adjust(
         v_diag = np.diagonal(v_full, axis1=1, axis2=2).copy()
         u_diag = np.diagonal(u).copy()
         while True:
-            step = _schur_step(u, g_c, w_full, v_full, g_p, u_diag, v_diag, inactive, damping)
+            step = _schur_step(
+                u, g_c, w_full, v_full, g_p, u_diag, v_diag, inactive, damping, not n_bones
+            )
             if step is None:
                 damping *= 10.0
                 if damping > 1e12:
@@ -759,8 +761,13 @@ def _schur_step(
     v_diag: FloatArray,
     inactive: BoolArray,
     damping: float,
+    point_blocks: bool = False,
 ) -> tuple[FloatArray, FloatArray] | None:
-    """Solve the damped normal equations for (d_cameras, d_points); None if singular."""
+    """Solve the damped normal equations for (d_cameras, d_points); None if singular.
+
+    ``point_blocks``: V is block diagonal point by point (no bone couples two points), so
+    it is inverted by 3 x 3 blocks rather than frame by frame.
+    """
     n_frames, block = g_p.shape
     u_damped = u + np.diag(damping * u_diag + 1e-12 * (1.0 + u_diag))
     v_damped = v_full.copy()
@@ -772,7 +779,15 @@ def _schur_step(
     try:
         # V^-1 [W^T | g_p] frame by frame
         rhs = np.concatenate([np.swapaxes(w_frozen, 1, 2), g_frozen[..., None]], axis=2)
-        solved = np.linalg.solve(v_damped, rhs)
+        if point_blocks:
+            n_points = block // 3
+            index = np.arange(n_points)
+            blocks = v_damped.reshape(n_frames, n_points, 3, n_points, 3)[:, index, :, index, :]
+            blocks = np.swapaxes(blocks, 0, 1)  # (n_frames, n_points, 3, 3)
+            per_point = rhs.reshape(n_frames, n_points, 3, -1)
+            solved = np.linalg.solve(blocks, per_point).reshape(rhs.shape)
+        else:
+            solved = np.linalg.solve(v_damped, rhs)
         v_inv_wt, v_inv_g = solved[..., :-1], solved[..., -1]
         schur = u_damped - np.einsum("tcp,tpd->cd", w_frozen, v_inv_wt)
         rhs_c = g_c - np.einsum("tcp,tp->c", w_frozen, v_inv_g)

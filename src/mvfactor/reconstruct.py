@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, cast
 
 import numpy as np
@@ -367,11 +367,7 @@ def reconstruct(
         )
         sizes = _image_sizes(image_size, tracks.n_views)
         bone_index = _bone_indices(bones, tracks.points)
-        with warnings.catch_warnings():
-            # the affine start of a perspective scene is expected to misfit
-            warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
-            affine = reconstruct(tracks, algorithm="S", camera="weak-perspective", robust=robust)
-        return _perspective(tracks, affine, sizes, intrinsics, bone_index)
+        return _perspective(tracks, sizes, intrinsics, bone_index, robust)
     if tracks.n_views < 2:
         raise InputError(
             f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
@@ -553,19 +549,42 @@ def _with_calibration(tracks: Tracks, cameras: tuple[CalibratedCamera, ...]) -> 
 
 def _perspective(
     tracks: Tracks,
-    affine: Reconstruction,
     sizes: list[tuple[int, int]] | None,
     intrinsics: Any,
     bones: tuple[tuple[int, int], ...],
+    robust: bool | None = None,
 ) -> Reconstruction:
-    """Self-calibrate pinhole cameras from the affine result, then triangulate every frame."""
-    from mvfactor.perspective import self_calibrate
+    """Self-calibrate pinhole cameras on a subset of frames, then triangulate every frame.
+
+    The weak-perspective factorization that starts the calibration runs on the calibration
+    frames only (:func:`mvfactor.perspective.calibration_frames`), so the cost of a long
+    recording beyond them is the triangulation's, linear in the frames.
+    """
+    from mvfactor.perspective import calibration_frames, self_calibrate
     from mvfactor.triangulation import triangulate
+
+    if tracks.n_views < 2:
+        raise InputError(
+            f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
+        )
+    frames = calibration_frames(tracks.observed)
+    if frames.size == 0:
+        raise InputError("No frame has a point seen by two views: nothing to calibrate on.")
+    subset = replace(
+        tracks,
+        xy=tracks.xy[:, frames],
+        confidence=None if tracks.confidence is None else tracks.confidence[:, frames],
+        frames=tracks.frames[frames],
+    )
+    with warnings.catch_warnings():
+        # the affine start of a perspective scene is expected to misfit
+        warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
+        affine = reconstruct(subset, algorithm="S", camera="weak-perspective", robust=robust)
 
     affine_cameras = [c for c in affine.cameras if isinstance(c, AffineCamera)]
     calibration = self_calibrate(
-        tracks.xy,
-        tracks.confidence,
+        subset.xy,
+        subset.confidence,
         np.stack([c.rotation for c in affine_cameras]),
         np.array([c.scale for c in affine_cameras]),
         np.stack([c.offset for c in affine_cameras]),
