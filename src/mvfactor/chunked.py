@@ -335,8 +335,21 @@ def _scan_block(
             conf_min, conf_max = float(finite.min()), float(finite.max())
         kept = finite[finite >= min_confidence]
         kept_min = float(kept.min()) if kept.size else np.inf
-    xy, confidence = _prepare(np.where(np.isinf(raw), np.nan, raw), confidence, min_confidence)
-    n_views = xy.shape[0]
+    n_views = raw.shape[0]
+    if n_infinite:  # refused once the pass is over; nothing else to add up
+        zeros = np.zeros(2 * n_views)
+        return _Scan(
+            np.zeros((2 * n_views, 2 * n_views)),
+            zeros,
+            0,
+            raw.shape[1] * raw.shape[2],
+            np.zeros(n_views),
+            n_infinite,
+            conf_min,
+            conf_max,
+            kept_min,
+        )
+    xy, confidence = _prepare(raw, confidence, min_confidence)
     shift = rough_centre(xy)
     sums = gram_sums(xy, shift, chunk_columns)
     n = sums.n_complete
@@ -637,23 +650,15 @@ shared_intrinsics, refine_principal_point, bones, calibration
     from mvfactor.robust import model_frames
 
     gathered, calibration_at = model_frames(data.n_frames, data.n_points)
-    extra: list[Any] = []
-    if robust is not False:
-        extra = [data.xy[:, gathered]]
-        if data.confidence is not None:
-            extra.append(data.confidence[:, gathered])
-    scan, gathered_values = _scan(data, min_confidence, extra)
+    scan, _ = _scan(data, min_confidence)
     _check_scan(scan, data)
     complete = scan.n_complete == scan.n_columns
     if robust is None:
         informative = data.confidence is not None and scan.kept_min < 1.0
         robust = not complete or informative
-    if robust:
-        xy_g, conf_g = _prepare(
-            np.asarray(gathered_values[0]),
-            None if data.confidence is None else np.asarray(gathered_values[1]),
-            min_confidence,
-        )
+    if robust:  # the model's frames, read once (one more pass over the store)
+        xy_g, conf_g = data.gather(gathered)
+        xy_g, conf_g = _prepare(xy_g, conf_g, min_confidence)
         return _robust(data, camera, min_confidence, xy_g, conf_g, gathered, calibration_at, scan)
     return _plain(data, camera, min_confidence, scan, _ambiguities)
 
