@@ -894,6 +894,7 @@ def self_calibrate(
     bone_weight: float = 1.0,
     max_frames: int = MAX_CALIBRATION_FRAMES,
     max_iterations: int = 200,
+    huber_px: float = HUBER_PX,
 ) -> SelfCalibration:
     """Calibrate pinhole cameras from a weak-perspective factorization of the same tracks.
 
@@ -919,6 +920,8 @@ def self_calibrate(
     max_frames : int
         At most this many frames calibrate the cameras (:func:`calibration_frames`).
     max_iterations : int
+    huber_px : float
+        Huber threshold of the reprojection error, pixels.
 
     Returns
     -------
@@ -989,6 +992,7 @@ def self_calibrate(
                 bias_px=model.keypoint_offsets_px,
                 principal_prior_px=principal_prior,
                 principal_centre=principal,
+                huber_px=huber_px,
                 max_iterations=PROBE_ITERATIONS,
             )
         )
@@ -1006,6 +1010,7 @@ def self_calibrate(
         bias_px=model.keypoint_offsets_px,
         principal_prior_px=principal_prior,
         principal_centre=principal,
+        huber_px=huber_px,
         max_iterations=max_iterations,
     )
     limit = AFFINE_LIMIT * float(np.max(sizes))
