@@ -220,10 +220,16 @@ def read_trc(path: PathLike) -> Points3D:
     lines = [line.rstrip("\r") for line in text.split("\n")]
     if not any(line.strip() for line in lines):
         raise InputError(f"{name}: the file is empty; expected {_EXPECTED}.")
-    if len(lines) < _HEADER_LINES or not lines[0].split() or lines[0].split()[0] != "PathFileType":
+    if not lines[0].split() or lines[0].split()[0] != "PathFileType":
         raise InputError(
             f"{name}, line 1: expected a line starting with `PathFileType`, got "
             f"{_shorten(lines[0])}; expected {_EXPECTED}."
+        )
+    if len([line for line in lines if line.strip()]) < _HEADER_LINES:
+        raise InputError(
+            f"{name}: the header is cut short ({len(lines)} lines, expected at least "
+            f"{_HEADER_LINES}: PathFileType, the keys, their values, the marker names and "
+            f"X1 Y1 Z1...); expected {_EXPECTED}."
         )
     keys = _fields(lines[1])
     if tuple(keys) != _KEYS:
