@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor import progress
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import InputError
 from mvfactor.factorization import (
@@ -704,21 +705,25 @@ def algorithm_s_robust(
     """
     n_views, n_frames, n_points, _ = xy.shape
     gathered, calibration = model_frames(n_frames, n_points)
-    if gathered.size == n_frames:
-        model, points, status, withheld = fit_robust_model(
-            xy, confidence, camera, gathered, calibration, n_frames
-        )
-    else:
-        model, _, _, _ = fit_robust_model(
-            xy[:, gathered],
-            None if confidence is None else confidence[:, gathered],
-            camera,
-            gathered,
-            calibration,
-            n_frames,
-        )
-        points, status, withheld = robust_points(model, xy, confidence)
-    return finish_robust(model, camera, xy, points, status, withheld)
+    with progress.task("robust Algorithm S", total=2, unit="steps") as bar:
+        if gathered.size == n_frames:
+            model, points, status, withheld = fit_robust_model(
+                xy, confidence, camera, gathered, calibration, n_frames
+            )
+            bar.advance(2)
+        else:
+            model, _, _, _ = fit_robust_model(
+                xy[:, gathered],
+                None if confidence is None else confidence[:, gathered],
+                camera,
+                gathered,
+                calibration,
+                n_frames,
+            )
+            bar.advance()
+            points, status, withheld = robust_points(model, xy, confidence)
+            bar.advance()
+        return finish_robust(model, camera, xy, points, status, withheld)
 
 
 def robust_sums(

@@ -42,6 +42,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mvfactor import progress
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.tracks import Tracks, as_tracks
@@ -452,7 +453,7 @@ def _run(
     """
     out = np.empty((n, 3))
     step = max(256, min(_BLOCK, 2 ** int(math.log2(max(1.0, _PRODUCT / (24 * solver.n_views))))))
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), progress.task("triangulating", n, unit="points") as bar:
         for start in range(0, n, _BLOCK):
             rows = slice(start, min(start + _BLOCK, n))
             x, y, w = block(rows)
@@ -461,6 +462,7 @@ def _run(
                 out[start + sub : start + sub + step] = solver.solve(
                     x[:, part], y[:, part], w[:, part]
                 ).T
+            bar.advance(rows.stop - start)
     return out
 
 

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor import progress
 from mvfactor.errors import InputError, InputWarning
 from mvfactor.io.atomic import PathLike
 from mvfactor.io.keypoints import KEYPOINT_SETS, canonical_name, keypoint_set
@@ -415,8 +416,10 @@ def _read_camera(folder: Path, count: _ValueCount, notes: list[str]) -> _Camera:
     frames, files = _frame_files(folder)
     people: list[FloatArray] = []
     clipped = _Clipped()
-    for name in files:
-        people.append(_read_file(folder / name, count, clipped))
+    with progress.task(f"reading {_display(folder)}", total=len(files), unit="files") as bar:
+        for name in files:
+            people.append(_read_file(folder / name, count, clipped))
+            bar.advance()
     if clipped.n:
         notes.append(
             f"{_display(folder)}: {clipped.n} keypoint confidence(s) above 1 (the largest "
