@@ -201,20 +201,25 @@ def rough_centre(xy: FloatArray) -> FloatArray:
     return np.where(np.isnan(centre), 0.0, centre)
 
 
+#: Two views whose row spaces' principal angles all have cosines above this (within
+#: about 0.8 degrees) look along the same axis.
+SAME_DIRECTION_COSINE = 0.9999
+
+
 def _check_rank(singular_values: FloatArray, context: str) -> None:
     """Raise when W has rank < 3; warn when its rank-3 structure is weak."""
     s = singular_values
     rank = int(np.count_nonzero(s > RANK_TOLERANCE * s[0])) if s[0] > 0 else 0
     if rank < 3:
-        what = {
-            0: "all the points coincide in every view",
-            1: "the points lie on a line",
-            2: "the points span a plane",
+        what, helps = {
+            0: ("all the points coincide in every view", "more points"),
+            1: ("the points lie on a line", "points off that line"),
+            2: ("the points span a plane", "motion out of that plane"),
         }[rank]
         raise FactorizationError(
             f"{context} has rank {rank}, not 3: {what}, so the views cannot determine "
-            "the motion in 3-D. More motion out of that plane, more points or a camera "
-            "from another direction would help."
+            f"the motion in 3-D. {helps.capitalize()}, more points or a camera from another "
+            "direction would help."
         )
     if len(s) > 3 and s[2] < 2.0 * s[3]:
         warnings.warn(
@@ -226,9 +231,35 @@ def _check_rank(singular_values: FloatArray, context: str) -> None:
         )
 
 
+def _same_direction_views(motion_hat: FloatArray) -> list[tuple[int, int]]:
+    """Pairs of views whose image axes span the same plane (they look along one axis)."""
+    n_views = motion_hat.shape[0] // 2
+    bases = []
+    for f in range(n_views):
+        rows = np.stack([motion_hat[f], motion_hat[n_views + f]])
+        q, _ = np.linalg.qr(rows.T)  # (3, 2) orthonormal basis of the camera's row space
+        bases.append(q)
+    pairs = []
+    for f in range(n_views):
+        for g in range(f + 1, n_views):
+            cosines = np.linalg.svd(bases[f].T @ bases[g], compute_uv=False)
+            if cosines.min() > SAME_DIRECTION_COSINE:
+                pairs.append((f, g))
+    return pairs
+
+
 def _upgrade(motion_hat: FloatArray, camera: str, context: str) -> tuple[FloatArray, bool]:
     upgrade = metric_upgrade(motion_hat, camera)
     if not bool(upgrade.ok):
+        pairs = _same_direction_views(motion_hat)
+        if pairs:
+            listed = ", ".join(f"{f + 1} and {g + 1}" for f, g in pairs)
+            raise FactorizationError(
+                f"{context}: views {listed} (in input order) look along the same axis (their "
+                "image axes span the same plane), so together they add no depth, and the "
+                "remaining directions are too few for a metric upgrade. Cameras from at "
+                "least three different directions would help."
+            )
         raise FactorizationError(
             f"{context}: no metric upgrade exists for the {camera} model (the constraints "
             "on the camera axes have no positive definite solution). The cameras may be "
