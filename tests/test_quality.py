@@ -31,7 +31,8 @@ def test_import_loads_no_heavy_or_optional_library():
     code = (
         "import sys, mvfactor, mvfactor.cli; "
         "print(sorted(m for m in ('matplotlib', 'scipy.signal', 'scipy.optimize', "
-        "'scipy.interpolate', 'xarray', 'ezc3d', 'h5py', 'pandas', 'dask') if m in sys.modules))"
+        "'scipy.interpolate', 'xarray', 'ezc3d', 'h5py', 'pandas', 'dask', 'rich', 'plotly') "
+        "if m in sys.modules))"
     )
     process = run_tool(sys.executable, "-c", code)
     assert process.returncode == 0, process.stderr

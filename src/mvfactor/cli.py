@@ -82,9 +82,9 @@ def _set_verbosity(ctx: click.Context, param: click.Parameter, value: bool) -> N
     progress.configure(chosen)
     if chosen == "quiet" and not root.meta.get("mvfactor.silenced"):
         root.meta["mvfactor.silenced"] = True
-        stack = contextlib.ExitStack()
-        stack.enter_context(contextlib.redirect_stdout(open(os.devnull, "w", encoding="utf-8")))
-        root.with_resource(stack)
+        # both closed with the command's context
+        devnull = root.with_resource(open(os.devnull, "w", encoding="utf-8"))  # noqa: SIM115
+        root.with_resource(contextlib.redirect_stdout(devnull))
 
 
 def _verbosity_options(command: click.Command) -> click.Command:
@@ -94,7 +94,9 @@ def _verbosity_options(command: click.Command) -> click.Command:
         (("-v", "--verbose"), "Print each long step's duration (stderr) instead of a bar."),
     ):
         command.params.append(
-            click.Option(flags, is_flag=True, expose_value=False, callback=_set_verbosity, help=text)
+            click.Option(
+                flags, is_flag=True, expose_value=False, callback=_set_verbosity, help=text
+            )
         )
     return command
 
@@ -422,6 +424,10 @@ def reconstruct(
     from mvfactor.reconstruct import reconstruct as run
     from mvfactor.world import to_world
 
+    if report:  # before the work: the report needs plotly
+        from mvfactor.report import plotly_js_path
+
+        plotly_js_path()
     if filter_name == "butterworth" and cutoff is None:
         raise click.UsageError("--filter butterworth needs --cutoff HZ.")
     if filter_name == "none" and cutoff is not None:
@@ -805,6 +811,95 @@ def _simulated_camera_dict(camera: Any) -> dict[str, Any]:
     }
 
 
+@cli.command()
+@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="The HTML file to write (default OUTDIR/report.html).",
+)
+@click.option(
+    "--max-frames",
+    type=click.IntRange(min=2),
+    default=2000,
+    show_default=True,
+    help="Longer recordings are shown at every k-th frame.",
+)
+def report(outdir: Path, output: Path | None, max_frames: int) -> None:
+    """Write an interactive HTML report of the reconstruction in OUTDIR.
+
+    One self-contained file (opens offline, nothing loaded from the network): a summary,
+    a 3-D player of the motion with the cameras, each camera's detections against the
+    reprojected points, the reprojection errors per keypoint and frame, the paper's
+    e_p(t), the singular values, the counts, the intrinsics and, after `mvfactor
+    evaluate`, the errors against the reference. Needs plotly (pip install
+    'mvfactor[report]').
+    """
+    from mvfactor.report import write_report
+
+    click.echo(f"Wrote {write_report(outdir, output, max_frames=max_frames)}.")
+
+
+@cli.command()
+@click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
+@click.option(
+    "-o",
+    "--out",
+    "out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Folder for the figures (default OUTDIR/figures).",
+)
+@click.option(
+    "--format",
+    "formats",
+    type=click.Choice(["png", "svg"]),
+    multiple=True,
+    help="Figure file type (repeatable; default png).",
+)
+@click.option(
+    "--animation",
+    type=click.Choice(["gif", "mp4", "none"]),
+    default="gif",
+    show_default=True,
+    help="The animated stick figure (mp4 needs ffmpeg).",
+)
+@click.option(
+    "--max-frames",
+    type=click.IntRange(min=2),
+    default=300,
+    show_default=True,
+    help="The animation shows at most this many frames (every k-th of a longer recording).",
+)
+def plot(
+    outdir: Path, out: Path | None, formats: tuple[str, ...], animation: str, max_frames: int
+) -> None:
+    """Draw figures of the reconstruction in OUTDIR, for papers and slides.
+
+    The demo's figures for any result (each camera's recovered points over its
+    detections, the motion sequence, the paper's e_p(t) for affine cameras), the
+    reprojection error per keypoint and frame, the singular values, as PNG and/or SVG;
+    and motion.gif (or .mp4), the stick figure moving, seen from the front and the side.
+    """
+    from mvfactor.figures import write_figures
+
+    written, notes = write_figures(
+        outdir, out, formats=formats or ("png",), animation=animation, max_frames=max_frames
+    )
+    for note in notes:
+        click.echo(f"Note: {note}.")
+    folder = written[0].parent if written else out
+    click.echo(f"Wrote {', '.join(p.name for p in written)} to {folder}/.")
+
+
+# Every command, and the group itself (`mvfactor --quiet reconstruct ...`), takes
+# -q/--quiet and -v/--verbose.
+for _command in (cli, *cli.commands.values()):
+    _verbosity_options(_command)
+
+
 def _fail(message: str) -> NoReturn:
     click.echo(f"mvfactor: error: {message}", err=True)
     sys.exit(EXIT_USER_ERROR)
@@ -812,7 +907,11 @@ def _fail(message: str) -> NoReturn:
 
 def main(argv: list[str] | None = None) -> None:
     """Run the command line; user errors exit with code 2 and one line on stderr."""
+    from mvfactor import progress
+
     warnings.showwarning = _show_warning
+    previous = progress.mode()
+    progress.configure("auto")  # a bar on a terminal, silence in pipes and logs
     try:
         code = cli.main(args=argv, prog_name="mvfactor", standalone_mode=False)
     except click.UsageError as exc:
@@ -829,4 +928,6 @@ def main(argv: list[str] | None = None) -> None:
         _fail(str(exc))
     except KeyboardInterrupt:
         _fail("interrupted.")
+    finally:
+        progress.configure(previous)
     sys.exit(code if isinstance(code, int) else 0)

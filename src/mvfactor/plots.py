@@ -169,3 +169,76 @@ def plot_relative_error(
         ax.set_ylim(0, ylim)
     ax.set_title(title)
     return fig, ax
+
+
+def plot_error_map(
+    errors: ArrayLike,
+    points: Sequence[str],
+    frames: ArrayLike,
+    *,
+    vmax: float | None = None,
+    title: str = "",
+    ax: Any = None,
+) -> tuple[Any, Any]:
+    """Draw one camera's reprojection error per keypoint (rows) and frame (columns).
+
+    Parameters
+    ----------
+    errors : (n_frames, n_points) array_like
+        Pixels; NaN (drawn blank) where not observed or not reconstructed.
+    points : sequence of str
+        The keypoint names, for the rows.
+    frames : (n_frames,) array_like
+        Frame numbers, for the columns.
+    vmax : float, optional
+        The error drawn darkest; default the 99th percentile.
+    title : str
+    ax : matplotlib Axes, optional
+
+    """
+    fig, ax = _axes(ax)
+    values = np.asarray(errors, dtype=np.float64).T
+    numbers = np.asarray(frames)
+    if vmax is None:
+        finite = values[np.isfinite(values)]
+        vmax = float(np.percentile(finite, 99)) if finite.size else 1.0
+    image = ax.imshow(
+        np.ma.masked_invalid(values),
+        aspect="auto",
+        interpolation="nearest",
+        cmap="YlOrRd",
+        vmin=0.0,
+        vmax=vmax or 1.0,
+        extent=(numbers[0] - 0.5, numbers[-1] + 0.5, len(points) - 0.5, -0.5),
+    )
+    ax.set_yticks(range(len(points)), labels=list(points), fontsize=6)
+    ax.set_xlabel("frame")
+    ax.set_title(title)
+    fig.colorbar(image, ax=ax, label="reprojection error (px)")
+    return fig, ax
+
+
+def plot_singular_values(
+    singular_values: ArrayLike, *, title: str = "", ax: Any = None
+) -> tuple[Any, Any]:
+    """Draw the singular values of the measurement matrix W (log scale), the first 3 dark.
+
+    Under affine cameras W has rank 3: three large values, the others noise.
+
+    Parameters
+    ----------
+    singular_values : (n,) array_like
+    title : str
+    ax : matplotlib Axes, optional
+
+    """
+    fig, ax = _axes(ax)
+    values = np.asarray(singular_values, dtype=np.float64).ravel()
+    index = np.arange(1, values.size + 1)
+    ax.bar(index, values, color=["C0" if k < 3 else "0.65" for k in range(values.size)])
+    ax.set_yscale("log")
+    ax.set_xticks(index)
+    ax.set_xlabel("k")
+    ax.set_ylabel("singular value σ_k of W")
+    ax.set_title(title)
+    return fig, ax

@@ -1,0 +1,150 @@
+"""Which keypoints are joined by a bone, for drawing stick figures.
+
+A pose model's keypoints are only names (see :mod:`mvfactor.io.keypoints`); to draw a
+body the figures and the report need to know which pairs form its segments.
+:data:`SKELETONS` gives them, by name, for each keypoint set mvfactor reads (and for the
+simulator's 15 points), and :func:`skeleton_for` finds the set a reconstruction's point
+names belong to and returns its bones as index pairs.
+
+The bones follow each model's own drawing (OpenPose's BODY_25 and BODY_25B pairs, the
+MS-COCO skeleton, Halpe's), with the face joined to the body by the nose so that the
+figure is in one piece.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from mvfactor.io.keypoints import KEYPOINT_SETS
+
+__all__ = ["SKELETONS", "skeleton_for"]
+
+_FACE = (("Nose", "LEye"), ("Nose", "REye"), ("LEye", "LEar"), ("REye", "REar"))
+_ARMS = (
+    ("LShoulder", "LElbow"),
+    ("LElbow", "LWrist"),
+    ("RShoulder", "RElbow"),
+    ("RElbow", "RWrist"),
+)
+_LEGS = (("LHip", "LKnee"), ("LKnee", "LAnkle"), ("RHip", "RKnee"), ("RKnee", "RAnkle"))
+_FEET = (
+    ("LAnkle", "LHeel"),
+    ("LAnkle", "LBigToe"),
+    ("LBigToe", "LSmallToe"),
+    ("RAnkle", "RHeel"),
+    ("RAnkle", "RBigToe"),
+    ("RBigToe", "RSmallToe"),
+)
+_NECK = (("Neck", "Nose"), ("Neck", "LShoulder"), ("Neck", "RShoulder"))
+
+#: Bones by keypoint set: pairs of point names.
+SKELETONS: dict[str, tuple[tuple[str, str], ...]] = {
+    "COCO_17": (
+        *_FACE,
+        ("LShoulder", "RShoulder"),
+        ("LShoulder", "LHip"),
+        ("RShoulder", "RHip"),
+        ("LHip", "RHip"),
+        *_ARMS,
+        *_LEGS,
+    ),
+    "BODY_25": (
+        *_FACE,
+        *_NECK,
+        ("Neck", "MidHip"),
+        ("MidHip", "LHip"),
+        ("MidHip", "RHip"),
+        *_ARMS,
+        *_LEGS,
+        *_FEET,
+    ),
+    "BODY_25B": (
+        *_FACE,
+        *_NECK,
+        ("Neck", "Head"),
+        ("LShoulder", "LHip"),
+        ("RShoulder", "RHip"),
+        ("LHip", "RHip"),
+        *_ARMS,
+        *_LEGS,
+        *_FEET,
+    ),
+    "HALPE_26": (
+        *_FACE,
+        *_NECK,
+        ("Neck", "Head"),
+        ("Neck", "Hip"),
+        ("Hip", "LHip"),
+        ("Hip", "RHip"),
+        *_ARMS,
+        *_LEGS,
+        *_FEET,
+    ),
+    "mvfactor simulation": (
+        ("neck", "head"),
+        ("neck", "right_shoulder"),
+        ("right_shoulder", "right_elbow"),
+        ("right_elbow", "right_wrist"),
+        ("neck", "left_shoulder"),
+        ("left_shoulder", "left_elbow"),
+        ("left_elbow", "left_wrist"),
+        ("pelvis", "neck"),
+        ("pelvis", "right_hip"),
+        ("right_hip", "right_knee"),
+        ("right_knee", "right_ankle"),
+        ("pelvis", "left_hip"),
+        ("left_hip", "left_knee"),
+        ("left_knee", "left_ankle"),
+    ),
+}
+
+
+def _names_of(set_name: str) -> tuple[str, ...]:
+    if set_name in KEYPOINT_SETS:
+        return KEYPOINT_SETS[set_name]
+    names: list[str] = []
+    for bone in SKELETONS[set_name]:
+        names.extend(n for n in bone if n not in names)
+    return tuple(names)
+
+
+def skeleton_for(
+    points: Sequence[str], keypoints: str | None = None
+) -> tuple[str | None, tuple[tuple[int, int], ...]]:
+    """Return the keypoint set that ``points`` are, and its bones as index pairs.
+
+    Parameters
+    ----------
+    points : sequence of str
+        A reconstruction's point names, in its order.
+    keypoints : str, optional
+        The set's name when known (``--keypoints``); otherwise it is told from the names:
+        the points must be the keypoints of one set, in any order, or some of them (then
+        the bones between those).
+
+    Returns
+    -------
+    name : str or None
+        The key of :data:`SKELETONS`, or None when the points are not a known set.
+    bones : tuple of (int, int)
+        Pairs of indices into ``points``; empty when the set is not known (draw the
+        points alone then).
+
+    """
+    index = {name: i for i, name in enumerate(points)}
+    candidates = list(SKELETONS)
+    if keypoints is not None:
+        wanted = "".join(c for c in keypoints.upper() if c not in "_- ")
+        candidates = [n for n in candidates if n.replace("_", "") == wanted] or candidates
+    exact = [n for n in candidates if set(_names_of(n)) == set(index)]
+    # a subset of one set's keypoints (e.g. a TRC of some of them): its bones among them
+    within = sorted(
+        (n for n in candidates if index and set(index) <= set(_names_of(n))),
+        key=lambda n: len(_names_of(n)),
+    )
+    for name in exact or within[:1]:
+        bones = tuple(
+            (index[a], index[b]) for a, b in SKELETONS[name] if a in index and b in index
+        )
+        return name, bones
+    return None, ()
