@@ -27,11 +27,11 @@ on a machine without a network. Why plotly.js:
 The price is size: plotly.js is about 4.8 MB, so a report is about 5 MB. three.js would be
 smaller (about 0.7 MB) but ships as ES modules only (no inline-able single file since r160)
 and draws no charts; the 2-D charts would then have to be written here. On the Pose2Sim demo
-(4 cameras, 25 keypoints, 100 frames) the data add about 0.25 MB. The data are rounded
-(0.1 px; 0.1 mm for metric results, 1e-5 of the body's extent otherwise) and stored once
-as flat JSON arrays; the reprojection errors are computed in the page. Recordings longer
-than ``max_frames`` frames are shown at every k-th frame (the page says so), which keeps a
-report of a long recording to a few MB as well.
+(4 cameras, 25 keypoints, 100 frames) the data and the page's own code add about 0.35 MB:
+its report is 5.2 MB. The data are rounded (0.1 px; 0.1 mm for metric results, 1e-5 of
+the body's extent otherwise) and stored once as flat JSON arrays; the reprojection errors
+are computed in the page. Recordings longer than ``max_frames`` frames are shown at every
+k-th frame (the page says so), which keeps a report of a long recording to a few MB too.
 """
 
 from __future__ import annotations
