@@ -49,3 +49,31 @@ def test_a_static_body_is_still_a_3d_shape(sit):
     result = reconstruct(images(static, sit.cameras))
     spread = np.ptp(result.points3d, axis=0).max()  # over frames: nothing moves
     assert spread < 1e-6 * np.ptp(result.points3d)
+
+
+def test_work_beyond_the_memory_available_points_to_dask(sit, monkeypatch):
+    from mvfactor import InputError, limits
+
+    monkeypatch.setattr(limits, "available_memory", lambda: 1000)  # bytes
+    with pytest.raises(InputError, match="needs about .* GiB .* --backend dask"):
+        reconstruct(sit.tracks)
+    monkeypatch.setattr(limits, "available_memory", lambda: None)  # unknown: no limit
+    assert reconstruct(sit.tracks).points3d.shape == sit.points3d.shape
+
+
+def test_the_memory_available_is_measured():
+    from mvfactor.limits import available_memory
+
+    available = available_memory()
+    assert available is None or 2**20 < available < 2**50
+
+
+def test_a_text_file_too_large_to_parse_is_refused(tmp_path, monkeypatch):
+    from mvfactor import InputError, limits
+    from mvfactor.io import read_tracks
+
+    path = tmp_path / "big.csv"
+    path.write_text("view,frame,point,x,y\n" + "cam1,0,a,1.0,2.0\n" * 1000)
+    monkeypatch.setattr(limits, "available_memory", lambda: 10_000)
+    with pytest.raises(InputError, match="big.csv: parsing .* --backend dask"):
+        read_tracks(path)

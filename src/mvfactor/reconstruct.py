@@ -355,6 +355,7 @@ def reconstruct(
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
     camera = _check_choice(camera, CAMERA_MODELS, "camera")
+    _require_memory(tracks, algorithm, camera, robust, calibration is not None)
     if calibration is not None:
         return _with_calibration(tracks, tuple(calibration))
     if camera == "perspective":
@@ -447,6 +448,28 @@ def _is_chunked(value: object) -> bool:
     """Dask arrays and ChunkedTracks go to mvfactor.chunked (told without importing Dask)."""
     module = type(value).__module__
     return module.split(".")[0] == "dask" or module == "mvfactor.chunked"
+
+
+def _require_memory(
+    tracks: Tracks, algorithm: str, camera: str, robust: bool | None, calibrated: bool
+) -> None:
+    """Refuse, pointing to the Dask backend, work that would not fit in memory."""
+    from mvfactor.limits import PEAK_FACTOR_COMPLETE, PEAK_FACTOR_ROBUST, require_memory
+
+    plain = (
+        tracks.is_complete
+        and algorithm == "S"
+        and camera in AFFINE_MODELS
+        and not calibrated
+        and robust is not True
+        and (tracks.confidence is None or bool(np.nanmin(tracks.confidence, initial=1.0) >= 1))
+    )
+    factor = PEAK_FACTOR_COMPLETE if plain else PEAK_FACTOR_ROBUST
+    n_views, n_frames, n_points, _ = tracks.xy.shape
+    require_memory(
+        factor * tracks.xy.nbytes,
+        f"Reconstructing {n_views} views x {n_frames:,} frames x {n_points} points in memory",
+    )
 
 
 def _image_sizes(

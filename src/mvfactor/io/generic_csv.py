@@ -281,9 +281,29 @@ def _data_rows(name: str, reader: CsvReader, n_fields: int) -> Iterator[tuple[in
         raise InputError(f"{name}, line {line_num}: {exc}.") from None
 
 
+#: Parsing a text file holds about this many times its size (the text, then the
+#: rows as Python objects, then the arrays).
+TEXT_PARSE_FACTOR = 20.0
+
+
+def _require_memory_to_parse(path: PathLike) -> None:
+    """Refuse a text file too large to parse in memory, pointing to the Dask backend."""
+    from mvfactor.limits import require_memory
+
+    try:
+        size = Path(path).stat().st_size
+    except OSError:
+        return  # the read that follows says what is wrong
+    require_memory(
+        TEXT_PARSE_FACTOR * size,
+        f"{os.fspath(path)}: parsing this {size / 2**20:.0f} MiB text file",
+    )
+
+
 def _read_text(path: PathLike, expected: str) -> str:
     """Return the content of a UTF-8 text file, or raise an InputError naming it."""
     name = os.fspath(path)
+    _require_memory_to_parse(path)
     data = _read_bytes(path, expected)
     if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
         raise InputError(f"{name}: is UTF-16 text; save it as UTF-8 ({expected}).")

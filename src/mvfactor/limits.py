@@ -1,0 +1,63 @@
+"""Memory limits: refuse work that cannot fit, and say what to do instead.
+
+An in-memory reconstruction needs a multiple of its input's size (measured with
+``tracemalloc``: about 0.2 times the tracks for complete tracks through the Gram route,
+about 11 times for tracks with gaps or confidence through the robust path, whose
+bundle adjustment and triangulation hold every column). Rather than let the operating
+system kill the process halfway, :func:`require_memory` compares that estimate with the
+memory available now and raises an :class:`~mvfactor.errors.InputError` that points to
+the Dask backend (``--backend dask`` with tracks in zarr), which works block by block.
+"""
+
+from __future__ import annotations
+
+import os
+
+from mvfactor.errors import InputError
+
+__all__ = ["PEAK_FACTOR_COMPLETE", "PEAK_FACTOR_ROBUST", "available_memory", "require_memory"]
+
+#: Peak memory of a reconstruction over the size of its tracks (see the module docstring).
+PEAK_FACTOR_COMPLETE = 1.0
+PEAK_FACTOR_ROBUST = 12.0
+#: Keep this much of the available memory for everything else.
+HEADROOM = 0.8
+DASK_HINT = (
+    "use the Dask backend, which works block by block: `mvfactor reconstruct TRACKS.zarr "
+    "--backend dask` (see README, 'Recordings larger than memory')"
+)
+
+
+def available_memory() -> int | None:
+    """Return the bytes of memory available now (Linux ``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def require_memory(needed: float, what: str) -> None:
+    """Raise InputError when ``needed`` bytes exceed the memory available (with headroom).
+
+    Parameters
+    ----------
+    needed : float
+        Estimated peak bytes of the work.
+    what : str
+        What needs them, for the message (e.g. "reconstructing 8 x 4,000,000 x 25 tracks").
+
+    """
+    available = available_memory()
+    if available is None or needed <= HEADROOM * available:
+        return
+    raise InputError(
+        f"{what} needs about {needed / 2**30:.1f} GiB of memory and {available / 2**30:.1f} "
+        f"GiB are available; {DASK_HINT}."
+    )
