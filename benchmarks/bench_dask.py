@@ -137,7 +137,18 @@ def side_by_side(sizes: list[int], repeats: int) -> list[str]:
     return lines
 
 
-_CHILD_SYNTHETIC = """
+#: VmHWM of /proc/self/status: this process's peak resident memory (ru_maxrss would carry
+#: the parent's over exec).
+_HWM = """
+def vm_hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+"""
+
+_CHILD_SYNTHETIC = (
+    _HWM
+    + """
 import json, resource, sys, time, dask
 sys.path.insert(0, {bench!r})
 from bench_dask import synthetic_dask
@@ -148,11 +159,13 @@ with dask.config.set(scheduler="threads"):
     result = mvfactor.reconstruct(synthetic_dask({n_frames}))
     write_points3d_zarr({out!r}, result.points3d, result.frames, result.points, None)
     seconds = time.perf_counter() - start
-print(json.dumps({{"seconds": seconds,
-                  "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+print(json.dumps({{"seconds": seconds, "peak_mib": vm_hwm()}}))
 """
+)
 
-_CHILD_ZARR = """
+_CHILD_ZARR = (
+    _HWM
+    + """
 import json, resource, sys, time, dask
 import mvfactor
 from mvfactor.io.zarr_store import read_tracks_zarr, write_points3d_zarr
@@ -161,9 +174,9 @@ with dask.config.set(scheduler="threads"):
     result = mvfactor.reconstruct(read_tracks_zarr({store!r}))
     write_points3d_zarr({out!r}, result.points3d, result.frames, result.points, None)
     seconds = time.perf_counter() - start
-print(json.dumps({{"seconds": seconds,
-                  "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}}))
+print(json.dumps({{"seconds": seconds, "peak_mib": vm_hwm()}}))
 """
+)
 
 _CHILD_CLI = """
 import json, resource, subprocess, sys, time
@@ -249,6 +262,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", type=Path, help="Put the results into this markdown file.")
     parser.add_argument("--quick", action="store_true", help="Small sizes, few repeats.")
+    parser.add_argument("--memory-only", action="store_true", help="Sections 3 and 4 only.")
     args = parser.parse_args()
     if args.quick:
         route_frames, fit_sizes, flow_sizes, zarr_frames, repeats = (
@@ -272,21 +286,27 @@ def main() -> None:
             "## Dask backend: larger than memory (`benchmarks/bench_dask.py`)",
             "",
             f"Machine: {machine_description()}. Dask {_version('dask')}, distributed "
-            f"{_version('distributed')}, zarr {_version('zarr')}. Peak memory is the "
-            "maximum resident set (getrusage ru_maxrss) of a fresh process per "
-            "measurement.",
+            f"{_version('distributed')}, zarr {_version('zarr')}. Peak memory: VmHWM "
+            "of a fresh process per measurement (the cluster row: ru_maxrss of the "
+            "largest of the CLI process and its workers).",
             "",
-            "### The route: Gram matrix against tall-skinny QR",
-            "",
-            *routes(route_frames, repeats=3),
-            "",
-            f"### Dask against numpy in memory ({N_VIEWS} views, {N_POINTS} points, "
-            "complete tracks, Algorithm S)",
-            "",
-            *side_by_side(fit_sizes, repeats),
-            "",
-            "Target: the dask path within 2x of numpy's time at sizes where both fit.",
-            "",
+            *(
+                []
+                if args.memory_only
+                else [
+                    "### The route: Gram matrix against tall-skinny QR",
+                    "",
+                    *routes(route_frames, repeats=3),
+                    "",
+                    f"### Dask against numpy in memory ({N_VIEWS} views, {N_POINTS} "
+                    "points, complete tracks, Algorithm S)",
+                    "",
+                    *side_by_side(fit_sizes, repeats),
+                    "",
+                    "Target: the dask path within 2x of numpy's time at sizes where both fit.",
+                    "",
+                ]
+            ),
             f"### Throughput and peak memory against the frames ({N_VIEWS} views, "
             f"{N_POINTS} points)",
             "",
@@ -300,7 +320,7 @@ def main() -> None:
         shutil.rmtree(scratch, ignore_errors=True)
     text = "\n".join(sections)
     print(text)
-    if args.write:
+    if args.write and not args.memory_only:
         replace_section(args.write, "bench_dask", text)
 
 
