@@ -18,6 +18,7 @@ from typing import Any, NoReturn, TextIO
 import click
 
 from mvfactor.errors import MvfactorError
+from mvfactor.io.atomic import check_output_folder, staged_folder
 from mvfactor.io.load import TRACK_FORMATS
 from mvfactor.io.results import EXPORT_FORMATS
 from mvfactor.tracks import Tracks
@@ -27,6 +28,13 @@ EXIT_USER_ERROR = 2
 
 _CAMERA_CHOICES = ("weak-perspective", "orthographic", "perspective")
 _DISTORTION_CHOICES = ("none", "k1", "k1k2")
+
+_overwrite_option = click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace the output folder if it exists (atomically: the old one stays until the "
+    "new one is complete).",
+)
 
 _seed_option = click.option(
     "--seed", type=int, default=0, show_default=True, help="Random seed of the simulation."
@@ -226,8 +234,9 @@ def _read_inputs(
     "out",
     required=True,
     type=click.Path(file_okay=False, path_type=Path),
-    help="Output folder (created if needed).",
+    help="Output folder (created; an existing one is replaced only with --overwrite).",
 )
+@_overwrite_option
 @click.option(
     "--algorithm",
     type=click.Choice(["S", "R"], case_sensitive=False),
@@ -381,6 +390,7 @@ def _read_inputs(
 def reconstruct(
     inputs: tuple[Path, ...],
     out: Path,
+    overwrite: bool,
     algorithm: str,
     camera: str,
     min_confidence: float,
@@ -428,6 +438,7 @@ def reconstruct(
         from mvfactor.report import plotly_js_path
 
         plotly_js_path()
+    check_output_folder(out, overwrite)  # before the work, not after it
     if filter_name == "butterworth" and cutoff is None:
         raise click.UsageError("--filter butterworth needs --cutoff HZ.")
     if filter_name == "none" and cutoff is not None:
@@ -470,9 +481,10 @@ def reconstruct(
             refine_principal_point=refine_principal_point,
         )
         read = (input_format, keypoints, person, individual, frame_offsets, fps)
-        reconstruct_to_zarr(
-            inputs, out, options, _read_inputs, read, scheduler, chunk_frames, click.echo
-        )
+        with staged_folder(out, overwrite) as staging:
+            reconstruct_to_zarr(
+                inputs, staging, options, _read_inputs, read, scheduler, chunk_frames, click.echo
+            )
         return
     if scheduler is not None or chunk_frames is not None:
         raise click.UsageError("--scheduler and --chunk-frames apply to --backend dask only.")
@@ -506,26 +518,33 @@ def reconstruct(
     exports = list(dict.fromkeys(output_formats))
     if result.fps is not None and "trc" not in exports:
         exports.insert(0, "trc")
-    written = write_reconstruction(
-        out,
-        result,
-        {
-            "inputs": [str(p) for p in inputs],
-            "input": {
-                "paths": [str(p.resolve()) for p in inputs],
-                "format": input_format,
-                "keypoints": keypoints,
-                "person": person,
-                "individual": individual,
-                "frame_offsets": list(frame_offsets),
-                "fps": fps,
+    with staged_folder(out, overwrite) as staging:
+        written = write_reconstruction(
+            staging,
+            result,
+            {
+                "inputs": [str(p) for p in inputs],
+                "input": {
+                    "paths": [str(p.resolve()) for p in inputs],
+                    "format": input_format,
+                    "keypoints": keypoints,
+                    "person": person,
+                    "individual": individual,
+                    "frame_offsets": list(frame_offsets),
+                    "fps": fps,
+                },
+                "min_confidence": min_confidence,
+                "postprocessing": postprocessing,
             },
-            "min_confidence": min_confidence,
-            "postprocessing": postprocessing,
-        },
-        exports=exports,
-        units=units,
-    )
+            exports=exports,
+            units=units,
+        )
+        if report:
+            from mvfactor.report import write_report
+
+            report_path = write_report(staging)
+            written.append(report_path)
+    written = [out / path.name for path in written]
     rms = ", ".join(
         f"{view} {value:.2f}"
         for view, value in zip(result.views, result.reprojection_rms, strict=True)
@@ -540,10 +559,6 @@ def reconstruct(
         )
         click.echo(f"Focal lengths px: {focal}.")
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
-    if report:
-        from mvfactor.report import write_report
-
-        click.echo(f"Wrote {write_report(out)}.")
 
 
 @cli.command()
@@ -736,6 +751,7 @@ def convert(
     type=click.Path(file_okay=False, path_type=Path),
     help="Output folder: tracks.csv, truth.csv and truth_cameras.json.",
 )
+@_overwrite_option
 @click.option(
     "--motion",
     type=click.Choice(["sit-stand", "walk"]),
@@ -768,7 +784,14 @@ def convert(
 )
 @_seed_option
 def simulate(
-    out: Path, motion: str, n_views: int, camera: str, noise: float, dropout: float, seed: int
+    out: Path,
+    overwrite: bool,
+    motion: str,
+    n_views: int,
+    camera: str,
+    noise: float,
+    dropout: float,
+    seed: int,
 ) -> None:
     """Write simulated tracks of a built-in motion, with the ground truth beside them.
 
@@ -776,13 +799,20 @@ def simulate(
     true 3-D points (frame, point, x, y, z in metres, Z up); OUT/truth_cameras.json
     the true cameras.
     """
-    from mvfactor.io import write_csv, write_json_atomic, write_points3d_csv
     from mvfactor.simulate import simulate as run
 
+    check_output_folder(out, overwrite)
     simulation = run(
         motion, n_views=n_views, camera=camera, noise_px=noise, dropout=dropout, seed=seed
     )
-    out.mkdir(parents=True, exist_ok=True)
+    with staged_folder(out, overwrite) as staging:
+        _write_simulation(staging, simulation, motion)
+    click.echo(f"Wrote {out / 'tracks.csv'}, truth.csv, truth_cameras.json.")
+
+
+def _write_simulation(out: Path, simulation: Any, motion: str) -> None:
+    from mvfactor.io import write_csv, write_json_atomic, write_points3d_csv
+
     write_csv(out / "tracks.csv", simulation.tracks)
     write_points3d_csv(
         out / "truth.csv", simulation.points3d, simulation.tracks.frames, simulation.tracks.points
@@ -795,7 +825,6 @@ def simulate(
             "cameras": [_simulated_camera_dict(c) for c in simulation.cameras],
         },
     )
-    click.echo(f"Wrote {out / 'tracks.csv'}, truth.csv, truth_cameras.json.")
 
 
 def _simulated_camera_dict(camera: Any) -> dict[str, Any]:

@@ -18,6 +18,7 @@ import json
 import math
 import os
 import secrets
+import shutil
 import stat
 import zipfile
 from collections.abc import Iterator, Mapping
@@ -32,6 +33,8 @@ from mvfactor.errors import InputError
 __all__ = [
     "PathLike",
     "atomic_write",
+    "check_output_folder",
+    "staged_folder",
     "save_npz_atomic",
     "to_jsonable",
     "write_json_atomic",
@@ -126,6 +129,82 @@ def atomic_write(path: PathLike, mode: str = "w", newline: str | None = None) ->
         _remove_quietly(tmp)
         raise
     _sync_folder(folder)
+
+
+_STAGING = ".{name}.partial-{pid}"
+_RETIRED = ".{name}.old-{pid}"
+
+
+def check_output_folder(folder: PathLike, overwrite: bool = False) -> None:
+    """Refuse, before any work, an output folder that exists (unless ``overwrite``).
+
+    Raises
+    ------
+    InputError
+        If ``folder`` is a file, or a folder that is not empty and ``overwrite`` is False.
+
+    """
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{path}: is a file; expected an output folder.")
+    if path.is_dir() and any(path.iterdir()) and not overwrite:
+        raise InputError(
+            f"{path}: exists and is not empty; give --overwrite to replace it, or another "
+            "output folder."
+        )
+
+
+@contextlib.contextmanager
+def staged_folder(folder: PathLike, overwrite: bool = False) -> Iterator[Path]:
+    """Write a whole output folder under a temporary name, then rename it into place.
+
+    Yields a new, empty folder ``.<name>.partial-<pid>`` beside ``folder``; when the block
+    ends without error it becomes ``folder`` (an existing one, allowed by ``overwrite``,
+    is renamed away first and removed after), so a reader sees the old folder or the new
+    one, never half of one. On an error or an interruption (Ctrl-C) the partial folder is
+    removed; a killed process leaves only the hidden partial folder, which the next run
+    into the same place removes.
+
+    Raises
+    ------
+    InputError
+        As :func:`check_output_folder`.
+
+    """
+    path = Path(folder)
+    check_output_folder(path, overwrite)
+    parent = path.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    for stale in parent.glob(_STAGING.format(name=path.name, pid="*")):
+        if not _process_alive(stale.name.rsplit("-", 1)[-1]):
+            shutil.rmtree(stale, ignore_errors=True)
+    staging = parent / _STAGING.format(name=path.name, pid=os.getpid())
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir()
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    retired = None
+    if path.exists():
+        retired = parent / _RETIRED.format(name=path.name, pid=os.getpid())
+        shutil.rmtree(retired, ignore_errors=True)
+        os.replace(path, retired)
+    os.replace(staging, path)
+    _sync_folder(parent)
+    if retired is not None:
+        shutil.rmtree(retired, ignore_errors=True)
+
+
+def _process_alive(pid: str) -> bool:
+    try:
+        os.kill(int(pid), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def write_text_atomic(path: PathLike, text: str) -> None:
