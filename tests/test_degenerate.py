@@ -77,3 +77,14 @@ def test_a_text_file_too_large_to_parse_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(limits, "available_memory", lambda: 10_000)
     with pytest.raises(InputError, match="big.csv: parsing .* --backend dask"):
         read_tracks(path)
+
+
+@pytest.mark.parametrize("gaps", [False, True])
+def test_coordinates_no_image_has_are_refused(sit, gaps):
+    from mvfactor import InputError
+
+    xy = sit.tracks.xy * 1e190  # the fuzz test's find: squares overflow the Gram matrix
+    if gaps:
+        xy[0, 0, 0] = np.nan
+    with pytest.raises(InputError, match="not image coordinates"):
+        reconstruct(xy)

@@ -454,7 +454,7 @@ def fit_from_gram(sums: GramSums, shift: FloatArray, camera: str = "weak-perspec
     Raises
     ------
     InputError
-        Fewer than 4 complete columns.
+        Fewer than 4 complete columns, or coordinates whose squares overflow.
     FactorizationError
         Rank below 3, or no metric upgrade.
 
@@ -465,6 +465,11 @@ def fit_from_gram(sums: GramSums, shift: FloatArray, camera: str = "weak-perspec
     _check_columns(n_complete)
     mean_shifted = sums.sums / n_complete
     gram = sums.gram - n_complete * np.outer(mean_shifted, mean_shifted)
+    if not np.isfinite(gram).all():  # costs nothing here, unlike a pass over the tracks
+        raise InputError(
+            "The tracks hold coordinates so large that their squares overflow (beyond about "
+            "1e150 px): these are not image coordinates."
+        )
     centroid_rows = shift.T.reshape(-1) + mean_shifted
     offset = centroid_rows.reshape(2, n_views).T
 

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor import progress
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import DegenerateDataWarning, FactorizationError, InputError
 from mvfactor.io.calibration import CalibratedCamera
@@ -339,6 +340,7 @@ def bundle_adjust(
     principal_centre: FloatArray | None = None,
     max_iterations: int = 100,
     tolerance: float = 1e-9,
+    description: str = "bundle adjustment",
 ) -> BundleResult:
     r"""Refine pinhole cameras and points jointly: robust, weighted Levenberg-Marquardt.
 
@@ -384,6 +386,8 @@ def bundle_adjust(
         Cap on the accepted steps.
     tolerance : float
         Stop when a step lowers the cost by less than this fraction.
+    description : str
+        What the progress bar (:mod:`mvfactor.progress`) calls this step.
 
     Returns
     -------
@@ -510,110 +514,114 @@ def bundle_adjust(
     damping = 1e-4
     converged = False
     iterations = 0
-    while iterations < max_iterations:
-        distance = np.sqrt(np.sum(image**2, axis=1))
-        with np.errstate(divide="ignore"):
-            huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
-        w = confidence * huber  # IRLS weight of each observation's squared error
-        jc, jp = _observation_jacobian(cams, pts[frame, slot], view, n_pp, n_radial)
-        if n_bias:
-            jc = np.concatenate([jc, np.broadcast_to(np.eye(2), (len(view), 2, 2))], axis=2)
-        # normal equations, weighted
-        wjc = jc * w[:, None, None]
-        wjp = jp * w[:, None, None]
-        u_values = np.einsum("mki,mkj->mij", wjc, jc)
-        pair = (cam_cols[:, :, None] * n_c + cam_cols[:, None, :]).ravel()
-        u = _scatter(pair, u_values.ravel(), size=n_c * n_c).reshape(n_c, n_c)
-        g_c = _scatter(cam_cols.ravel(), np.einsum("mki,mk->mi", wjc, image).ravel(), size=n_c)
-        point_cols = 3 * slot[:, None] + np.arange(3)  # within the frame's block
-        w_values = np.einsum("mki,mkj->mij", wjc, jp)  # (m, n_local, 3)
-        w_index = (frame[:, None, None] * n_c + cam_cols[:, :, None]) * block + point_cols[
-            :, None, :
-        ]
-        w_full = _scatter(w_index.ravel(), w_values.ravel(), size=n_frames * n_c * block).reshape(
-            n_frames, n_c, block
-        )
-        v_values = np.einsum("mki,mkj->mij", wjp, jp)
-        v_index = (frame[:, None, None] * block + point_cols[:, :, None]) * block + point_cols[
-            :, None, :
-        ]
-        v_full = _scatter(
-            v_index.ravel(), v_values.ravel(), size=n_frames * block * block
-        ).reshape(n_frames, block, block)
-        g_p = _scatter(
-            (frame[:, None] * block + point_cols).ravel(),
-            np.einsum("mki,mk->mi", wjp, image).ravel(),
-            size=n_frames * block,
-        ).reshape(n_frames, block)
-        if n_bones:
-            _add_bones(
-                u,
-                g_c,
-                w_full,
-                v_full,
-                g_p,
-                pts,
-                bone,
-                pair_active,
-                bone_pairs,
-                bone_scale,
-                lengths,
-                offset_bones,
-            )
-        if n_bias:  # the prior b ~ N(0, bias_px^2) of the per-camera keypoint offsets
-            index = np.arange(offset_bias, n_c)
-            u[index, index] += bias_weight
-            g_c[offset_bias:] += bias_weight * bias
-        if n_pp:  # the prior c ~ N(c_start, principal_prior_px^2) of the principal points
-            u[pp_columns, pp_columns] += pp_weight
-            drift = (intr[:, 1 : 1 + n_pp] - principal_start).ravel()
-            g_c[pp_columns] += pp_weight * drift
-        inactive = np.repeat(~active, 3, axis=1)  # (n_frames, block)
-        v_diag = np.diagonal(v_full, axis1=1, axis2=2).copy()
-        u_diag = np.diagonal(u).copy()
-        while True:
-            step = _schur_step(
-                u, g_c, w_full, v_full, g_p, u_diag, v_diag, inactive, damping, not n_bones
-            )
-            if step is None:
+    with progress.task(description, total=max_iterations, unit="iterations") as bar:
+        while iterations < max_iterations:
+            distance = np.sqrt(np.sum(image**2, axis=1))
+            with np.errstate(divide="ignore"):
+                huber = np.where(
+                    distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300)
+                )
+            w = confidence * huber  # IRLS weight of each observation's squared error
+            jc, jp = _observation_jacobian(cams, pts[frame, slot], view, n_pp, n_radial)
+            if n_bias:
+                jc = np.concatenate([jc, np.broadcast_to(np.eye(2), (len(view), 2, 2))], axis=2)
+            # normal equations, weighted
+            wjc = jc * w[:, None, None]
+            wjp = jp * w[:, None, None]
+            u_values = np.einsum("mki,mkj->mij", wjc, jc)
+            pair = (cam_cols[:, :, None] * n_c + cam_cols[:, None, :]).ravel()
+            u = _scatter(pair, u_values.ravel(), size=n_c * n_c).reshape(n_c, n_c)
+            g_c = _scatter(cam_cols.ravel(), np.einsum("mki,mk->mi", wjc, image).ravel(), size=n_c)
+            point_cols = 3 * slot[:, None] + np.arange(3)  # within the frame's block
+            w_values = np.einsum("mki,mkj->mij", wjc, jp)  # (m, n_local, 3)
+            w_index = (frame[:, None, None] * n_c + cam_cols[:, :, None]) * block + point_cols[
+                :, None, :
+            ]
+            w_full = _scatter(
+                w_index.ravel(), w_values.ravel(), size=n_frames * n_c * block
+            ).reshape(n_frames, n_c, block)
+            v_values = np.einsum("mki,mkj->mij", wjp, jp)
+            v_index = (frame[:, None, None] * block + point_cols[:, :, None]) * block + point_cols[
+                :, None, :
+            ]
+            v_full = _scatter(
+                v_index.ravel(), v_values.ravel(), size=n_frames * block * block
+            ).reshape(n_frames, block, block)
+            g_p = _scatter(
+                (frame[:, None] * block + point_cols).ravel(),
+                np.einsum("mki,mk->mi", wjp, image).ravel(),
+                size=n_frames * block,
+            ).reshape(n_frames, block)
+            if n_bones:
+                _add_bones(
+                    u,
+                    g_c,
+                    w_full,
+                    v_full,
+                    g_p,
+                    pts,
+                    bone,
+                    pair_active,
+                    bone_pairs,
+                    bone_scale,
+                    lengths,
+                    offset_bones,
+                )
+            if n_bias:  # the prior b ~ N(0, bias_px^2) of the per-camera keypoint offsets
+                index = np.arange(offset_bias, n_c)
+                u[index, index] += bias_weight
+                g_c[offset_bias:] += bias_weight * bias
+            if n_pp:  # the prior c ~ N(c_start, principal_prior_px^2) of the principal points
+                u[pp_columns, pp_columns] += pp_weight
+                drift = (intr[:, 1 : 1 + n_pp] - principal_start).ravel()
+                g_c[pp_columns] += pp_weight * drift
+            inactive = np.repeat(~active, 3, axis=1)  # (n_frames, block)
+            v_diag = np.diagonal(v_full, axis1=1, axis2=2).copy()
+            u_diag = np.diagonal(u).copy()
+            while True:
+                step = _schur_step(
+                    u, g_c, w_full, v_full, g_p, u_diag, v_diag, inactive, damping, not n_bones
+                )
+                if step is None:
+                    damping *= 10.0
+                    if damping > 1e12:
+                        break
+                    continue
+                d_c, d_p = step
+                new_rot = _rotate(rotations, d_c[: 6 * n_views].reshape(n_views, 6)[:, :3])
+                new_trans = translations + d_c[: 6 * n_views].reshape(n_views, 6)[:, 3:]
+                new_intr = intr + d_c[offset_intr:offset_bones].reshape(n_groups, n_intr)
+                new_lengths = lengths + d_c[offset_bones:offset_bias]
+                new_bias = bias + d_c[offset_bias:]
+                new_pts = pts + d_p.reshape(n_frames, n_points, 3)
+                new_cams = cameras_of(new_rot, new_trans, new_intr)
+                new_image, new_bone = errors(new_cams, new_pts, new_lengths, new_bias)
+                new_cost = robust_cost(new_image, new_bone, new_bias, new_intr)
+                if new_cost < cost:
+                    break
                 damping *= 10.0
                 if damping > 1e12:
+                    step = None
                     break
-                continue
-            d_c, d_p = step
-            new_rot = _rotate(rotations, d_c[: 6 * n_views].reshape(n_views, 6)[:, :3])
-            new_trans = translations + d_c[: 6 * n_views].reshape(n_views, 6)[:, 3:]
-            new_intr = intr + d_c[offset_intr:offset_bones].reshape(n_groups, n_intr)
-            new_lengths = lengths + d_c[offset_bones:offset_bias]
-            new_bias = bias + d_c[offset_bias:]
-            new_pts = pts + d_p.reshape(n_frames, n_points, 3)
-            new_cams = cameras_of(new_rot, new_trans, new_intr)
-            new_image, new_bone = errors(new_cams, new_pts, new_lengths, new_bias)
-            new_cost = robust_cost(new_image, new_bone, new_bias, new_intr)
-            if new_cost < cost:
+            if step is None:
+                converged = True  # no step lowers the cost: a minimum, to numerical precision
                 break
-            damping *= 10.0
-            if damping > 1e12:
-                step = None
+            iterations += 1
+            bar.advance()
+            decrease = (cost - new_cost) / max(cost, 1e-300)
+            rotations, translations, intr, lengths, pts, bias = (
+                new_rot,
+                new_trans,
+                new_intr,
+                new_lengths,
+                new_pts,
+                new_bias,
+            )
+            cams, image, bone, cost = new_cams, new_image, new_bone, new_cost
+            damping = max(damping / 10.0, 1e-9)
+            if decrease < tolerance:
+                converged = True
                 break
-        if step is None:
-            converged = True  # no step lowers the cost: a minimum, to numerical precision
-            break
-        iterations += 1
-        decrease = (cost - new_cost) / max(cost, 1e-300)
-        rotations, translations, intr, lengths, pts, bias = (
-            new_rot,
-            new_trans,
-            new_intr,
-            new_lengths,
-            new_pts,
-            new_bias,
-        )
-        cams, image, bone, cost = new_cams, new_image, new_bone, new_cost
-        damping = max(damping / 10.0, 1e-9)
-        if decrease < tolerance:
-            converged = True
-            break
     refined = np.where(active[..., None], pts, np.nan)
     rms = float(np.sqrt(np.mean(np.sum(image**2, axis=1))))
     return BundleResult(
@@ -994,6 +1002,7 @@ def self_calibrate(
                 principal_centre=principal,
                 huber_px=huber_px,
                 max_iterations=PROBE_ITERATIONS,
+                description="mirror test, " + ("mirrored" if mirrored else "as factorized"),
             )
         )
     costs = np.array([probe.cost for probe in probes])

@@ -355,7 +355,8 @@ def reconstruct(
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
     camera = _check_choice(camera, CAMERA_MODELS, "camera")
-    _require_memory(tracks, algorithm, camera, robust, calibration is not None)
+    if not _require_memory(tracks, algorithm, camera, robust, calibration is not None):
+        _require_pixels(tracks)  # the plain Algorithm S checks its Gram matrix instead
     if calibration is not None:
         return _with_calibration(tracks, tuple(calibration))
     if camera == "perspective":
@@ -450,10 +451,30 @@ def _is_chunked(value: object) -> bool:
     return module.split(".")[0] == "dask" or module == "mvfactor.chunked"
 
 
+#: Coordinates beyond this many pixels are no image's (and would overflow when squared).
+MAX_PIXEL = 1e9
+
+
+def _require_pixels(tracks: Tracks) -> None:
+    """Refuse coordinates no image has (they would overflow the Gram matrix)."""
+    xy = tracks.xy
+    if xy.size == 0 or not tracks.is_complete and np.isnan(xy).all():
+        return
+    largest = max(abs(float(np.nanmax(xy))), abs(float(np.nanmin(xy))))
+    if largest > MAX_PIXEL:
+        raise InputError(
+            f"Expected pixel coordinates within +-{MAX_PIXEL:.0e}, got {largest:.3g}: these "
+            "are not image coordinates."
+        )
+
+
 def _require_memory(
     tracks: Tracks, algorithm: str, camera: str, robust: bool | None, calibrated: bool
-) -> None:
-    """Refuse, pointing to the Dask backend, work that would not fit in memory."""
+) -> bool:
+    """Refuse, pointing to the Dask backend, work that would not fit in memory.
+
+    Returns True for the plain Algorithm S (complete tracks, affine cameras).
+    """
     from mvfactor.limits import PEAK_FACTOR_COMPLETE, PEAK_FACTOR_ROBUST, require_memory
 
     plain = (
@@ -470,6 +491,7 @@ def _require_memory(
         factor * tracks.xy.nbytes,
         f"Reconstructing {n_views} views x {n_frames:,} frames x {n_points} points in memory",
     )
+    return plain
 
 
 def _image_sizes(

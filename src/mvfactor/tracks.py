@@ -26,9 +26,6 @@ __all__ = ["Tracks", "as_tracks"]
 
 FloatArray = NDArray[np.float64]
 
-#: Coordinates beyond this many pixels are no image's (and would overflow when squared).
-MAX_PIXEL = 1e9
-
 
 def _given(values: Sequence[Any] | NDArray[Any] | None) -> Sequence[Any] | NDArray[Any] | None:
     """None when no labels were given (None or empty), else the labels."""
@@ -98,13 +95,6 @@ class Tracks:
                 xy = xy.copy()
                 xy[half_missing] = np.nan
             complete = not nan.any()
-        if xy.size and not np.all(np.isnan(xy)):
-            largest = max(abs(float(np.nanmax(xy))), abs(float(np.nanmin(xy))))
-            if largest > MAX_PIXEL:
-                raise InputError(
-                    f"Expected pixel coordinates within +-{MAX_PIXEL:.0e}, got {largest:.3g}: "
-                    "these are not image coordinates."
-                )
         n_views, n_frames, n_points, _ = xy.shape
         confidence = self.confidence
         if confidence is not None:
