@@ -392,15 +392,17 @@ def gram_sums(xy: FloatArray, shift: FloatArray, chunk_columns: int = CHUNK_COLU
     sums = np.zeros(n_rows)
     n_complete = 0
     gaps: set[int] = set()
-    for t0, _, block in iter_measurement_chunks(xy, shift, chunk_columns):
-        block_sums = block.sum(axis=1)
-        if np.isnan(block_sums).any():
-            gaps.add(t0)
-            block = block[:, ~np.isnan(block).any(axis=0)]
+    # coordinates too large to square overflow here; fit_from_gram says so, once
+    with np.errstate(over="ignore", invalid="ignore"):
+        for t0, _, block in iter_measurement_chunks(xy, shift, chunk_columns):
             block_sums = block.sum(axis=1)
-        gram += block @ block.T
-        sums += block_sums
-        n_complete += block.shape[1]
+            if np.isnan(block_sums).any():
+                gaps.add(t0)
+                block = block[:, ~np.isnan(block).any(axis=0)]
+                block_sums = block.sum(axis=1)
+            gram += block @ block.T
+            sums += block_sums
+            n_complete += block.shape[1]
     return GramSums(gram, sums, n_complete, frozenset(gaps))
 
 
@@ -464,7 +466,8 @@ def fit_from_gram(sums: GramSums, shift: FloatArray, camera: str = "weak-perspec
     n_complete = sums.n_complete
     _check_columns(n_complete)
     mean_shifted = sums.sums / n_complete
-    gram = sums.gram - n_complete * np.outer(mean_shifted, mean_shifted)
+    with np.errstate(over="ignore", invalid="ignore"):
+        gram = sums.gram - n_complete * np.outer(mean_shifted, mean_shifted)
     if not np.isfinite(gram).all():  # costs nothing here, unlike a pass over the tracks
         raise InputError(
             "The tracks hold coordinates so large that their squares overflow (beyond about "
