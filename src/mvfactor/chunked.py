@@ -40,6 +40,8 @@ calibration frames'.
 
 from __future__ import annotations
 
+import ctypes
+import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -90,7 +92,37 @@ def _dask() -> Any:
         import dask.array
     except ImportError:
         raise InputError(f"Chunked (Dask) tracks need Dask: {_INSTALL}.") from None
+    _return_freed_memory()
     return dask
+
+
+#: glibc's M_TRIM_THRESHOLD (mallopt), and the value Dask's own workers are given.
+_M_TRIM_THRESHOLD = -1
+_TRIM_THRESHOLD_BYTES = 65536
+_trimmed = False
+
+
+def _return_freed_memory() -> None:
+    """Make glibc give freed memory back to the system (once per process).
+
+    Block after block, each thread allocates and frees tens of MiB; by default glibc keeps
+    what was freed in per-thread arenas, so the process's resident memory grew to about
+    600-650 MiB on the 1.2 GiB benchmark instead of about 260 MiB (BENCHMARKS.md). Dask's
+    distributed workers are started with ``MALLOC_TRIM_THRESHOLD_=65536`` for the same
+    reason; this sets the same for the process that runs the threaded scheduler. A no-op
+    where glibc is absent.
+    """
+    global _trimmed
+    if _trimmed:
+        return
+    _trimmed = True
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_BYTES)
+    except (OSError, AttributeError):
+        pass
 
 
 @dataclass(frozen=True, eq=False)
