@@ -92,10 +92,11 @@ def _dask() -> Any:
         import dask.array
     except ImportError:
         raise InputError(f"Chunked (Dask) tracks need Dask: {_INSTALL}.") from None
-    _return_freed_memory()
     return dask
 
 
+#: Tracks above this many bytes make the process return freed memory to the system.
+TRIM_ABOVE_BYTES = 2**30
 #: glibc's M_TRIM_THRESHOLD (mallopt), and the value Dask's own workers are given.
 _M_TRIM_THRESHOLD = -1
 _TRIM_THRESHOLD_BYTES = 65536
@@ -109,8 +110,9 @@ def _return_freed_memory() -> None:
     what was freed in per-thread arenas, so the process's resident memory grew to about
     600-650 MiB on the 1.2 GiB benchmark instead of about 260 MiB (BENCHMARKS.md). Dask's
     distributed workers are started with ``MALLOC_TRIM_THRESHOLD_=65536`` for the same
-    reason; this sets the same for the process that runs the threaded scheduler. A no-op
-    where glibc is absent.
+    reason; this sets the same for the process that runs the threaded scheduler, for tracks
+    above :data:`TRIM_ABOVE_BYTES` (it costs about 10% of the time, measured, which smaller
+    recordings need not pay). A no-op where glibc is absent.
     """
     global _trimmed
     if _trimmed:
@@ -289,6 +291,8 @@ def as_chunked_tracks(
 
 def _clean(xy: FloatArray) -> FloatArray:
     """Make a point with only one of x, y not seen (as :class:`~mvfactor.tracks.Tracks`)."""
+    if np.isfinite(np.sum(xy)):  # one pass decides the common case: nothing missing
+        return xy
     nan = np.isnan(xy)
     half = nan[..., 0] != nan[..., 1]
     if half.any():
@@ -357,7 +361,8 @@ def _scan_block(
     xy: FloatArray, confidence: FloatArray | None, min_confidence: float, chunk_columns: int
 ) -> _Scan:
     raw = np.asarray(xy, dtype=np.float64)
-    n_infinite = int(np.count_nonzero(np.isinf(raw)))
+    complete = bool(np.isfinite(np.sum(raw)))  # one pass: no NaN and no inf
+    n_infinite = 0 if complete else int(np.count_nonzero(np.isinf(raw)))
     conf_min, conf_max, kept_min = np.inf, -np.inf, np.inf
     if confidence is not None:
         values = np.asarray(confidence, dtype=np.float64)
@@ -387,7 +392,10 @@ def _scan_block(
     n = sums.n_complete
     mean_shifted = sums.sums / n if n else np.zeros(2 * n_views)
     gram = sums.gram - n * np.outer(mean_shifted, mean_shifted)
-    observed = (~np.isnan(xy[..., 0])).sum(axis=(1, 2)).astype(np.float64)
+    if complete and confidence is None:
+        observed = np.full(n_views, float(xy.shape[1] * xy.shape[2]))
+    else:
+        observed = (~np.isnan(xy[..., 0])).sum(axis=(1, 2)).astype(np.float64)
     return _Scan(
         gram=gram,
         mean=shift.T.reshape(-1) + mean_shifted,
@@ -648,6 +656,8 @@ shared_intrinsics, refine_principal_point, bones, calibration
     from mvfactor.reconstruct import _ambiguities, _bone_indices, _check_choice
 
     data = as_chunked_tracks(tracks, confidence)
+    if data.xy.nbytes > TRIM_ABOVE_BYTES:
+        _return_freed_memory()
     if not 0.0 <= min_confidence <= 1.0:
         raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
     algorithm = _check_choice(str(algorithm).upper(), ("S", "R"), "algorithm")

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -972,6 +973,23 @@ def self_calibrate(
     sub_weights = weights[:, frames]
     start_points = affine_points[frames]
     reflect = np.array([1.0, 1.0, -1.0])
+
+    def adjust(start: PinholeParameters, points: FloatArray, **options: Any) -> BundleResult:
+        return bundle_adjust(
+            start,
+            points,
+            sub_xy,
+            sub_weights,
+            model,
+            bones=bones,
+            bone_weight=bone_weight,
+            bias_px=model.keypoint_offsets_px,
+            principal_prior_px=principal_prior,
+            principal_centre=principal,
+            huber_px=huber_px,
+            **options,
+        )
+
     probes = []
     for mirrored in (False, True):
         flip = reflect if mirrored else np.ones(3)
@@ -989,18 +1007,9 @@ def self_calibrate(
             rotations, affine_scales, affine_offsets, principal, focal_guess
         )
         probes.append(
-            bundle_adjust(
+            adjust(
                 start,
                 start_points * flip,
-                sub_xy,
-                sub_weights,
-                model,
-                bones=bones,
-                bone_weight=bone_weight,
-                bias_px=model.keypoint_offsets_px,
-                principal_prior_px=principal_prior,
-                principal_centre=principal,
-                huber_px=huber_px,
                 max_iterations=PROBE_ITERATIONS,
                 description="mirror test, " + ("mirrored" if mirrored else "as factorized"),
             )
@@ -1008,20 +1017,7 @@ def self_calibrate(
     costs = np.array([probe.cost for probe in probes])
     mirrored = bool(costs[1] < costs[0])
     probe = probes[int(mirrored)]
-    bundle = bundle_adjust(
-        probe.cameras,
-        probe.points,
-        sub_xy,
-        sub_weights,
-        model,
-        bones=bones,
-        bone_weight=bone_weight,
-        bias_px=model.keypoint_offsets_px,
-        principal_prior_px=principal_prior,
-        principal_centre=principal,
-        huber_px=huber_px,
-        max_iterations=max_iterations,
-    )
+    bundle = adjust(probe.cameras, probe.points, max_iterations=max_iterations)
     limit = AFFINE_LIMIT * float(np.max(sizes))
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(

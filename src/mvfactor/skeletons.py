@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from mvfactor.io.keypoints import KEYPOINT_SETS
+from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
 
 __all__ = ["SKELETONS", "skeleton_for"]
 
@@ -80,21 +81,8 @@ SKELETONS: dict[str, tuple[tuple[str, str], ...]] = {
         *_LEGS,
         *_FEET,
     ),
-    "mvfactor simulation": (
-        ("neck", "head"),
-        ("neck", "right_shoulder"),
-        ("right_shoulder", "right_elbow"),
-        ("right_elbow", "right_wrist"),
-        ("neck", "left_shoulder"),
-        ("left_shoulder", "left_elbow"),
-        ("left_elbow", "left_wrist"),
-        ("pelvis", "neck"),
-        ("pelvis", "right_hip"),
-        ("right_hip", "right_knee"),
-        ("right_knee", "right_ankle"),
-        ("pelvis", "left_hip"),
-        ("left_hip", "left_knee"),
-        ("left_knee", "left_ankle"),
+    "mvfactor simulation": tuple(
+        (POINT_NAMES[parent], POINT_NAMES[child]) for parent, child in SKELETON_EDGES
     ),
 }
 
