@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from mvfactor.alignment import SimilarityTransform, align_similarity
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import to_jsonable
-from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.io.calibration import CalibratedCamera, as_cameras
 
 __all__ = [
     "CalibrationComparison",
@@ -530,8 +530,8 @@ def compare_calibrations(
         cameras' centres coincide (nothing fixes the scale).
 
     """
-    est = _as_cameras(estimated, "estimated")
-    ref = _as_cameras(reference, "reference")
+    est = as_cameras(estimated, "estimated")
+    ref = as_cameras(reference, "reference")
     if len(est) != len(ref):
         raise InputError(
             f"Expected as many estimated as reference cameras, got {len(est)} and {len(ref)}."
@@ -647,22 +647,6 @@ def compare_points(
 
 # ---------------------------------------------------------------------------------------------
 # Helpers
-
-
-def _as_cameras(cameras: Sequence[CalibratedCamera], name: str) -> tuple[CalibratedCamera, ...]:
-    try:
-        result = tuple(cameras)
-    except TypeError:
-        raise InputError(
-            f"Expected `{name}` to be a sequence of CalibratedCamera, got "
-            f"{type(cameras).__name__}."
-        ) from None
-    for camera in result:
-        if not isinstance(camera, CalibratedCamera):
-            raise InputError(
-                f"Expected `{name}` to hold CalibratedCamera objects, got {type(camera).__name__}."
-            )
-    return result
 
 
 def _as_fit_cameras(fit_cameras: Sequence[int] | None, n: int) -> tuple[int, ...]:

@@ -38,7 +38,7 @@ transform; :mod:`mvfactor.world` fixes them by convention or from a known length
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -142,11 +142,7 @@ class PinholeParameters:
     translations: FloatArray
     focal: FloatArray
     principal: FloatArray
-    radial: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
-
-    def __post_init__(self) -> None:
-        if self.radial.shape != (len(self.focal), 2):
-            object.__setattr__(self, "radial", np.zeros((len(self.focal), 2)))
+    radial: FloatArray
 
     def project(self, points: FloatArray, camera_index: IntArray | None = None) -> FloatArray:
         """Project points: (F, n, 3) or (n, 3) -> pixels (F, n, 2).
@@ -261,6 +257,7 @@ def pinhole_from_affine(
         translations=translations,
         focal=np.full(n_views, float(focal)),
         principal=principal.astype(np.float64).copy(),
+        radial=np.zeros((n_views, 2)),
     )
 
 
@@ -286,14 +283,13 @@ def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES)
     if n_frames <= limit:
         return np.flatnonzero(useful > 0)
     edges = np.linspace(0, n_frames, limit + 1).round().astype(np.intp)
-    picks = [start + int(np.argmax(useful[start:stop])) for start, stop in itertools_pairs(edges)]
+    picks = [
+        int(start) + int(np.argmax(useful[start:stop]))
+        for start, stop in zip(edges[:-1], edges[1:], strict=True)
+        if stop > start
+    ]
     picks_array = np.unique(np.asarray(picks, dtype=np.intp))
     return picks_array[useful[picks_array] > 0]
-
-
-def itertools_pairs(edges: IntArray) -> list[tuple[int, int]]:
-    """Consecutive (start, stop) pairs of ``edges`` that are not empty."""
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
 @dataclass(frozen=True, eq=False)
@@ -808,13 +804,6 @@ def _schur_step(
     if not (np.isfinite(d_c).all() and np.isfinite(d_p).all()):
         return None
     return d_c, d_p.reshape(-1)
-
-
-def nearest_rotations(i: FloatArray, j: FloatArray) -> FloatArray:
-    """(F, 3, 3) rotations nearest to the rows (i, j, i x j) of unit-normalised axes."""
-    iu = i / np.linalg.norm(i, axis=1, keepdims=True)
-    ju = j / np.linalg.norm(j, axis=1, keepdims=True)
-    return nearest_rotation(np.stack([iu, ju, np.cross(iu, ju)], axis=1))
 
 
 @dataclass(frozen=True, eq=False)

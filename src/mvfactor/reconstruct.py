@@ -543,6 +543,7 @@ def _calibrated_result(
     calibration: dict[str, Any] | None,
 ) -> Reconstruction:
     """Return a Reconstruction of points triangulated with pinhole cameras."""
+    from mvfactor.robust import _RAYLEIGH_MEDIAN
     from mvfactor.triangulation import reprojection_errors
 
     distance = reprojection_errors(cameras, points3d, tracks.xy)
@@ -552,7 +553,7 @@ def _calibrated_result(
         rms = np.sqrt(np.nansum(distance**2, axis=(1, 2)) / count)
     observed = tracks.observed
     finite = distance[used]
-    sigma = float(np.median(finite) / np.sqrt(2.0 * np.log(2.0))) if finite.size else None
+    sigma = float(np.median(finite) / _RAYLEIGH_MEDIAN) if finite.size else None
     return Reconstruction(
         points3d=points3d,
         cameras=cameras,

@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvfactor import progress
 from mvfactor.errors import InputError
-from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.io.calibration import CalibratedCamera, as_cameras
 from mvfactor.tracks import Tracks, as_tracks
 
 __all__ = [
@@ -395,19 +395,7 @@ def _check_steps(refine_steps: int) -> int:
 
 
 def _check_cameras(cameras: Sequence[CalibratedCamera], n_views: int) -> list[CalibratedCamera]:
-    try:
-        listed = list(cameras)
-    except TypeError:
-        raise InputError(
-            f"Expected `cameras` to be a sequence of CalibratedCamera, got "
-            f"{type(cameras).__name__}."
-        ) from None
-    for camera in listed:
-        if not isinstance(camera, CalibratedCamera):
-            raise InputError(
-                "Expected `cameras` to hold CalibratedCamera objects, got "
-                f"{type(camera).__name__}."
-            )
+    listed = list(as_cameras(cameras))
     if len(listed) != n_views:
         raise InputError(
             f"Expected one camera per view: the tracks have {n_views} views but "

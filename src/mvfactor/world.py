@@ -245,7 +245,7 @@ def to_world(
     elif subject_height is not None:
         if not (np.isfinite(subject_height) and subject_height > 0):
             raise InputError(f"Expected a subject height above 0 metres, got {subject_height}.")
-        heights = (points @ rotation.T)[..., vertical]
+        # `heights`: the levelled ones above (a subject height needs up="auto")
         with np.errstate(invalid="ignore"):
             extent = np.nanmax(heights, axis=1) - np.nanmin(heights, axis=1)
         measured = float(np.nanpercentile(extent, HEIGHT_PERCENTILE))

@@ -51,7 +51,7 @@ from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, write_text_atomic
 from mvfactor.io.generic_csv import _read_text
 
-__all__ = ["CalibratedCamera", "read_calibration", "write_calibration"]
+__all__ = ["CalibratedCamera", "as_cameras", "read_calibration", "write_calibration"]
 
 FloatArray = NDArray[np.float64]
 
@@ -236,6 +236,28 @@ class CalibratedCamera:
         return u, v
 
 
+def as_cameras(
+    cameras: Sequence[CalibratedCamera], name: str = "cameras"
+) -> tuple[CalibratedCamera, ...]:
+    """Return ``cameras`` as a tuple, or raise an InputError if it holds anything else.
+
+    ``name`` is the argument's name in the message.
+    """
+    try:
+        result = tuple(cameras)
+    except TypeError:
+        raise InputError(
+            f"Expected `{name}` to be a sequence of CalibratedCamera, got "
+            f"{type(cameras).__name__}."
+        ) from None
+    for camera in result:
+        if not isinstance(camera, CalibratedCamera):
+            raise InputError(
+                f"Expected `{name}` to hold CalibratedCamera objects, got {type(camera).__name__}."
+            )
+    return result
+
+
 def read_calibration(path: PathLike) -> tuple[CalibratedCamera, ...]:
     """Read the cameras of an anipose / Pose2Sim calibration TOML file.
 
@@ -319,17 +341,12 @@ def write_calibration(
         finite number, a boolean or a string, or the file cannot be written.
 
     """
-    cameras = tuple(cameras)
+    cameras = as_cameras(cameras)
     if not cameras:
         raise InputError("Expected at least one camera to write, got none.")
     seen: set[str] = set()
     blocks: list[str] = []
     for camera in cameras:
-        if not isinstance(camera, CalibratedCamera):
-            raise InputError(
-                "Expected `cameras` to hold CalibratedCamera objects, got "
-                f"{type(camera).__name__}."
-            )
         if camera.name in seen:
             raise InputError(f"Expected distinct camera names, got {camera.name!r} twice.")
         if camera.name == "metadata":
