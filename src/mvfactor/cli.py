@@ -648,7 +648,6 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
         )
 
     def pick(points: Any) -> Any:
-        rows = np.searchsorted(points.frames, frames)
         order = np.argsort(points.frames)
         rows = order[np.searchsorted(points.frames[order], frames)]
         columns = [points.points.index(name) for name in names]

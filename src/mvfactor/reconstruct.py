@@ -357,6 +357,10 @@ def reconstruct(
     camera = _check_choice(camera, CAMERA_MODELS, "camera")
     if not _require_memory(tracks, algorithm, camera, robust, calibration is not None):
         _require_pixels(tracks)  # the plain Algorithm S checks its Gram matrix instead
+    if tracks.n_views < 2:
+        raise InputError(
+            f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
+        )
     if calibration is not None:
         return _with_calibration(tracks, tuple(calibration))
     if camera == "perspective":
@@ -370,10 +374,6 @@ def reconstruct(
         sizes = _image_sizes(image_size, tracks.n_views)
         bone_index = _bone_indices(bones, tracks.points)
         return _perspective(tracks, sizes, intrinsics, bone_index, robust)
-    if tracks.n_views < 2:
-        raise InputError(
-            f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
-        )
     if tracks.is_complete:
         n_observations = tracks.xy[..., 0].size
     else:
@@ -609,10 +609,6 @@ def _perspective(
     from mvfactor.perspective import calibration_frames, self_calibrate
     from mvfactor.triangulation import triangulate
 
-    if tracks.n_views < 2:
-        raise InputError(
-            f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
-        )
     frames = calibration_frames(tracks.observed)
     if frames.size == 0:
         raise InputError("No frame has a point seen by two views: nothing to calibrate on.")
