@@ -35,10 +35,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine_description, replace_section  # noqa: E402
 from mvfactor import point_error, reconstruct, to_world  # noqa: E402
+from mvfactor.calibration import Intrinsics  # noqa: E402
 from mvfactor.evaluate import compare_calibrations, compare_points  # noqa: E402
 from mvfactor.io.calibration import read_calibration  # noqa: E402
 from mvfactor.io.load import read_tracks  # noqa: E402
-from mvfactor.perspective import Intrinsics  # noqa: E402
 from mvfactor.reconstruct import _bone_indices, _perspective  # noqa: E402
 from mvfactor.simulate_lab import simulate_lab  # noqa: E402
 from mvfactor.triangulation import triangulate  # noqa: E402

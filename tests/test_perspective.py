@@ -21,15 +21,15 @@ from mvfactor import (
     to_world,
     write_calibration,
 )
-from mvfactor.errors import DegenerateDataWarning, InputError
-from mvfactor.evaluate import compare_calibrations
-from mvfactor.io import write_tracks
-from mvfactor.perspective import (
+from mvfactor.calibration import (
     PinholeParameters,
-    _observation_jacobian,
     calibration_frames,
     pinhole_from_affine,
 )
+from mvfactor.calibration.pinhole import observation_jacobian
+from mvfactor.errors import DegenerateDataWarning, InputError
+from mvfactor.evaluate import compare_calibrations
+from mvfactor.io import write_tracks
 
 
 def true_cameras(simulation):
@@ -130,7 +130,7 @@ def test_the_observation_jacobian_matches_finite_differences():
     )
     points = rng.normal(0, 0.5, (6, 3))
     view = np.array([0, 1, 0, 1, 0, 1])
-    jc, jp = _observation_jacobian(cams, points, view, n_pp=2, n_radial=2)
+    jc, jp = observation_jacobian(cams, points, view, n_pp=2, n_radial=2)
 
     def pixels(rot_inc, trans, log_f, pp, radial, pts):
         moved = PinholeParameters(
@@ -325,7 +325,7 @@ def test_exact_lab_data_give_the_true_focal_lengths_and_distortion():
 
 
 def test_bone_lengths_and_keypoint_offsets_keep_exact_data_exact(lab):
-    from mvfactor.perspective import Intrinsics
+    from mvfactor.calibration import Intrinsics
     from mvfactor.reconstruct import _perspective
 
     bones = (("right_hip", "right_knee"), ("right_knee", "right_ankle"), ("neck", "head"))

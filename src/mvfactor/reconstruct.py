@@ -268,7 +268,7 @@ def reconstruct(
 
     The affine models are the paper's factorization. ``camera="perspective"`` starts
     from the weak-perspective factorization and calibrates pinhole cameras by bundle
-    adjustment (:mod:`mvfactor.perspective`), then triangulates every frame with them
+    adjustment (:mod:`mvfactor.calibration`), then triangulates every frame with them
     (:func:`mvfactor.triangulation.triangulate`). With ``calibration`` the cameras are
     given and every frame is triangulated with them.
 
@@ -364,7 +364,7 @@ def reconstruct(
     if calibration is not None:
         return _with_calibration(tracks, tuple(calibration))
     if camera == "perspective":
-        from mvfactor.perspective import Intrinsics
+        from mvfactor.calibration import Intrinsics
 
         intrinsics = Intrinsics(
             distortion=distortion,
@@ -603,10 +603,10 @@ def _perspective(
     """Self-calibrate pinhole cameras on a subset of frames, then triangulate every frame.
 
     The weak-perspective factorization that starts the calibration runs on the calibration
-    frames only (:func:`mvfactor.perspective.calibration_frames`), so the cost of a long
+    frames only (:func:`mvfactor.calibration.calibration_frames`), so the cost of a long
     recording beyond them is the triangulation's, linear in the frames.
     """
-    from mvfactor.perspective import calibration_frames, self_calibrate
+    from mvfactor.calibration import calibration_frames, self_calibrate
     from mvfactor.triangulation import triangulate
 
     frames = calibration_frames(tracks.observed)

@@ -1,0 +1,29 @@
+"""Pinhole cameras calibrated from the subject alone (self-calibration).
+
+The modules, in the order the pipeline uses them:
+
+- :mod:`~mvfactor.calibration.pinhole` -- the camera model as arrays, and which
+  intrinsics are estimated (:class:`Intrinsics`).
+- :mod:`~mvfactor.calibration.start` -- starting cameras (from the weak-perspective
+  factorization).
+- :mod:`~mvfactor.calibration.bundle` -- the bundle adjustment.
+- :mod:`~mvfactor.calibration.selfcal` -- the whole self-calibration
+  (:func:`self_calibrate`): the start, the mirror test, the adjustment.
+"""
+
+from mvfactor.calibration.bundle import BundleResult, bundle_adjust
+from mvfactor.calibration.pinhole import DISTORTION_MODELS, Intrinsics, PinholeParameters
+from mvfactor.calibration.selfcal import SelfCalibration, calibration_frames, self_calibrate
+from mvfactor.calibration.start import pinhole_from_affine
+
+__all__ = [
+    "DISTORTION_MODELS",
+    "BundleResult",
+    "Intrinsics",
+    "PinholeParameters",
+    "SelfCalibration",
+    "bundle_adjust",
+    "calibration_frames",
+    "pinhole_from_affine",
+    "self_calibrate",
+]
