@@ -1,0 +1,365 @@
+"""Self-calibration on every real recording we have, against each one's own reference.
+
+Run:  python benchmarks/bench_wild.py [--write BENCHMARKS.md] [--only NAME ...]
+
+Each recording goes through the command line, as a user runs it (``mvfactor reconstruct
+INPUT --camera perspective ... --accept-poor-calibration``, timed end to end: reading,
+calibration, triangulation, writing), then its ``calibration.toml`` is compared with the
+recording's reference calibration:
+
+- **focal**: signed error of each camera's focal length, percent;
+- **orientation, centre**: after the similarity of :func:`mvfactor.evaluate.compare_calibrations`
+  (fitted on the camera centres and axes), degrees and the reference's length unit;
+- **centre (3-D)**: the camera centres after the similarity that aligns our triangulated
+  points onto the reference's triangulation of the same detections -- what a user who
+  compares 3-D output would see;
+- **median px**: median reprojection error of the detections triangulated with our cameras,
+  and with the reference cameras (the same detections, the same triangulation);
+- **sigma**: the calibration's own standard deviations (``summary.json``,
+  ``calibration.uncertainty``) of focal (percent), orientation (degrees) and centre;
+- **gate**: ``calibration.quality.status`` and the first reason.
+
+The recordings (``../shared/data``, read in place; see its README):
+
+- *Pose2Sim demo*: balancing trial, OpenPose BODY_25B after Pose2Sim's association, 4 lab
+  cameras 1088 x 1920 px, confidence >= 0.3; reference the Qualisys wand calibration.
+  Also with ``--intrinsics`` (the Qualisys intrinsics, extrinsics estimated).
+- *sleap mouse*: SLEAP predictions, 4 close wide-angle cameras 1280 x 1024 px (k1 about
+  -0.3); reference the anipose ChArUco calibration (millimetres).
+- *dannce mouse*: Label3D labels, exact reprojections through a 6-camera checkerboard
+  calibration (1152 x 1024 px, skew, k1-k3, p1, p2), both mice; the richest camera model.
+- *simulated lab*: :func:`mvfactor.simulate_lab.simulate_lab` (1,400 frames x 47 points x
+  6 cameras, 2 px noise, 10% missing, 2% outliers) written as a generic CSV; its truth is
+  the reference. This is also the issue's time case.
+
+A calibration counts as *wrong* when a camera's focal is more than 10% or its orientation
+more than 5 degrees off; "good and wrong" must never happen.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import machine_description, replace_section  # noqa: E402
+from mvfactor import CalibratedCamera, Tracks, align_similarity, triangulate  # noqa: E402
+from mvfactor.evaluate import compare_calibrations  # noqa: E402
+from mvfactor.io import read_tracks  # noqa: E402
+from mvfactor.io.calibration import read_calibration  # noqa: E402
+from mvfactor.io.load import write_tracks  # noqa: E402
+from mvfactor.triangulation import reprojection_errors  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+DEMO = DATA / "pose2sim-demo"
+DEMO_CALIBRATION = DEMO / "S00_Calibration" / "Calib_qualisys.toml"
+DEMO_TRIAL = DEMO / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial" / "pose-associated"
+SLEAP = DATA / "sleap-anipose-mouse"
+DANNCE = DATA / "dannce-mouse"
+#: Limits of a calibration that is not wrong (issue 12).
+WRONG_FOCAL_PERCENT = 10.0
+WRONG_ORIENTATION_DEG = 5.0
+
+
+@dataclass
+class Recording:
+    """One row group of the table: how to run it and what to compare it with."""
+
+    name: str
+    inputs: list[Path]
+    options: list[str]
+    reference: tuple[CalibratedCamera, ...]
+    unit: str  # the reference's length unit
+    min_confidence: float = 0.0
+    read_options: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass
+class Row:
+    camera: str
+    focal_error: float
+    orientation_error: float
+    centre_error: float
+    centre_error_by_points: float
+    median_px: float
+    reference_median_px: float
+    sigma_focal: float | None
+    sigma_orientation: float | None
+    sigma_centre: float | None
+
+
+def dannce_recording(folder: Path) -> tuple[Tracks, tuple[CalibratedCamera, ...]]:
+    """Both Label3D mice as one recording (their cameras are the same), with the calibration.
+
+    Label3D (MATLAB conventions): ``K`` is transposed, ``x_cam = X r + t`` with row
+    vectors (so OpenCV's R is ``r.T``), pixels are 1-based, ``RDistort`` is k1, k2, k3 and
+    ``TDistort`` p1, p2. The labels are reprojections of ``data_3d``.
+    """
+    import scipy.io
+    from scipy.spatial.transform import Rotation
+
+    files = sorted(folder.glob("mouse*_label3d_dannce.mat"))
+    blocks = []
+    cameras: tuple[CalibratedCamera, ...] = ()
+    for path in files:
+        mat = scipy.io.loadmat(path, simplify_cells=True)
+        names = [str(n) for n in mat["camnames"]]
+        xy = np.stack(
+            [np.asarray(d["data_2d"], float).reshape(-1, 22, 2) for d in mat["labelData"]]
+        )
+        blocks.append(xy - 1.0)  # 1-based -> OpenCV's 0-based pixel centres
+        cams = []
+        for name, p in zip(names, mat["params"], strict=True):
+            matrix = np.asarray(p["K"], float).T.copy()
+            matrix[:2, 2] -= 1.0
+            radial = np.asarray(p["RDistort"], float)
+            tangential = np.asarray(p["TDistort"], float)
+            rotation = np.asarray(p["r"], float).T
+            cams.append(
+                CalibratedCamera(
+                    name=name,
+                    size=(1152, 1024),
+                    matrix=matrix,
+                    distortions=np.array(
+                        [radial[0], radial[1], tangential[0], tangential[1], radial[2]]
+                    ),
+                    rotation=Rotation.from_matrix(rotation).as_rotvec(),
+                    translation=np.asarray(p["t"], float),
+                )
+            )
+        cameras = tuple(cams)
+    xy = np.concatenate(blocks, axis=1)
+    tracks = Tracks(
+        xy=xy, views=tuple(c.name for c in cameras), points=tuple(f"k{n}" for n in range(22))
+    )
+    return tracks, cameras
+
+
+def recordings(tmp: Path, only: set[str]) -> list[Recording]:
+    out: list[Recording] = []
+
+    def wanted(name: str) -> bool:
+        return not only or any(word in name for word in only)
+
+    if DEMO.is_dir():
+        qualisys = read_calibration(DEMO_CALIBRATION)
+        base = ["--format", "openpose", "--min-confidence", "0.3"]
+        demo_read = {"format": "openpose"}
+        if wanted("Pose2Sim demo"):
+            out.append(
+                Recording(
+                    "Pose2Sim demo",
+                    [DEMO_TRIAL],
+                    [*base, "--image-size", "1088", "1920"],
+                    qualisys,
+                    "m",
+                    0.3,
+                    demo_read,
+                )
+            )
+        if wanted("Pose2Sim demo, --intrinsics"):
+            out.append(
+                Recording(
+                    "Pose2Sim demo, --intrinsics",
+                    [DEMO_TRIAL],
+                    [*base, "--intrinsics", str(DEMO_CALIBRATION)],
+                    qualisys,
+                    "m",
+                    0.3,
+                    demo_read,
+                )
+            )
+    if SLEAP.is_dir():
+        reference = read_calibration(SLEAP / "calibration.toml")
+        inputs = [next((SLEAP / c.name).glob("*.analysis.h5")) for c in reference]
+        for distortion in ("none", "k1"):
+            name = f"sleap mouse, --distortion {distortion}"
+            if wanted(name):
+                out.append(
+                    Recording(
+                        name,
+                        inputs,
+                        ["--image-size", "1280", "1024", "--distortion", distortion],
+                        reference,
+                        "mm",
+                    )
+                )
+    if DANNCE.is_dir() and wanted("dannce mouse"):
+        tracks, reference = dannce_recording(DANNCE)
+        path = tmp / "dannce.csv"
+        write_tracks(path, tracks)
+        out.append(
+            Recording(
+                "dannce mouse",
+                [path],
+                ["--image-size", "1152", "1024", "--distortion", "k1k2"],
+                reference,
+                "mm",
+            )
+        )
+    if wanted("simulated lab"):
+        from mvfactor.simulate_lab import simulate_lab
+
+        lab = simulate_lab(seed=0)
+        path = tmp / "lab.csv"
+        write_tracks(path, lab.tracks)
+        out.append(
+            Recording(
+                "simulated lab (1,400 x 47 x 6)",
+                [path],
+                ["--image-size", "1088", "1920", "--distortion", "k1"],
+                lab.cameras,
+                "m",
+            )
+        )
+    return out
+
+
+def _accepts(option: str) -> bool:
+    text = subprocess.run(
+        [sys.executable, "-m", "mvfactor", "reconstruct", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    return option in text
+
+
+def run(recording: Recording, out: Path) -> tuple[float, dict[str, object], list[Row], str]:
+    command = [
+        sys.executable,
+        "-m",
+        "mvfactor",
+        "-q",
+        "reconstruct",
+        *map(str, recording.inputs),
+        "--camera",
+        "perspective",
+        *recording.options,
+        "-o",
+        str(out),
+    ]
+    if _accepts("--accept-poor-calibration"):
+        command.append("--accept-poor-calibration")
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    if done.returncode != 0:
+        return seconds, {}, [], f"exit {done.returncode}: {done.stderr.strip()[-300:]}"
+    summary = json.loads((out / "summary.json").read_text())
+    ours = read_calibration(out / "calibration.toml")
+    tracks = read_tracks(recording.inputs, **recording.read_options)  # type: ignore[arg-type]
+    tracks = tracks.with_min_confidence(recording.min_confidence)
+    comparison = compare_calibrations(ours, recording.reference)
+    our_points = triangulate(tracks, ours)
+    reference_points = triangulate(tracks, recording.reference)
+    by_points = align_similarity(our_points, reference_points)
+    centres = np.array([by_points(c.centre) for c in ours])
+    our_px = reprojection_errors(ours, our_points, tracks)
+    reference_px = reprojection_errors(recording.reference, reference_points, tracks)
+    calibration = summary.get("calibration", {})
+    sigmas = {u["name"]: u for u in calibration.get("uncertainty", [])}
+    rows = []
+    for f, (camera, reference) in enumerate(
+        zip(comparison.cameras, recording.reference, strict=True)
+    ):
+        sigma = sigmas.get(ours[f].name, {})
+        rows.append(
+            Row(
+                camera=ours[f].name,
+                focal_error=camera.focal_error,
+                orientation_error=camera.orientation_error,
+                centre_error=camera.centre_error,
+                centre_error_by_points=float(np.linalg.norm(centres[f] - reference.centre)),
+                median_px=float(np.nanmedian(our_px[f])),
+                reference_median_px=float(np.nanmedian(reference_px[f])),
+                sigma_focal=sigma.get("focal_percent"),
+                sigma_orientation=sigma.get("orientation_deg"),
+                sigma_centre=sigma.get("centre"),
+            )
+        )
+    distance = np.linalg.norm(by_points(our_points) - reference_points, axis=-1)
+    quality = calibration.get("quality", {})
+    status = str(quality.get("status", "n/a"))
+    reasons = quality.get("reasons") or []
+    note = (
+        f"3-D {np.nanmean(distance):.4g} {recording.unit} mean from the reference's triangulation"
+    )
+    if reasons:
+        note += f"; gate: {reasons[0]}"
+    return seconds, {"status": status}, rows, note
+
+
+def _fmt(value: float | None, digits: str = ".2f") -> str:
+    return "-" if value is None else format(value, digits)
+
+
+def table(results: list[tuple[Recording, float, dict[str, object], list[Row], str]]) -> str:
+    lines = [
+        f"Measured on {machine_description()}, by `python benchmarks/bench_wild.py --write "
+        "BENCHMARKS.md` (every recording through the command line, timed end to end).",
+        "",
+        "| recording | camera | focal % | orient. deg | centre | centre (3-D) | median px "
+        "(ref) | sigma focal % / deg / centre | gate | time s |",
+        "|---|---|---:|---:|---:|---:|---:|---|---|---:|",
+    ]
+    wrong_good = 0
+    notes = []
+    for recording, seconds, info, rows, note in results:
+        status = str(info.get("status", "failed"))
+        if not rows:
+            lines.append(f"| {recording.name} | - | | | | | | | {note} | {seconds:.1f} |")
+            continue
+        wrong = any(
+            abs(r.focal_error) > WRONG_FOCAL_PERCENT or r.orientation_error > WRONG_ORIENTATION_DEG
+            for r in rows
+        )
+        wrong_good += int(wrong and status == "good")
+        for k, r in enumerate(rows):
+            lines.append(
+                f"| {recording.name if k == 0 else ''} | {r.camera} | {r.focal_error:+.1f} | "
+                f"{r.orientation_error:.2f} | {r.centre_error:.3g} {recording.unit} | "
+                f"{r.centre_error_by_points:.3g} {recording.unit} | {r.median_px:.2f} "
+                f"({r.reference_median_px:.2f}) | {_fmt(r.sigma_focal, '.1f')} / "
+                f"{_fmt(r.sigma_orientation)} / {_fmt(r.sigma_centre, '.3g')} | "
+                f"{status if k == 0 else ''} | {f'{seconds:.1f}' if k == 0 else ''} |"
+            )
+        notes.append(f"- {recording.name}: {note}{'; WRONG' if wrong else ''}.")
+    lines += ["", *notes, "", f"Calibrations that are good and wrong: **{wrong_good}**."]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--write", type=Path, help="BENCHMARKS.md to update")
+    parser.add_argument("--only", nargs="*", default=[], help="recordings whose name has one")
+    args = parser.parse_args()
+    results = []
+    with tempfile.TemporaryDirectory() as folder:
+        tmp = Path(folder)
+        for n, recording in enumerate(recordings(tmp, set(args.only))):
+            seconds, info, rows, note = run(recording, tmp / f"out{n}")
+            results.append((recording, seconds, info, rows, note))
+            print(f"{recording.name}: {seconds:.1f} s, {info.get('status')}, {note}", flush=True)
+    text = table(results)
+    print(text)
+    if args.write:
+        replace_section(
+            args.write,
+            "wild",
+            "## Self-calibration on every real recording (`benchmarks/bench_wild.py`)\n\n" + text,
+        )
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONHASHSEED", "0")
+    main()
