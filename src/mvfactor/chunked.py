@@ -626,6 +626,7 @@ def reconstruct_chunked(
     refine_principal_point: bool = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
+    accept_poor_calibration: bool = False,
 ) -> Reconstruction:
     """:func:`mvfactor.reconstruct` for tracks held as Dask arrays, block by block.
 
@@ -635,7 +636,7 @@ def reconstruct_chunked(
         Pixels, NaN where not seen, in blocks of whole frames (see
         :func:`as_chunked_tracks`).
     algorithm, camera, confidence, min_confidence, robust, image_size, distortion, \
-shared_intrinsics, refine_principal_point, bones, calibration
+shared_intrinsics, refine_principal_point, bones, calibration, accept_poor_calibration
         As for :func:`mvfactor.reconstruct`; ``algorithm="R"`` is refused.
 
     Returns
@@ -688,6 +689,7 @@ shared_intrinsics, refine_principal_point, bones, calibration
             shared_intrinsics,
             refine_principal_point,
             bones if _bone_indices(bones, data.points) else None,
+            accept_poor_calibration,
         )
     from mvfactor.robust import model_frames
 
@@ -966,6 +968,7 @@ def _perspective(
     shared_intrinsics: bool,
     refine_principal_point: bool,
     bones: Any,
+    accept_poor_calibration: bool = False,
 ) -> Reconstruction:
     """Self-calibrate in memory on the gathered calibration frames; triangulate every block."""
     from mvfactor.reconstruct import reconstruct
@@ -999,6 +1002,7 @@ def _perspective(
         shared_intrinsics=shared_intrinsics,
         refine_principal_point=refine_principal_point,
         bones=bones or None,
+        accept_poor_calibration=accept_poor_calibration,
     )
     cameras = cast(tuple[CalibratedCamera, ...], calibrated.cameras)
     info = dict(calibrated.calibration or {})

@@ -2,7 +2,9 @@
 
 Every user error (a missing file, a bad header, an unknown option value, data
 that cannot determine the motion) is one line on stderr and exit code 2, with
-no traceback and no output files. Warnings are one line each on stderr.
+no traceback and no output files; a self-calibration the quality gate judges poor
+is exit code 3, likewise (unless --accept-poor-calibration). Warnings are one line
+each on stderr.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any, NoReturn, TextIO
 
 import click
 
-from mvfactor.errors import MvfactorError
+from mvfactor.errors import MvfactorError, PoorCalibrationError
 from mvfactor.io.atomic import check_output_folder, staged_folder
 from mvfactor.io.load import TRACK_FORMATS
 from mvfactor.io.results import EXPORT_FORMATS
@@ -25,6 +27,8 @@ from mvfactor.tracks import Tracks
 from mvfactor.world import UP_AXES, UP_MODES
 
 EXIT_USER_ERROR = 2
+#: A self-calibration judged poor by the quality gate (nothing written).
+EXIT_POOR_CALIBRATION = 3
 
 _CAMERA_CHOICES = ("weak-perspective", "orthographic", "perspective")
 _DISTORTION_CHOICES = ("none", "k1", "k1k2")
@@ -299,6 +303,12 @@ def _read_inputs(
     help="Perspective: estimate the principal points (default: the image centres).",
 )
 @click.option(
+    "--accept-poor-calibration",
+    is_flag=True,
+    help="Perspective: write a self-calibration the quality gate judges poor (default: exit "
+    "3, writing nothing).",
+)
+@click.option(
     "--calibration",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
@@ -406,6 +416,7 @@ def reconstruct(
     distortion: str,
     shared_intrinsics: bool,
     refine_principal_point: bool,
+    accept_poor_calibration: bool,
     calibration: Path | None,
     up: str,
     up_axis: str,
@@ -479,6 +490,7 @@ def reconstruct(
             distortion=distortion,
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
+            accept_poor_calibration=accept_poor_calibration,
         )
         read = (input_format, keypoints, person, individual, frame_offsets, fps)
         with staged_folder(out, overwrite) as staging:
@@ -508,6 +520,7 @@ def reconstruct(
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
             calibration=cameras,
+            accept_poor_calibration=accept_poor_calibration,
         )
         result = to_world(
             result, up, up_axis, known_length=known_length, subject_height=subject_height
@@ -558,7 +571,49 @@ def reconstruct(
             f"{item['name']} {item['focal_px']:.0f}" for item in result.calibration["intrinsics"]
         )
         click.echo(f"Focal lengths px: {focal}.")
+    if result.calibration is not None:
+        _echo_calibration_verdict(result.calibration)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
+
+
+def _echo_calibration_verdict(calibration: dict[str, Any]) -> None:
+    """Print the uncertainty and the quality gate's verdict; warn when not converged/poor."""
+    if "uncertainty" in calibration:
+
+        def number(value: float | None, digits: str) -> str:
+            return "undetermined" if value is None else format(value, digits)
+
+        parts = [
+            f"{item['name']} focal {number(item['focal_percent'], '.2g')}%, centre "
+            f"{number(item['centre'], '.2g')} units, orientation "
+            f"{number(item['orientation_deg'], '.2g')} deg"
+            for item in calibration["uncertainty"]
+        ]
+        click.echo(f"Uncertainty (1 sigma): {'; '.join(parts)}.")
+    bundle = calibration.get("bundle_adjustment", {})
+    if bundle and not bundle.get("converged", True):
+        click.echo(
+            "mvfactor: warning: the bundle adjustment did not converge (stopped: "
+            f"{bundle.get('stop')}, {bundle.get('iterations')} of at most "
+            f"{bundle.get('max_iterations')} iterations).",
+            err=True,
+        )
+    quality = calibration.get("quality")
+    if quality is None:
+        return
+    fits = ", ".join(
+        f"{c['name']} {c['median_px']:.1f} px ({c['median_mrad']:.1f} mrad)"
+        for c in quality["cameras"]
+        if c["median_px"] is not None
+    )
+    click.echo(f"Calibration quality: {quality['status']}; median reprojection {fits}.")
+    if quality["status"] != "good":
+        click.echo(
+            "mvfactor: warning: poor self-calibration kept (--accept-poor-calibration): "
+            + "; ".join(quality["reasons"])
+            + ".",
+            err=True,
+        )
 
 
 @cli.command()
@@ -928,9 +983,9 @@ for _command in (cli, *cli.commands.values()):
     _verbosity_options(_command)
 
 
-def _fail(message: str) -> NoReturn:
+def _fail(message: str, code: int = EXIT_USER_ERROR) -> NoReturn:
     click.echo(f"mvfactor: error: {message}", err=True)
-    sys.exit(EXIT_USER_ERROR)
+    sys.exit(code)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -952,6 +1007,8 @@ def main(argv: list[str] | None = None) -> None:
         _fail(exc.format_message())
     except click.exceptions.Abort:
         _fail("interrupted.")
+    except PoorCalibrationError as exc:
+        _fail(str(exc), EXIT_POOR_CALIBRATION)
     except MvfactorError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:

@@ -9,12 +9,16 @@ the numerics ran into:
 - :class:`FactorizationError` (an :class:`ArithmeticError`): the input is well
   formed but the geometry cannot determine the motion (a planar scene, a metric
   upgrade with no solution). The message says why and what would help.
+- :class:`PoorCalibrationError`: a self-calibration came out, but the data say
+  it cannot be trusted (:mod:`mvfactor.calibration.quality`); it carries the verdict.
 
 The command line turns every :class:`MvfactorError` into one line on stderr and
-exit code 2.
+exit code 2 (3 for a :class:`PoorCalibrationError`).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 __all__ = [
     "DegenerateDataWarning",
@@ -23,6 +27,7 @@ __all__ = [
     "InputWarning",
     "MetricUpgradeWarning",
     "MvfactorError",
+    "PoorCalibrationError",
 ]
 
 
@@ -36,6 +41,18 @@ class InputError(MvfactorError, ValueError):
 
 class FactorizationError(MvfactorError, ArithmeticError):
     """The data are well formed but cannot determine the motion asked for."""
+
+
+class PoorCalibrationError(MvfactorError):
+    """The self-calibration is poor (see :mod:`mvfactor.calibration.quality`).
+
+    ``quality`` is the :class:`~mvfactor.calibration.quality.CalibrationQuality` verdict
+    (None when the error was re-raised with a new message only).
+    """
+
+    def __init__(self, message: str, quality: Any = None) -> None:
+        super().__init__(message)
+        self.quality = quality
 
 
 class MetricUpgradeWarning(UserWarning):

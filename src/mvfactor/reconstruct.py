@@ -263,6 +263,7 @@ def reconstruct(
     refine_principal_point: bool = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
+    accept_poor_calibration: bool = False,
 ) -> Reconstruction:
     """Recover 3-D motion and cameras from 2-D tracks, by factorization.
 
@@ -318,6 +319,10 @@ def reconstruct(
     calibration : sequence of CalibratedCamera, optional
         Known cameras, one per view in order (e.g. :func:`mvfactor.read_calibration`):
         no factorization, every frame triangulated with them.
+    accept_poor_calibration : bool
+        Perspective: return a self-calibration the quality gate
+        (:func:`mvfactor.calibration.quality.assess`) judges poor, instead of raising
+        PoorCalibrationError; its verdict is in ``calibration["quality"]`` either way.
 
     Returns
     -------
@@ -330,9 +335,13 @@ def reconstruct(
     ------
     InputError
         Malformed tracks, fewer than 2 views, a view with no detections, fewer
-        than 4 points seen by every view.
+        than 4 points seen by every view, detections beyond the image size given (or
+        the calibration's) by more than :data:`IMAGE_MARGIN` of it.
     FactorizationError
         The data cannot determine the motion (rank below 3, no metric upgrade).
+    PoorCalibrationError
+        Perspective: the self-calibration is poor (the error names the camera and the
+        reason), unless ``accept_poor_calibration``.
 
     """
     if _is_chunked(tracks) or _is_chunked(confidence):  # larger than memory: Dask
@@ -351,6 +360,7 @@ def reconstruct(
             refine_principal_point=refine_principal_point,
             bones=bones,
             calibration=calibration,
+            accept_poor_calibration=accept_poor_calibration,
         )
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
@@ -372,8 +382,12 @@ def reconstruct(
             principal_point=refine_principal_point,
         )
         sizes = _image_sizes(image_size, tracks.n_views)
+        if sizes is not None:
+            check_image_extent(tracks, sizes, "given")
         bone_index = _bone_indices(bones, tracks.points)
-        return _perspective(tracks, sizes, intrinsics, bone_index, robust)
+        return _perspective(
+            tracks, sizes, intrinsics, bone_index, robust, accept_poor_calibration
+        )
     if tracks.is_complete:
         n_observations = tracks.xy[..., 0].size
     else:
@@ -516,6 +530,54 @@ def _image_sizes(
     return [(int(w), int(h)) for w, h in array]
 
 
+#: Detections may reach beyond the image by this fraction of its size (a keypoint
+#: extrapolated past the border); further, the image size is wrong.
+IMAGE_MARGIN = 0.02
+
+
+def check_image_extent(tracks: Tracks, sizes: Sequence[tuple[int, int]], source: str) -> None:
+    """Refuse detections beyond the image size by more than :data:`IMAGE_MARGIN` of it.
+
+    Parameters
+    ----------
+    tracks : Tracks
+        After ``min_confidence``.
+    sizes : sequence of (width, height)
+        One per view.
+    source : str
+        Where the sizes come from, for the message ("given", "of the calibration").
+
+    Raises
+    ------
+    InputError
+        Naming the first such camera, the size and the extent seen; when the detections
+        would fit the size with width and height swapped, it says so.
+
+    """
+    for f, (view, (width, height)) in enumerate(zip(tracks.views, sizes, strict=True)):
+        xy = tracks.xy[f]
+        if not np.isfinite(xy[..., 0]).any():
+            continue
+        low = np.nanmin(xy, axis=(0, 1))
+        high = np.nanmax(xy, axis=(0, 1))
+        size = np.array([width, height], dtype=np.float64)
+        margin = IMAGE_MARGIN * size
+        if (low >= -margin).all() and (high <= size - 1 + margin).all():
+            continue
+        swapped = size[::-1]
+        hint = (
+            "; the width and height may be swapped"
+            if (low >= -IMAGE_MARGIN * swapped).all()
+            and (high <= swapped - 1 + IMAGE_MARGIN * swapped).all()
+            else ""
+        )
+        raise InputError(
+            f"{view}: detections reach x {low[0]:.0f}-{high[0]:.0f}, y {low[1]:.0f}-"
+            f"{high[1]:.0f} px, beyond the image size {width} x {height} (width x height) "
+            f"{source}{hint}."
+        )
+
+
 def _bone_indices(
     bones: Sequence[tuple[str, str]] | None, points: tuple[str, ...]
 ) -> tuple[tuple[int, int], ...]:
@@ -588,6 +650,7 @@ def _with_calibration(tracks: Tracks, cameras: tuple[CalibratedCamera, ...]) -> 
             f"Expected one calibrated camera per view ({tracks.n_views}: "
             f"{', '.join(tracks.views)}), got {len(cameras)}."
         )
+    check_image_extent(tracks, [camera.size for camera in cameras], "of the calibration")
     points3d = triangulate(tracks, cameras)
     info = {"source": "given", "cameras": [camera.name for camera in cameras]}
     return _calibrated_result(tracks, cameras, points3d, "calibrated", None, info)
@@ -599,15 +662,19 @@ def _perspective(
     intrinsics: Any,
     bones: tuple[tuple[int, int], ...],
     robust: bool | None = None,
+    accept_poor: bool = False,
 ) -> Reconstruction:
     """Self-calibrate pinhole cameras on a subset of frames, then triangulate every frame.
 
     The weak-perspective factorization that starts the calibration runs on the calibration
     frames only (:func:`mvfactor.calibration.calibration_frames`), so the cost of a long
-    recording beyond them is the triangulation's, linear in the frames.
+    recording beyond them is the triangulation's, linear in the frames. The quality gate
+    (:func:`mvfactor.calibration.quality.assess`) judges the result, and raises
+    PoorCalibrationError on a poor one unless ``accept_poor``.
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
-    from mvfactor.triangulation import triangulate
+    from mvfactor.calibration.quality import assess
+    from mvfactor.triangulation import reprojection_errors, triangulate
 
     frames = calibration_frames(tracks.observed)
     if frames.size == 0:
@@ -638,9 +705,11 @@ def _perspective(
     )
     cameras = _normalised_world(calibration.cameras, calibration.bundle.points)
     points3d = triangulate(tracks, cameras)
-    return _calibrated_result(
-        tracks, cameras, points3d, "perspective", affine, calibration.to_dict()
-    )
+    distances = reprojection_errors(cameras, points3d, tracks.xy)
+    quality = assess(calibration, cameras, distances, accept_poor=accept_poor)
+    info = calibration.to_dict()
+    info["quality"] = quality.to_dict()
+    return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info)
 
 
 def _normalised_world(

@@ -268,10 +268,19 @@ def to_world(
         "translation": (scale * shift).tolist(),
     }
     cameras = tuple(transform_camera(camera, transform) for camera in result.cameras)
+    calibration = result.calibration
+    if calibration is not None and "uncertainty" in calibration:
+        # the centres' standard deviations are lengths: they scale with the world
+        calibration = dict(calibration)
+        calibration["uncertainty"] = [
+            {**item, "centre": None if item["centre"] is None else item["centre"] * scale}
+            for item in calibration["uncertainty"]
+        ]
     return replace(
         result,
         points3d=transform(points),
         cameras=cameras,  # type: ignore[arg-type]
         units=units,
         world=info,
+        calibration=calibration,
     )

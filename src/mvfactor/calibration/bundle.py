@@ -56,7 +56,19 @@ class BundleResult:
     n_iterations : int
         Accepted Levenberg-Marquardt steps.
     converged : bool
-        True when the cost stopped decreasing, False when the iterations ran out.
+        True only when the adjustment stopped at a minimum (a step lowered the cost by
+        less than the tolerance, or no step lowered it) before ``max_iterations``; the cap
+        reached, or normal equations too singular to solve, are never "converged".
+    max_iterations : int
+        The cap on the accepted steps.
+    stop : str
+        Why it stopped: ``"tolerance"`` (the last step lowered the cost by less than the
+        tolerance), ``"no descent"`` (no step lowers the cost: a minimum to numerical
+        precision), ``"singular"`` (the damped normal equations could not be solved) or
+        ``"max_iterations"``.
+    last_decrease : float
+        The relative decrease of the cost by the last accepted step (NaN if none): how
+        far from a minimum an adjustment stopped by its cap still was.
 
     """
 
@@ -67,6 +79,9 @@ class BundleResult:
     rms_px: float
     n_iterations: int
     converged: bool
+    max_iterations: int = 0
+    stop: str = "max_iterations"
+    last_decrease: float = float("nan")
 
 
 def bundle_adjust(
@@ -256,8 +271,9 @@ def bundle_adjust(
     if not np.isfinite(cost):
         raise FactorizationError("The starting cameras do not see every point in front of them.")
     damping = 1e-4
-    converged = False
+    stop = "max_iterations"
     iterations = 0
+    decrease = float("nan")
     with progress.task(description, total=max_iterations, unit="iterations") as bar:
         while iterations < max_iterations:
             distance = np.sqrt(np.sum(image**2, axis=1))
@@ -322,6 +338,7 @@ def bundle_adjust(
             inactive = np.repeat(~active, 3, axis=1)  # (n_frames, block)
             v_diag = np.diagonal(v_full, axis1=1, axis2=2).copy()
             u_diag = np.diagonal(u).copy()
+            solved = False  # whether any damping gave a solvable system
             while True:
                 step = _schur_step(
                     u, g_c, w_full, v_full, g_p, u_diag, v_diag, inactive, damping, not n_bones
@@ -331,6 +348,7 @@ def bundle_adjust(
                     if damping > 1e12:
                         break
                     continue
+                solved = True
                 d_c, d_p = step
                 new_rot = rotate(rotations, d_c[: 6 * n_views].reshape(n_views, 6)[:, :3])
                 new_trans = translations + d_c[: 6 * n_views].reshape(n_views, 6)[:, 3:]
@@ -348,7 +366,9 @@ def bundle_adjust(
                     step = None
                     break
             if step is None:
-                converged = True  # no step lowers the cost: a minimum, to numerical precision
+                # solvable steps that all raise the cost: a minimum to numerical precision;
+                # never a solvable system: the data do not determine the parameters
+                stop = "no descent" if solved else "singular"
                 break
             iterations += 1
             bar.advance()
@@ -364,8 +384,10 @@ def bundle_adjust(
             cams, image, bone, cost = new_cams, new_image, new_bone, new_cost
             damping = max(damping / 10.0, 1e-9)
             if decrease < tolerance:
-                converged = True
+                stop = "tolerance"
                 break
+    if iterations >= max_iterations:
+        stop = "max_iterations"  # even if the last step happened to be small
     refined = np.where(active[..., None], pts, np.nan)
     rms = float(np.sqrt(np.mean(np.sum(image**2, axis=1))))
     return BundleResult(
@@ -375,7 +397,10 @@ def bundle_adjust(
         cost=cost,
         rms_px=rms,
         n_iterations=iterations,
-        converged=converged,
+        converged=stop in ("tolerance", "no descent"),
+        max_iterations=max_iterations,
+        stop=stop,
+        last_decrease=decrease,
     )
 
 

@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 from mvfactor.calibration.bundle import HUBER_PX, PRINCIPAL_PRIOR_PX, BundleResult, bundle_adjust
 from mvfactor.calibration.pinhole import Intrinsics, PinholeParameters
 from mvfactor.calibration.start import pinhole_from_affine
+from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import DegenerateDataWarning, FactorizationError
 from mvfactor.io.calibration import CalibratedCamera
@@ -124,6 +125,9 @@ class SelfCalibration:
         The final bundle adjustment.
     principal_point_estimated : bool
         True when the principal points were estimated (no image size, or asked for).
+    uncertainty : CameraUncertainty or None
+        The cameras' standard deviations at the solution
+        (:func:`~mvfactor.calibration.uncertainty.camera_uncertainty`).
 
     """
 
@@ -133,6 +137,7 @@ class SelfCalibration:
     mirrored: bool
     bundle: BundleResult
     principal_point_estimated: bool
+    uncertainty: CameraUncertainty | None = None
 
     @property
     def mirror_cost_ratio(self) -> float:
@@ -144,6 +149,9 @@ class SelfCalibration:
     def to_dict(self) -> dict[str, object]:
         """Return a JSON-ready description for ``summary.json``."""
         bundle = self.bundle
+        extra: dict[str, object] = {}
+        if self.uncertainty is not None:
+            extra["uncertainty"] = self.uncertainty.to_list()
         return {
             "calibration_frames": len(self.frames),
             "mirror": {
@@ -158,7 +166,9 @@ class SelfCalibration:
             },
             "bundle_adjustment": {
                 "iterations": bundle.n_iterations,
+                "max_iterations": bundle.max_iterations,
                 "converged": bundle.converged,
+                "stop": bundle.stop,
                 "rms_px": bundle.rms_px,
             },
             "principal_point_estimated": self.principal_point_estimated,
@@ -172,6 +182,7 @@ class SelfCalibration:
                 }
                 for camera in self.cameras
             ],
+            **extra,
         }
 
 
@@ -319,6 +330,15 @@ def self_calibrate(
         )
     size_list = [(int(w), int(h)) for w, h in np.round(sizes)]
     cameras = bundle.cameras.to_cameras(views, size_list)
+    uncertainty = camera_uncertainty(
+        bundle,
+        sub_xy,
+        sub_weights,
+        model,
+        views,
+        huber_px=huber_px,
+        principal_prior_px=principal_prior if model.principal_point else None,
+    )
     return SelfCalibration(
         cameras=cameras,
         frames=frames,
@@ -326,4 +346,5 @@ def self_calibrate(
         mirrored=mirrored,
         bundle=bundle,
         principal_point_estimated=estimate_principal,
+        uncertainty=uncertainty,
     )

@@ -1,0 +1,309 @@
+"""Is a self-calibration good? A verdict from the data alone, no reference needed.
+
+A calibration can fit the detections to a few pixels and be wrong in space (a mouse
+filmed at close range, cameras 30-115 degrees off while reprojecting at 2-3 px): a low
+reprojection error alone proves nothing. :func:`assess` therefore looks at what the
+data say about themselves, per camera:
+
+- **the fit**: median and 90th percentile reprojection error, pixels and milliradians
+  (pixels over the focal length: comparable across lenses); a camera whose median is
+  :data:`WORSE_FACTOR` times the other cameras' (and above :data:`WORSE_FLOOR_PX`) fits
+  far worse than they do -- a wrong camera or wrong detections;
+- **the focal length against the image**: below :data:`FOCAL_RANGE` [0] or above
+  :data:`FOCAL_RANGE` [1] times the larger image side no lens is plausible (a fisheye
+  is about 0.3, a telephoto at 20 is the affine limit where perspective is unmeasurable);
+- **the conditioning**: the standard deviations of
+  :mod:`~mvfactor.calibration.uncertainty` -- a focal length, orientation or centre the
+  data determine worse than :data:`MAX_FOCAL_SIGMA_PERCENT`,
+  :data:`MAX_ORIENTATION_SIGMA_DEG`, :data:`MAX_CENTRE_SIGMA` of the camera's distance
+  is not determined by these data;
+- **the mirror test**: a cost ratio below :data:`MIN_MIRROR_RATIO` means the data barely
+  tell the motion from its mirror image;
+- **convergence**: an adjustment stopped by its iteration cap while the cost still
+  decreased by more than :data:`STALLED_DECREASE` per step has not found its minimum.
+
+Any one makes the calibration "poor", with reasons that name the camera and say what
+to try. The thresholds were set on recordings with a reference calibration (see
+BENCHMARKS.md and the tests): the Pose2Sim demo and simulated labs are "good", the
+sleap-anipose mouse (close wide-angle cameras, tens of degrees wrong) is "poor".
+What it cannot know: a calibration wrong in a way the data cannot reveal (every
+camera equally biased, a consistent but wrong lens model) passes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mvfactor.calibration.selfcal import SelfCalibration
+from mvfactor.errors import PoorCalibrationError
+from mvfactor.io.calibration import CalibratedCamera
+
+__all__ = [
+    "FOCAL_RANGE",
+    "MAX_CENTRE_SIGMA",
+    "MAX_FOCAL_SIGMA_PERCENT",
+    "MAX_ORIENTATION_SIGMA_DEG",
+    "MIN_MIRROR_RATIO",
+    "STALLED_DECREASE",
+    "WORSE_FACTOR",
+    "WORSE_FLOOR_PX",
+    "CalibrationQuality",
+    "CameraQuality",
+    "assess",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: A camera fits far worse than the others when its median reprojection error is this
+#: many times the median of the others' medians ...
+WORSE_FACTOR = 3.0
+#: ... and above this many pixels (sub-pixel fits may differ by any factor).
+WORSE_FLOOR_PX = 4.0
+#: Plausible focal lengths, as multiples of the larger image side.
+FOCAL_RANGE = (0.3, 20.0)
+#: Largest standard deviations a determined camera has.
+MAX_FOCAL_SIGMA_PERCENT = 10.0
+MAX_ORIENTATION_SIGMA_DEG = 2.5
+#: Of the centre, as a fraction of the camera's distance from the points' centroid.
+MAX_CENTRE_SIGMA = 0.10
+#: Below this cost ratio the mirror test did not tell the mirror images apart.
+MIN_MIRROR_RATIO = 1.2
+#: An adjustment stopped by its cap with a last relative decrease above this had not
+#: converged in any useful sense.
+STALLED_DECREASE = 1e-6
+
+
+@dataclass(frozen=True)
+class CameraQuality:
+    """One camera's verdict.
+
+    Attributes
+    ----------
+    name : str
+    status : {"good", "poor"}
+    median_px, p90_px : float
+        Median and 90th percentile of the reprojection errors, pixels (NaN if none).
+    median_mrad, p90_mrad : float
+        The same as angles, milliradians (pixels / focal length * 1000).
+    focal_over_size : float
+        Focal length over the larger image side.
+    reasons : tuple of str
+        Why it is poor (empty when good).
+
+    """
+
+    name: str
+    status: str
+    median_px: float
+    p90_px: float
+    median_mrad: float
+    p90_mrad: float
+    focal_over_size: float
+    reasons: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, object]:
+        """Return a JSON-ready dict."""
+        return {
+            "name": self.name,
+            "status": self.status,
+            "median_px": _finite(self.median_px),
+            "p90_px": _finite(self.p90_px),
+            "median_mrad": _finite(self.median_mrad),
+            "p90_mrad": _finite(self.p90_mrad),
+            "focal_over_image_size": _finite(self.focal_over_size),
+            "reasons": list(self.reasons),
+        }
+
+
+@dataclass(frozen=True)
+class CalibrationQuality:
+    """The verdict on a whole calibration (:func:`assess`).
+
+    Attributes
+    ----------
+    status : {"good", "poor"}
+    cameras : tuple of CameraQuality
+    reasons : tuple of str
+        Every reason, each naming its camera (or the whole calibration) and what to try.
+    mirror_cost_ratio : float
+    converged : bool
+
+    """
+
+    status: str
+    cameras: tuple[CameraQuality, ...]
+    reasons: tuple[str, ...]
+    mirror_cost_ratio: float
+    converged: bool
+
+    def to_dict(self) -> dict[str, object]:
+        """Return ``summary.json``'s ``calibration.quality``."""
+        return {
+            "status": self.status,
+            "cameras": [camera.to_dict() for camera in self.cameras],
+            "reasons": list(self.reasons),
+            "mirror_cost_ratio": _finite(self.mirror_cost_ratio),
+            "converged": self.converged,
+            "thresholds": {
+                "worse_than_others_factor": WORSE_FACTOR,
+                "worse_than_others_floor_px": WORSE_FLOOR_PX,
+                "focal_over_image_size": list(FOCAL_RANGE),
+                "max_focal_sigma_percent": MAX_FOCAL_SIGMA_PERCENT,
+                "max_orientation_sigma_deg": MAX_ORIENTATION_SIGMA_DEG,
+                "max_centre_sigma_over_distance": MAX_CENTRE_SIGMA,
+                "min_mirror_cost_ratio": MIN_MIRROR_RATIO,
+            },
+        }
+
+    def message(self) -> str:
+        """One line: the first reason, and how many more there are."""
+        if not self.reasons:
+            return "the calibration is good."
+        more = len(self.reasons) - 1
+        tail = f" (and {more} more reason{'s' if more > 1 else ''})" if more else ""
+        return f"poor self-calibration: {self.reasons[0]}{tail}"
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def assess(
+    calibration: SelfCalibration,
+    cameras: Sequence[CalibratedCamera],
+    distances: FloatArray,
+    *,
+    accept_poor: bool = False,
+) -> CalibrationQuality:
+    """Judge a self-calibration, and refuse a poor one unless it is accepted.
+
+    Parameters
+    ----------
+    calibration : SelfCalibration
+        What :func:`~mvfactor.calibration.self_calibrate` returned (its mirror test,
+        bundle adjustment and uncertainty).
+    cameras : sequence of CalibratedCamera
+        The cameras as returned (any world: only their intrinsics and image sizes are
+        read here).
+    distances : (F, n_frames, n_points) array
+        Reprojection errors of the observations through these cameras, pixels (NaN where
+        none).
+    accept_poor : bool
+        Return a poor verdict instead of raising.
+
+    Returns
+    -------
+    CalibrationQuality
+
+    Raises
+    ------
+    PoorCalibrationError
+        When the calibration is poor and ``accept_poor`` is False; it carries the
+        verdict (``.quality``) and its message is one line naming the camera and reason.
+
+    """
+    names = [camera.name for camera in cameras]
+    n_views = len(names)
+    medians = np.full(n_views, np.nan)
+    p90 = np.full(n_views, np.nan)
+    for f in range(n_views):
+        values = distances[f][np.isfinite(distances[f])]
+        if values.size:
+            medians[f] = float(np.median(values))
+            p90[f] = float(np.percentile(values, 90))
+    focal = np.array([float(np.mean(np.diag(camera.matrix)[:2])) for camera in cameras])
+    side = np.array([float(max(camera.size)) for camera in cameras])
+    ratio = focal / side
+    per_camera: list[list[str]] = [[] for _ in range(n_views)]
+    for f, name in enumerate(names):
+        others = np.delete(medians, f)
+        reference = float(np.nanmedian(others)) if np.isfinite(others).any() else np.nan
+        if (
+            np.isfinite(medians[f])
+            and medians[f] > WORSE_FLOOR_PX
+            and medians[f] > WORSE_FACTOR * reference
+        ):
+            per_camera[f].append(
+                f"{name} fits far worse than the other cameras (median reprojection "
+                f"{medians[f]:.1f} px against {reference:.1f} px): check its detections and "
+                "synchronisation, or try --distortion k1 if its lens distorts"
+            )
+        if not FOCAL_RANGE[0] <= ratio[f] <= FOCAL_RANGE[1]:
+            per_camera[f].append(
+                f"{name}'s focal length ({focal[f]:.0f} px) is {ratio[f]:.2f} times the larger "
+                f"image side, outside the plausible {FOCAL_RANGE[0]:g}-{FOCAL_RANGE[1]:g}: "
+                "check --image-size, give --intrinsics if the lens is known, or record more "
+                "motion towards and away from the cameras"
+            )
+    uncertainty = calibration.uncertainty
+    if uncertainty is not None:
+        centres = np.stack([camera.centre for camera in calibration.cameras])
+        points = calibration.bundle.points.reshape(-1, 3)
+        centroid = np.nanmean(points, axis=0)
+        distance = np.linalg.norm(centres - centroid, axis=1)
+        relative_distance = distance / float(np.mean(distance))
+        for f, name in enumerate(names):
+            undetermined = []
+            if not uncertainty.focal_percent[f] <= MAX_FOCAL_SIGMA_PERCENT:
+                undetermined.append(f"focal length +-{uncertainty.focal_percent[f]:.3g}%")
+            if not uncertainty.orientation_deg[f] <= MAX_ORIENTATION_SIGMA_DEG:
+                undetermined.append(f"orientation +-{uncertainty.orientation_deg[f]:.3g} deg")
+            centre = uncertainty.centre[f] / relative_distance[f]
+            if not centre <= MAX_CENTRE_SIGMA:
+                undetermined.append(f"centre +-{100 * centre:.3g}% of its distance")
+            if undetermined:
+                per_camera[f].append(
+                    f"the data do not determine {name} ({', '.join(undetermined)}, one "
+                    "standard deviation): record more motion over more of its image, try "
+                    "another trial, or give --intrinsics"
+                )
+    reasons = [reason for camera_reasons in per_camera for reason in camera_reasons]
+    ratio_mirror = calibration.mirror_cost_ratio
+    if not ratio_mirror >= MIN_MIRROR_RATIO:
+        reasons.append(
+            f"the mirror test barely told the motion from its mirror image (cost ratio "
+            f"{ratio_mirror:.2f}, below {MIN_MIRROR_RATIO:g}): every camera may be mirrored; "
+            "record more motion in depth, or give --intrinsics"
+        )
+    bundle = calibration.bundle
+    stalled = not bundle.converged and not (
+        bundle.stop == "max_iterations" and bundle.last_decrease <= STALLED_DECREASE
+    )
+    if stalled:
+        reasons.append(
+            f"the bundle adjustment did not converge ({bundle.stop} after "
+            f"{bundle.n_iterations} iterations, the cost still falling by "
+            f"{bundle.last_decrease:.1e} per step): try another trial, --shared-intrinsics, "
+            "or --intrinsics"
+        )
+    camera_quality = tuple(
+        CameraQuality(
+            name=name,
+            status="poor" if per_camera[f] else "good",
+            median_px=float(medians[f]),
+            p90_px=float(p90[f]),
+            median_mrad=float(1000.0 * medians[f] / focal[f]),
+            p90_mrad=float(1000.0 * p90[f] / focal[f]),
+            focal_over_size=float(ratio[f]),
+            reasons=tuple(per_camera[f]),
+        )
+        for f, name in enumerate(names)
+    )
+    quality = CalibrationQuality(
+        status="poor" if reasons else "good",
+        cameras=camera_quality,
+        reasons=tuple(reasons),
+        mirror_cost_ratio=ratio_mirror,
+        converged=bundle.converged,
+    )
+    if quality.status == "poor" and not accept_poor:
+        raise PoorCalibrationError(
+            quality.message() + "; --accept-poor-calibration (accept_poor_calibration=True) "
+            "keeps it, with every reason in summary.json.",
+            quality=quality,
+        )
+    return quality

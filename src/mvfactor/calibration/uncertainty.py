@@ -1,0 +1,369 @@
+r"""How well the data determine each self-calibrated camera: Gauss-Newton covariance.
+
+At the bundle adjustment's solution the reprojection errors ``e`` are linear in small
+parameter changes, ``e(p + dp) = e + J dp``. With the observations weighted as the
+adjustment weighs them (confidence times the Huber weight, ``W``) and a residual
+variance ``sigma^2`` per pixel coordinate, the parameters' covariance is
+``sigma^2 (J^T W J)^-1`` (Triggs et al., "Bundle adjustment -- a modern synthesis",
+2000, section 6). :func:`camera_uncertainty` computes it for the cameras:
+
+- **The normal matrix, reduced to the cameras.** Points are many and cameras few, so
+  each point's 3 x 3 block is eliminated (the Schur complement on the cameras, as
+  :func:`~mvfactor.calibration.bundle.bundle_adjust` does for its steps): the reduced
+  camera matrix is ``S = U - sum_p W_p V_p^-1 W_p^T``. Its inverse is the cameras'
+  covariance with the points free, as they were in the adjustment.
+- **The residual scale** ``sigma``: 1.4826 times the median absolute weighted residual
+  (``sqrt(confidence) e``, both coordinates, the outliers the Huber loss down-weights
+  included but not dominating), inflated by ``m / (m - n)`` for the ``n`` parameters the
+  ``m`` residuals were fitted with (the residuals are smaller than the noise by that).
+- **The gauge.** The world's position, orientation and scale are arbitrary (a 7-dof
+  similarity), so ``S`` is singular along 7 directions. The covariance is taken on the
+  complement of those directions, then expressed *after the alignment a comparison
+  makes*: :func:`mvfactor.evaluate.compare_calibrations` moves the cameras onto a
+  reference by the similarity that best fits four points per camera (its centre and a
+  point at distance ``d`` along each of its axes, ``d`` the centres' mean distance from
+  their centroid). The linearised alignment removes from each parameter change the part
+  that this fit absorbs, ``dp -> (I - G (A G)^+ A) dp`` (``G`` the 7 gauge directions,
+  ``A`` the map to the four points' displacements); the standard deviations below are
+  those of the errors such a comparison reports.
+
+Per camera: the focal length's standard deviation (pixels and percent), the centre's and
+the orientation's -- the root mean square of the length of the error vector (a centre
+error within 2 sigma of it in at least about 95 % of cases when the errors are
+Gaussian) -- the centre in units of the cameras' mean distance from the points'
+centroid (the unit of the normalised world :func:`mvfactor.reconstruct.reconstruct`
+returns; :func:`mvfactor.world.to_world` rescales it with the world), the orientation in
+degrees.
+
+What it cannot know: errors the model does not describe (a lens the camera model does
+not fit, detections biased by the view), which give errors larger than these; the bone
+length terms of the adjustment (left out: the standard deviations are then a little
+larger than with them) and the per-camera keypoint offsets (left out: smaller).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mvfactor.calibration.bundle import HUBER_PX, BundleResult
+from mvfactor.calibration.pinhole import (
+    N_RADIAL,
+    Intrinsics,
+    PinholeParameters,
+    observation_jacobian,
+)
+
+__all__ = ["CameraUncertainty", "camera_uncertainty"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: 1 / the standard normal's median absolute value.
+_MAD_TO_SIGMA = 1.482602218505602
+#: Eigenvalues of the gauge-free reduced matrix below this fraction of the largest are
+#: directions the data do not determine: their variance is this bound's inverse.
+_RCOND = 1e-14
+
+
+@dataclass(frozen=True, eq=False)
+class CameraUncertainty:
+    """Standard deviations of each camera's parameters (see the module's notes).
+
+    Attributes
+    ----------
+    names : tuple of str
+    focal_px : (F,) array
+        Of the focal length, pixels.
+    focal_percent : (F,) array
+        The same, percent of the focal length.
+    centre : (F,) array
+        RMS length of the camera centre's error after the similarity alignment, in units
+        of the cameras' mean distance from the points' centroid (the normalised world's;
+        multiply by a world transform's scale for its units).
+    orientation_deg : (F,) array
+        RMS angle of the orientation's error after the alignment, degrees.
+    sigma_px : float
+        The robust residual scale, pixels per coordinate (confidence-weighted).
+    covariance : (n, n) array
+        The aligned covariance of the camera parameters with independent pixel errors
+        (per camera: rotation increment, translation, in the bundle adjustment's world;
+        then the intrinsics, the focal length as its logarithm).
+    clustered_covariance : (n, n) array or None
+        The same from the clustered sandwich (see :func:`camera_uncertainty`).
+
+    """
+
+    names: tuple[str, ...]
+    focal_px: FloatArray
+    focal_percent: FloatArray
+    centre: FloatArray
+    orientation_deg: FloatArray
+    sigma_px: float
+    covariance: FloatArray
+    clustered_covariance: FloatArray | None = None
+
+    def scaled(self, factor: float) -> CameraUncertainty:
+        """Return the same with the centres in a world ``factor`` times larger."""
+        return CameraUncertainty(
+            self.names,
+            self.focal_px,
+            self.focal_percent,
+            self.centre * factor,
+            self.orientation_deg,
+            self.sigma_px,
+            self.covariance,
+            self.clustered_covariance,
+        )
+
+    def to_list(self) -> list[dict[str, object]]:
+        """Return one JSON-ready dict per camera: name, focal_px, focal_percent, centre..."""
+        return [
+            {
+                "name": name,
+                "focal_px": _finite_or_none(self.focal_px[f]),
+                "focal_percent": _finite_or_none(self.focal_percent[f]),
+                "centre": _finite_or_none(self.centre[f]),
+                "orientation_deg": _finite_or_none(self.orientation_deg[f]),
+            }
+            for f, name in enumerate(self.names)
+        ]
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def camera_uncertainty(
+    bundle: BundleResult,
+    xy: FloatArray,
+    weights: FloatArray,
+    intrinsics: Intrinsics,
+    names: tuple[str, ...],
+    *,
+    huber_px: float = HUBER_PX,
+    principal_prior_px: float | None = None,
+    method: str = "combined",
+) -> CameraUncertainty:
+    """Standard deviations of the cameras a bundle adjustment found.
+
+    Parameters
+    ----------
+    bundle : BundleResult
+        The adjustment's solution (its points NaN where not adjusted).
+    xy : (F, n_frames, n_points, 2) array
+        The observations it was fitted to, pixels, NaN where not seen.
+    weights : (F, n_frames, n_points) array
+        Their weights (confidences), 0 where left out.
+    intrinsics : Intrinsics
+        The intrinsics the adjustment estimated (the same model).
+    names : tuple of str
+        Camera names.
+    huber_px : float
+        The adjustment's Huber threshold, pixels.
+    principal_prior_px : float, optional
+        Standard deviation of the principal points' prior, when they were estimated.
+    method : {"combined", "independent", "clustered"}
+        ``"independent"``: ``sigma^2 S^-1``, every pixel error independent;
+        ``"clustered"``: the sandwich that lets the errors of one keypoint in one camera
+        be correlated over the frames (a detector's view-dependent bias);
+        ``"combined"`` (default): per camera and quantity the larger of the two.
+
+    Returns
+    -------
+    CameraUncertainty
+        Huge where the data do not determine a camera.
+
+    """
+    cams = bundle.cameras
+    n_views, n_frames, n_points = weights.shape
+    points = bundle.points
+    active = np.isfinite(points[..., 0])
+    observed = (weights > 0) & np.isfinite(xy[..., 0]) & active[None]
+    view, frame, point = np.nonzero(observed)
+    x = points[frame, point]
+    error = cams.project(x, view) - xy[view, frame, point]
+    confidence = weights[view, frame, point]
+    n_pp = 2 if intrinsics.principal_point else 0
+    n_radial = N_RADIAL[intrinsics.distortion]
+    jc, jp = observation_jacobian(cams, x, view, n_pp, n_radial)
+    n_intr = jc.shape[2] - 6
+    n_groups = 1 if intrinsics.shared else n_views
+    group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
+    n_c = 6 * n_views + n_intr * n_groups
+    cols = np.concatenate(
+        [
+            view[:, None] * 6 + np.arange(6),
+            6 * n_views + group[view][:, None] * n_intr + np.arange(n_intr),
+        ],
+        axis=1,
+    )
+    distance = np.sqrt(np.sum(error**2, axis=1))
+    with np.errstate(divide="ignore"):
+        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
+    w = confidence * huber
+
+    # the residual scale, corrected for the parameters fitted
+    block = frame * n_points + point
+    n_blocks = len(np.unique(block))
+    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
+    n_residuals = scaled.size
+    n_parameters = 3 * n_blocks + n_c - 7
+    dof = max(n_residuals - n_parameters, 1)
+    sigma = _MAD_TO_SIGMA * float(np.median(np.abs(scaled))) * np.sqrt(n_residuals / dof)
+    sigma = max(sigma, 1e-12)
+
+    # the reduced camera matrix S = U - sum_p W_p V_p^-1 W_p^T, information units
+    wjc = jc * w[:, None, None]
+    u = np.zeros((n_c, n_c))
+    np.add.at(u, (cols[:, :, None], cols[:, None, :]), np.einsum("mki,mkj->mij", wjc, jc))
+    _, block_index = np.unique(block, return_inverse=True)
+    v = np.zeros((n_blocks, 3, 3))
+    np.add.at(v, block_index, np.einsum("mki,mkj->mij", jp * w[:, None, None], jp))
+    w_blocks = np.zeros((n_blocks, n_c, 3))
+    np.add.at(
+        w_blocks,
+        (block_index[:, None], cols),
+        np.einsum("mki,mkj->mij", wjc, jp),
+    )
+    v_inverse = np.linalg.pinv(v, hermitian=True)
+    schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks)
+    pp = np.zeros(0, dtype=np.intp)
+    if n_pp and principal_prior_px:
+        pp = (6 * n_views + np.arange(n_groups)[:, None] * n_intr + 1 + np.arange(2)).ravel()
+    gauge = _gauge_directions(cams.rotations, cams.translations, n_c)
+    basis = np.linalg.svd(gauge, full_matrices=True)[0][:, gauge.shape[1] :]
+    information = schur / sigma**2
+    if pp.size:
+        information[pp, pp] += 1.0 / float(principal_prior_px) ** 2
+    independent = _gauge_free_inverse(information, basis)
+    # the sandwich H^-1 B H^-1 (cost units), B from each observation's gradient with its
+    # point eliminated, inflated for the parameters fitted; summed over the frames per
+    # keypoint and camera: a detector's view-dependent bias repeats over the frames
+    hessian = schur.copy()
+    if pp.size:
+        hessian[pp, pp] += (huber_px / float(principal_prior_px)) ** 2
+    inverse = _gauge_free_inverse(hessian, basis)
+    grad = (w * np.sqrt(n_residuals / dof))[:, None] * error  # (m, 2): c h e
+    z = np.zeros((len(view), n_c))
+    np.put_along_axis(z, cols, np.einsum("mki,mk->mi", jc, grad), axis=1)
+    g_p = np.einsum("mki,mk->mi", jp, grad)
+    z -= np.einsum("mck,mkl,ml->mc", w_blocks[block_index], v_inverse[block_index], g_p)
+    _, cluster = np.unique(view * n_points + point, return_inverse=True)
+    summed = np.zeros((int(cluster.max()) + 1, n_c))
+    np.add.at(summed, cluster, z)
+    clustered = inverse @ (summed.T @ summed) @ inverse
+
+    align = _alignment_map(cams.rotations, cams.translations, n_c)
+    absorb = np.eye(n_c) - gauge @ np.linalg.pinv(align @ gauge) @ align
+    centres = cams.centres()
+    centroid = np.nanmean(points.reshape(-1, 3), axis=0)
+    unit = float(np.mean(np.linalg.norm(centres - centroid, axis=1)))
+    focal_index = 6 * n_views + group * n_intr
+    sigmas = []
+    covariances = {}
+    for name, covariance in (("independent", independent), ("clustered", clustered)):
+        if method not in ("combined", name):
+            continue
+        covariance = absorb @ covariance @ absorb.T
+        covariances[name] = covariance
+        sigmas.append(_camera_sigmas(covariance, cams, focal_index, unit))
+    focal_relative, centre, orientation = np.max(np.stack(sigmas), axis=0)
+    return CameraUncertainty(
+        names=names,
+        focal_px=focal_relative * cams.focal,
+        focal_percent=100.0 * focal_relative,
+        centre=centre,
+        orientation_deg=np.degrees(orientation),
+        sigma_px=sigma,
+        covariance=covariances.get("independent", covariances.get("clustered")),
+        clustered_covariance=covariances.get("clustered"),
+    )
+
+
+def _camera_sigmas(
+    covariance: FloatArray, cams: PinholeParameters, focal_index: IntArray, unit: float
+) -> FloatArray:
+    """(3, F): relative focal, centre (in ``unit``) and orientation (radians) sigmas."""
+    n_views = len(cams.focal)
+    focal = np.sqrt(np.maximum(covariance[focal_index, focal_index], 0.0))
+    orientation = np.empty(n_views)
+    centre = np.empty(n_views)
+    for f in range(n_views):
+        ext = slice(6 * f, 6 * f + 6)
+        block_cov = covariance[ext, ext]
+        orientation[f] = np.sqrt(max(np.trace(block_cov[:3, :3]), 0.0))
+        jacobian = _centre_jacobian(cams.rotations[f], cams.translations[f])
+        centre[f] = np.sqrt(max(np.trace(jacobian @ block_cov @ jacobian.T), 0.0)) / unit
+    return np.stack([focal, centre, orientation])
+
+
+def _gauge_free_inverse(matrix: FloatArray, basis: FloatArray) -> FloatArray:
+    """Inverse of a symmetric matrix on the span of ``basis`` (the gauge's complement).
+
+    Directions the data do not determine (eigenvalues below :data:`_RCOND` of the
+    largest) get the variance of that bound: huge, not infinite.
+    """
+    reduced = basis.T @ matrix @ basis
+    values, vectors = np.linalg.eigh(0.5 * (reduced + reduced.T))
+    floor = _RCOND * max(float(values[-1]), 1e-300)
+    inverse = (vectors / np.maximum(values, floor)) @ vectors.T
+    return np.asarray(basis @ inverse @ basis.T)
+
+
+def _centre_jacobian(rotation: FloatArray, translation: FloatArray) -> FloatArray:
+    """(3, 6): d centre / d (rotation increment w, translation) for ``c = -R^T t``.
+
+    ``R <- exp([w]x) R`` gives ``dc = R^T (w x t) - R^T dt``.
+    """
+    return np.hstack([-rotation.T @ _skew(translation), -rotation.T])
+
+
+def _skew(a: FloatArray) -> FloatArray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _gauge_directions(rotations: FloatArray, translations: FloatArray, n_c: int) -> FloatArray:
+    """(n_c, 7): the camera parameter changes of an infinitesimal similarity of the world.
+
+    ``X -> X + omega x X + tau + lambda X`` leaves every image unchanged when each
+    camera turns by ``w_f = -R_f omega`` and its translation changes by
+    ``dt_f = -R_f tau + lambda t_f``; the intrinsics do not change.
+    """
+    gauge = np.zeros((n_c, 7))
+    for f, (rotation, translation) in enumerate(zip(rotations, translations, strict=True)):
+        gauge[6 * f : 6 * f + 3, 0:3] = -rotation
+        gauge[6 * f + 3 : 6 * f + 6, 3:6] = -rotation
+        gauge[6 * f + 3 : 6 * f + 6, 6] = translation
+    return gauge
+
+
+def _alignment_map(rotations: FloatArray, translations: FloatArray, n_c: int) -> FloatArray:
+    """(12 F, n_c): the displacement of the points compare_calibrations aligns on.
+
+    Per camera its centre ``c`` and ``c + d a_k`` along its axes (the rows of R), ``d`` the
+    mean distance of the centres from their centroid (which moves with them too).
+    """
+    n_views = len(rotations)
+    centres = -np.einsum("fji,fj->fi", rotations, translations)
+    offsets = centres - centres.mean(axis=0)
+    d = float(np.mean(np.linalg.norm(offsets, axis=1)))
+    radial = offsets / np.maximum(np.linalg.norm(offsets, axis=1, keepdims=True), 1e-300)
+    d_centre = np.zeros((n_views, 3, n_c))
+    for f in range(n_views):
+        d_centre[f, :, 6 * f : 6 * f + 6] = _centre_jacobian(rotations[f], translations[f])
+    mean_centre = d_centre.mean(axis=0)
+    # d(d) = mean_f u_f . (dc_f - mean dc)
+    d_spread = np.einsum("fi,fic->c", radial, d_centre - mean_centre) / n_views
+    rows = np.zeros((n_views, 4, 3, n_c))
+    for f in range(n_views):
+        rows[f, 0] = d_centre[f]
+        for k in range(3):
+            axis = rotations[f, k]
+            # the axis a_k = R^T e_k moves by -R^T (w x e_k) = R^T [e_k]x w
+            d_axis = np.zeros((3, n_c))
+            d_axis[:, 6 * f : 6 * f + 3] = rotations[f].T @ _skew(np.eye(3)[k])
+            rows[f, 1 + k] = d_centre[f] + d * d_axis + np.outer(axis, d_spread)
+    return rows.reshape(12 * n_views, n_c)
