@@ -143,7 +143,7 @@ def main() -> None:
         )
     lines += [
         "",
-        f"Quality gate: {verdicts.count('good')} of {len(verdicts)} labs \"good\".",
+        f'Quality gate: {verdicts.count("good")} of {len(verdicts)} labs "good".',
         "",
         f"Self-calibration time per lab: median {np.median(times):.1f} s, "
         f"max {np.max(times):.1f} s (in process, the machine shared with other jobs).",

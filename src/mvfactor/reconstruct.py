@@ -385,9 +385,7 @@ def reconstruct(
         if sizes is not None:
             check_image_extent(tracks, sizes, "given")
         bone_index = _bone_indices(bones, tracks.points)
-        return _perspective(
-            tracks, sizes, intrinsics, bone_index, robust, accept_poor_calibration
-        )
+        return _perspective(tracks, sizes, intrinsics, bone_index, robust, accept_poor_calibration)
     if tracks.is_complete:
         n_observations = tracks.xy[..., 0].size
     else:

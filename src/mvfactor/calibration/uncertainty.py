@@ -147,7 +147,7 @@ def camera_uncertainty(
     principal_prior_px: float | None = None,
     method: str = "combined",
 ) -> CameraUncertainty:
-    """Standard deviations of the cameras a bundle adjustment found.
+    """Return the standard deviations of the cameras a bundle adjustment found.
 
     Parameters
     ----------
@@ -231,20 +231,21 @@ def camera_uncertainty(
     v_inverse = np.linalg.pinv(v, hermitian=True)
     schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks)
     pp = np.zeros(0, dtype=np.intp)
+    prior = float(principal_prior_px or np.inf)
     if n_pp and principal_prior_px:
         pp = (6 * n_views + np.arange(n_groups)[:, None] * n_intr + 1 + np.arange(2)).ravel()
     gauge = _gauge_directions(cams.rotations, cams.translations, n_c)
     basis = np.linalg.svd(gauge, full_matrices=True)[0][:, gauge.shape[1] :]
     information = schur / sigma**2
     if pp.size:
-        information[pp, pp] += 1.0 / float(principal_prior_px) ** 2
+        information[pp, pp] += 1.0 / prior**2
     independent = _gauge_free_inverse(information, basis)
     # the sandwich H^-1 B H^-1 (cost units), B from each observation's gradient with its
     # point eliminated, inflated for the parameters fitted; summed over the frames per
     # keypoint and camera: a detector's view-dependent bias repeats over the frames
     hessian = schur.copy()
     if pp.size:
-        hessian[pp, pp] += (huber_px / float(principal_prior_px)) ** 2
+        hessian[pp, pp] += (huber_px / prior) ** 2
     inverse = _gauge_free_inverse(hessian, basis)
     grad = (w * np.sqrt(n_residuals / dof))[:, None] * error  # (m, 2): c h e
     z = np.zeros((len(view), n_c))
@@ -278,7 +279,7 @@ def camera_uncertainty(
         centre=centre,
         orientation_deg=np.degrees(orientation),
         sigma_px=sigma,
-        covariance=covariances.get("independent", covariances.get("clustered")),
+        covariance=covariances["independent" if "independent" in covariances else "clustered"],
         clustered_covariance=covariances.get("clustered"),
     )
 
