@@ -20,7 +20,9 @@ data say about themselves, per camera:
 - **the mirror test**: a cost ratio below :data:`MIN_MIRROR_RATIO` means the data barely
   tell the motion from its mirror image;
 - **convergence**: an adjustment stopped by its iteration cap while the cost still
-  decreased by more than :data:`STALLED_DECREASE` per step has not found its minimum.
+  decreased by more than :data:`STALLED_DECREASE` per step (and fitting worse than
+  :data:`EXACT_FIT_PX`) has not found its minimum; nor has one whose normal equations
+  could not be solved.
 
 Any one makes the calibration "poor", with reasons that name the camera and say what
 to try. The thresholds were set on recordings with a reference calibration (see
@@ -51,6 +53,7 @@ __all__ = [
     "STALLED_DECREASE",
     "WORSE_FACTOR",
     "WORSE_FLOOR_PX",
+    "EXACT_FIT_PX",
     "CalibrationQuality",
     "CameraQuality",
     "assess",
@@ -73,8 +76,11 @@ MAX_CENTRE_SIGMA = 0.10
 #: Below this cost ratio the mirror test did not tell the mirror images apart.
 MIN_MIRROR_RATIO = 1.2
 #: An adjustment stopped by its cap with a last relative decrease above this had not
-#: converged in any useful sense.
+#: converged in any useful sense ...
 STALLED_DECREASE = 1e-6
+#: ... unless it fits to a small fraction of a pixel (exact data, where relative
+#: decreases of a vanishing cost are rounding).
+EXACT_FIT_PX = 0.05
 
 
 @dataclass(frozen=True)
@@ -271,7 +277,8 @@ def assess(
         )
     bundle = calibration.bundle
     stalled = not bundle.converged and not (
-        bundle.stop == "max_iterations" and bundle.last_decrease <= STALLED_DECREASE
+        bundle.stop == "max_iterations"
+        and (bundle.last_decrease <= STALLED_DECREASE or bundle.rms_px <= EXACT_FIT_PX)
     )
     if stalled:
         reasons.append(
