@@ -305,7 +305,13 @@ def test_far_cameras_warn_that_perspective_cannot_be_measured():
     with warnings.catch_warnings():
         warnings.simplefilter("error", DegenerateDataWarning)
         with pytest.raises(DegenerateDataWarning, match="affine limit"):
-            reconstruct(far.tracks, camera="perspective", image_size=(640, 480))
+            # the gate refuses it too (test_calibration_quality); accepted, it warns
+            reconstruct(
+                far.tracks,
+                camera="perspective",
+                image_size=(640, 480),
+                accept_poor_calibration=True,
+            )
 
 
 def test_exact_lab_data_give_the_true_focal_lengths_and_distortion():

@@ -689,22 +689,26 @@ def _perspective(
         affine = reconstruct(subset, algorithm="S", camera="weak-perspective", robust=robust)
 
     affine_cameras = [c for c in affine.cameras if isinstance(c, AffineCamera)]
-    calibration = self_calibrate(
-        subset.xy,
-        subset.confidence,
-        np.stack([c.rotation for c in affine_cameras]),
-        np.array([c.scale for c in affine_cameras]),
-        np.stack([c.offset for c in affine_cameras]),
-        affine.points3d,
-        views=tracks.views,
-        image_sizes=sizes,
-        intrinsics=intrinsics,
-        bones=bones,
-    )
+    # held back until the gate has spoken: a refused calibration is one line, its reason
+    with warnings.catch_warnings(record=True) as held:
+        calibration = self_calibrate(
+            subset.xy,
+            subset.confidence,
+            np.stack([c.rotation for c in affine_cameras]),
+            np.array([c.scale for c in affine_cameras]),
+            np.stack([c.offset for c in affine_cameras]),
+            affine.points3d,
+            views=tracks.views,
+            image_sizes=sizes,
+            intrinsics=intrinsics,
+            bones=bones,
+        )
     cameras = _normalised_world(calibration.cameras, calibration.bundle.points)
     points3d = triangulate(tracks, cameras)
     distances = reprojection_errors(cameras, points3d, tracks.xy)
     quality = assess(calibration, cameras, distances, accept_poor=accept_poor)
+    for caught in held:
+        warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
     info = calibration.to_dict()
     info["quality"] = quality.to_dict()
     return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info)
