@@ -1,0 +1,258 @@
+"""The quality gate, truthful convergence and impossible image sizes.
+
+(tests/test_quality.py is the lint and type check.) The gate's verdicts on real
+recordings are in tests/test_pose2sim_demo.py (good) and below (the sleap mouse: poor).
+"""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mvfactor import reconstruct
+from mvfactor.calibration import Intrinsics, PinholeParameters, SelfCalibration, bundle_adjust
+from mvfactor.calibration.quality import assess
+from mvfactor.calibration.uncertainty import camera_uncertainty
+from mvfactor.errors import InputError, PoorCalibrationError
+from mvfactor.simulate_lab import simulate_lab
+
+TRIAL = "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/pose-associated"
+SLEAP = "sleap-anipose-mouse"
+
+
+def true_start(lab):
+    truth = lab.cameras
+    return PinholeParameters(
+        rotations=Rotation.from_rotvec([c.rotation for c in truth]).as_matrix(),
+        translations=np.array([c.translation for c in truth]),
+        focal=np.array([c.matrix[0, 0] for c in truth]),
+        principal=np.array([c.matrix[:2, 2] for c in truth]),
+        radial=np.zeros((len(truth), 2)),
+    )
+
+
+@pytest.fixture(scope="module")
+def lab():
+    return simulate_lab(
+        n_views=4, n_points=20, n_frames=60, principal_offset=0.0, k1_max=0.0, seed=3
+    )
+
+
+@pytest.fixture(scope="module")
+def calibration(lab):
+    """A SelfCalibration adjusted from the truth (fast), with a clear mirror test."""
+    weights = np.nan_to_num(lab.tracks.confidence, nan=0.0)
+    model = Intrinsics()
+    bundle = bundle_adjust(
+        true_start(lab), lab.points3d, lab.tracks.xy, weights, model, max_iterations=30
+    )
+    names = lab.tracks.views
+    cameras = bundle.cameras.to_cameras(names, [c.size for c in lab.cameras])
+    return SelfCalibration(
+        cameras=cameras,
+        frames=np.arange(lab.tracks.n_frames),
+        mirror_costs=np.array([bundle.cost, 5.0 * bundle.cost]),
+        mirrored=False,
+        bundle=bundle,
+        principal_point_estimated=False,
+        uncertainty=camera_uncertainty(bundle, lab.tracks.xy, weights, model, names),
+    )
+
+
+@pytest.fixture(scope="module")
+def distances(lab, calibration):
+    xy = np.stack([c.project(lab.points3d) for c in calibration.cameras])
+    return np.linalg.norm(xy - lab.tracks.xy, axis=-1)
+
+
+def test_a_sound_calibration_is_good(calibration, distances):
+    quality = assess(calibration, calibration.cameras, distances)
+    assert quality.status == "good", quality.reasons
+    assert [c.status for c in quality.cameras] == ["good"] * 4
+    summary = quality.to_dict()
+    assert set(summary) >= {"status", "cameras", "reasons"}
+    for camera, values in zip(summary["cameras"], distances, strict=True):
+        assert set(camera) >= {"name", "status", "median_px", "p90_px", "median_mrad"}
+        finite = values[np.isfinite(values)]
+        assert camera["median_px"] == pytest.approx(np.median(finite))
+        assert camera["p90_px"] == pytest.approx(np.percentile(finite, 90))
+    focal = calibration.cameras[0].matrix[0, 0]
+    assert summary["cameras"][0]["median_mrad"] == pytest.approx(
+        1000 * summary["cameras"][0]["median_px"] / focal
+    )
+
+
+def test_a_camera_fitting_far_worse_is_named(calibration, distances):
+    worse = distances.copy()
+    worse[2] *= 6.0  # about 12 px against 2
+    with pytest.raises(PoorCalibrationError, match="cam3 fits far worse") as caught:
+        assess(calibration, calibration.cameras, worse)
+    assert "\n" not in str(caught.value)
+    quality = caught.value.quality
+    assert quality.status == "poor"
+    assert [c.status for c in quality.cameras] == ["good", "good", "poor", "good"]
+
+
+def test_an_implausible_focal_length_is_poor(calibration, distances):
+    cameras = list(calibration.cameras)
+    matrix = cameras[1].matrix.copy()
+    matrix[:2, :2] *= 0.1  # 170 px for a 1920 px image
+    cameras[1] = replace(cameras[1], matrix=matrix)
+    quality = assess(calibration, cameras, distances, accept_poor=True)
+    assert quality.status == "poor"
+    assert "cam2's focal length" in quality.reasons[0]
+    assert "--intrinsics" in quality.reasons[0]
+
+
+def test_huge_uncertainty_is_poor(calibration, distances):
+    sigma = calibration.uncertainty
+    vague = replace(sigma, orientation_deg=np.where(np.arange(4) == 0, 12.0, 0.1))
+    quality = assess(
+        replace(calibration, uncertainty=vague), calibration.cameras, distances, accept_poor=True
+    )
+    assert quality.status == "poor"
+    assert quality.reasons[0].startswith("the data do not determine cam1 (orientation +-12")
+
+
+def test_an_unclear_mirror_and_a_running_adjustment_are_poor(calibration, distances):
+    unclear = replace(calibration, mirror_costs=np.array([1.0, 1.05]))
+    quality = assess(unclear, calibration.cameras, distances, accept_poor=True)
+    assert any("mirror" in reason for reason in quality.reasons)
+    running = replace(
+        calibration.bundle, converged=False, stop="max_iterations", last_decrease=1e-3
+    )
+    quality = assess(
+        replace(calibration, bundle=running), calibration.cameras, distances, accept_poor=True
+    )
+    assert any("did not converge" in reason for reason in quality.reasons)
+
+
+def test_the_iteration_cap_is_never_converged(lab):
+    weights = np.nan_to_num(lab.tracks.confidence, nan=0.0)
+    start = true_start(lab)
+    start = replace(start, focal=start.focal * 1.05)
+    # a tolerance any step meets: the first step stops it, the cap of one or not
+    capped = bundle_adjust(
+        start, lab.points3d, lab.tracks.xy, weights, Intrinsics(), max_iterations=1, tolerance=1.0
+    )
+    assert capped.n_iterations == 1
+    assert not capped.converged
+    assert capped.stop == "max_iterations"
+    free = bundle_adjust(
+        start, lab.points3d, lab.tracks.xy, weights, Intrinsics(), max_iterations=5, tolerance=1.0
+    )
+    assert free.n_iterations == 1 and free.converged and free.stop == "tolerance"
+
+
+def test_the_summary_says_converged_and_the_cap(tmp_path):
+    from mvfactor.simulate import simulate
+
+    sim = simulate("sit-stand", n_views=4, camera="perspective", noise_px=0.5, seed=1)
+    result = reconstruct(sim.tracks, camera="perspective", image_size=(640, 480))
+    bundle = result.summary()["calibration"]["bundle_adjustment"]
+    assert bundle["max_iterations"] == 200
+    assert bundle["converged"] == (bundle["iterations"] < 200)
+    assert result.calibration["quality"]["status"] == "good"
+    assert len(result.calibration["uncertainty"]) == 4
+
+
+def test_detections_beyond_the_image_are_refused():
+    from mvfactor.simulate import simulate
+
+    sim = simulate("sit-stand", n_views=3, camera="perspective", seed=1)
+    width, height = sim.cameras[0].image_size
+    with pytest.raises(InputError, match=r"cam1: detections reach x .* beyond the image size"):
+        reconstruct(sim.tracks, camera="perspective", image_size=(width // 2, height))
+
+
+def run_cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "mvfactor", "reconstruct", *map(str, args)],
+        capture_output=True,
+        text=True,
+    )
+
+
+def test_swapped_image_size_on_the_demo_exits_2(shared_data, tmp_path):
+    out = tmp_path / "out"
+    process = run_cli(
+        shared_data / TRIAL,
+        "--format",
+        "openpose",
+        "--camera",
+        "perspective",
+        "--image-size",
+        "1920",
+        "1088",
+        "--min-confidence",
+        "0.3",
+        "-o",
+        out,
+    )
+    assert process.returncode == 2
+    lines = process.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "cam01: detections reach" in lines[0]
+    assert "1920 x 1088 (width x height)" in lines[0]
+    assert "swapped" in lines[0]
+    assert not out.exists()
+
+
+def test_a_calibration_files_size_is_checked_too(shared_data, tmp_path):
+    calibration = (shared_data / "pose2sim-demo/S00_Calibration/Calib_qualisys.toml").read_text()
+    swapped = tmp_path / "swapped.toml"
+    swapped.write_text(
+        calibration.replace("size = [ 1088.0, 1920.0]", "size = [ 1920.0, 1088.0]")
+    )
+    assert swapped.read_text() != calibration
+    process = run_cli(
+        shared_data / TRIAL,
+        "--format",
+        "openpose",
+        "--calibration",
+        swapped,
+        "--min-confidence",
+        "0.3",
+        "-o",
+        tmp_path / "out",
+    )
+    assert process.returncode == 2
+    assert "of the calibration" in process.stderr
+
+
+@pytest.fixture(scope="module")
+def sleap_inputs(shared_data):
+    pytest.importorskip("h5py")
+    return [
+        sorted((shared_data / SLEAP / camera).glob("*.h5"))[0]
+        for camera in ("back", "mid", "side", "top")
+    ]
+
+
+def test_the_sleap_mouse_is_refused_with_exit_3_and_one_line(sleap_inputs, tmp_path):
+    """4 close wide-angle cameras: the fit is 2-3 px, the cameras tens of degrees off."""
+    out = tmp_path / "out"
+    options = ["--camera", "perspective", "--image-size", "1280", "1024", "-o", out]
+    process = run_cli(*sleap_inputs, *options)
+    assert process.returncode == 3, process.stderr
+    lines = process.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("mvfactor: error:")
+    assert "poor self-calibration" in lines[0] and "minimal_" in lines[0]
+    assert not out.exists()
+    # accepted: everything written, the summary says poor, the console warns
+    process = run_cli(*sleap_inputs, *options, "--accept-poor-calibration")
+    assert process.returncode == 0, process.stderr
+    assert "poor self-calibration kept" in process.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    quality = summary["calibration"]["quality"]
+    assert quality["status"] == "poor"
+    # the conditioning flags it (the mouse's cameras are undetermined)
+    assert any("do not determine" in reason for reason in quality["reasons"])
+    assert (out / "calibration.toml").is_file()
+    assert Path(out / "points3d.csv").is_file()
