@@ -178,6 +178,28 @@ def test_self_calibration_against_the_qualisys_wand_calibration(self_calibrated)
     assert run_summary["calibration"]["mirror"]["cost_ratio"] > 1.5
     focal = [item["focal_px"] for item in run_summary["calibration"]["intrinsics"]]
     assert all(1400 < f < 2100 for f in focal)  # the wand gives 1674-1682 px
+    # the quality gate passes it (else the run above would have exited 3)
+    quality = run_summary["calibration"]["quality"]
+    assert quality["status"] == "good" and quality["reasons"] == []
+    assert [c["name"] for c in quality["cameras"]] == ["cam01", "cam02", "cam03", "cam04"]
+
+
+def test_the_uncertainty_is_of_the_size_of_the_errors_against_the_wand(self_calibrated):
+    """Real detections: sigma within a factor of a few of the wand calibration's errors."""
+    evaluation = json.loads((self_calibrated / "evaluation.json").read_text())
+    run_summary = json.loads((self_calibrated / "summary.json").read_text())
+    sigma = run_summary["calibration"]["uncertainty"]
+    errors = evaluation["cameras"]["cameras"]
+    scale = evaluation["cameras"]["transform"]["scale"]  # result units -> metres
+    for item, error in zip(sigma, errors, strict=True):
+        assert set(item) == {"name", "focal_px", "focal_percent", "centre", "orientation_deg"}
+        assert item["focal_px"] == pytest.approx(item["focal_percent"] / 100 * error["focal_px"])
+        # measured: focal 2.3-4.4 %, orientation 0.57-0.67 deg, centre 7-9 cm, against
+        # errors of 1.4-11.7 %, 0.3-1.4 deg, 4-16 cm
+        assert abs(error["focal_error_percent"]) < 4 * item["focal_percent"]
+        assert error["orientation_error_deg"] < 4 * item["orientation_deg"]
+        assert error["centre_error"] < 4 * item["centre"] * scale
+        assert item["orientation_deg"] < 2.0 and item["focal_percent"] < 10.0
 
 
 def test_known_calibration_reproduces_pose2sims_triangulation(trial, shared_data, tmp_path):
