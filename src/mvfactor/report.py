@@ -505,6 +505,14 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
                 ),
             )
         )
+    if calibration.get("uncertainty"):
+        rows.append(("Uncertainty (1 sigma)", _e(_uncertainty_text(calibration["uncertainty"]))))
+    quality = calibration.get("quality")
+    if quality:
+        verdict = quality.get("status", "?")
+        if quality.get("reasons"):
+            verdict += ": " + "; ".join(quality["reasons"])
+        rows.append(("Calibration quality", _e(verdict)))
     mirror = calibration.get("mirror") or {}
     if "cost_ratio" in mirror:
         rows.append(
@@ -529,6 +537,18 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
             )
         )
     return '<div class="cards">' + "".join(cards) + "</div>", _rows(rows)
+
+
+def _uncertainty_text(items: list[dict[str, Any]]) -> str:
+    def number(value: Any, digits: str) -> str:
+        return "undetermined" if value is None else format(value, digits)
+
+    return "; ".join(
+        f"{item['name']} focal {number(item.get('focal_percent'), '.2g')}%, centre "
+        f"{number(item.get('centre'), '.2g')}, orientation "
+        f"{number(item.get('orientation_deg'), '.2g')} deg"
+        for item in items
+    )
 
 
 def _observation_text(s: dict[str, Any]) -> str:
