@@ -206,9 +206,7 @@ def test_swapped_image_size_on_the_demo_exits_2(shared_data, tmp_path):
 def test_a_calibration_files_size_is_checked_too(shared_data, tmp_path):
     calibration = (shared_data / "pose2sim-demo/S00_Calibration/Calib_qualisys.toml").read_text()
     swapped = tmp_path / "swapped.toml"
-    swapped.write_text(
-        calibration.replace("size = [ 1088.0, 1920.0]", "size = [ 1920.0, 1088.0]")
-    )
+    swapped.write_text(calibration.replace("size = [ 1088.0, 1920.0]", "size = [ 1920.0, 1088.0]"))
     assert swapped.read_text() != calibration
     process = run_cli(
         shared_data / TRIAL,

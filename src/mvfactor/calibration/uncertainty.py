@@ -217,19 +217,24 @@ def camera_uncertainty(
 
     # the reduced camera matrix S = U - sum_p W_p V_p^-1 W_p^T, information units
     wjc = jc * w[:, None, None]
-    u = np.zeros((n_c, n_c))
-    np.add.at(u, (cols[:, :, None], cols[:, None, :]), np.einsum("mki,mkj->mij", wjc, jc))
+    u = _scatter(
+        (cols[:, :, None] * n_c + cols[:, None, :]).ravel(),
+        np.einsum("mki,mkj->mij", wjc, jc).ravel(),
+        n_c * n_c,
+    ).reshape(n_c, n_c)
     _, block_index = np.unique(block, return_inverse=True)
-    v = np.zeros((n_blocks, 3, 3))
-    np.add.at(v, block_index, np.einsum("mki,mkj->mij", jp * w[:, None, None], jp))
-    w_blocks = np.zeros((n_blocks, n_c, 3))
-    np.add.at(
-        w_blocks,
-        (block_index[:, None], cols),
-        np.einsum("mki,mkj->mij", wjc, jp),
-    )
+    v = _scatter(
+        (block_index[:, None] * 9 + np.arange(9)).ravel(),
+        np.einsum("mki,mkj->mij", jp * w[:, None, None], jp).ravel(),
+        n_blocks * 9,
+    ).reshape(n_blocks, 3, 3)
+    w_blocks = _scatter(
+        ((block_index[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel(),
+        np.einsum("mki,mkj->mij", wjc, jp).ravel(),
+        n_blocks * n_c * 3,
+    ).reshape(n_blocks, n_c, 3)
     v_inverse = np.linalg.pinv(v, hermitian=True)
-    schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks)
+    schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks, optimize=True)
     pp = np.zeros(0, dtype=np.intp)
     prior = float(principal_prior_px or np.inf)
     if n_pp and principal_prior_px:
@@ -251,10 +256,14 @@ def camera_uncertainty(
     z = np.zeros((len(view), n_c))
     np.put_along_axis(z, cols, np.einsum("mki,mk->mi", jc, grad), axis=1)
     g_p = np.einsum("mki,mk->mi", jp, grad)
-    z -= np.einsum("mck,mkl,ml->mc", w_blocks[block_index], v_inverse[block_index], g_p)
+    # each observation's own share of its point's gradient, eliminated: W_b V_b^-1 g_p
+    solved = np.einsum("mkl,ml->mk", v_inverse[block_index], g_p)
+    z -= np.einsum("mck,mk->mc", w_blocks[block_index], solved)
     _, cluster = np.unique(view * n_points + point, return_inverse=True)
-    summed = np.zeros((int(cluster.max()) + 1, n_c))
-    np.add.at(summed, cluster, z)
+    n_clusters = int(cluster.max()) + 1
+    summed = _scatter(
+        (cluster[:, None] * n_c + np.arange(n_c)).ravel(), z.ravel(), n_clusters * n_c
+    ).reshape(n_clusters, n_c)
     clustered = inverse @ (summed.T @ summed) @ inverse
 
     align = _alignment_map(cams.rotations, cams.translations, n_c)
@@ -299,6 +308,11 @@ def _camera_sigmas(
         jacobian = _centre_jacobian(cams.rotations[f], cams.translations[f])
         centre[f] = np.sqrt(max(np.trace(jacobian @ block_cov @ jacobian.T), 0.0)) / unit
     return np.stack([focal, centre, orientation])
+
+
+def _scatter(index: IntArray, values: FloatArray, size: int) -> FloatArray:
+    """Sum ``values`` into a vector of length ``size`` at ``index`` (np.bincount)."""
+    return np.bincount(index, values, minlength=size).astype(np.float64, copy=False)
 
 
 def _gauge_free_inverse(matrix: FloatArray, basis: FloatArray) -> FloatArray:
