@@ -1,6 +1,11 @@
 """Are the self-calibration's standard deviations honest? Coverage over simulated labs.
 
-Run:  python benchmarks/bench_uncertainty.py [--labs 40] [--write BENCHMARKS.md]
+Run:  python benchmarks/bench_uncertainty.py [--labs 40] [--real] [--write BENCHMARKS.md]
+
+``--real`` instead measures the quality gate and the uncertainty on the real recordings of
+``../shared/data`` against their reference calibrations (section ``quality_gate``): the
+Pose2Sim demo (default options, ``--shared-intrinsics``, ``--distortion k1``), the
+sleap-anipose mouse (default, ``--distortion k1``) and the dannce mouse 1 (default).
 
 Each lab is :func:`mvfactor.simulate_lab.simulate_lab` at a smaller size than its default
 (so that 40 run in minutes): 3 to 5 cameras, 20 or 25 points, 120 to 200 frames, noise
@@ -26,6 +31,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -92,11 +98,135 @@ def run_lab(index: int) -> tuple[list[dict[str, float]], float, dict[str, float 
     return rows, elapsed, case, str(result.calibration["quality"]["status"])
 
 
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+def _demo() -> tuple[Any, Any, dict[str, Any]]:
+    from mvfactor.io.calibration import read_calibration
+    from mvfactor.io.load import read_tracks
+
+    trial = DATA / "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+    tracks = read_tracks(trial / "pose-associated", format="openpose")
+    reference = read_calibration(DATA / "pose2sim-demo/S00_Calibration/Calib_qualisys.toml")
+    return tracks, reference, {"image_size": (1088, 1920), "min_confidence": 0.3}
+
+
+def _sleap() -> tuple[Any, Any, dict[str, Any]]:
+    from mvfactor.io.calibration import read_calibration
+    from mvfactor.io.load import read_tracks
+
+    folder = DATA / "sleap-anipose-mouse"
+    paths = [sorted((folder / c).glob("*.h5"))[0] for c in ("back", "mid", "side", "top")]
+    reference = read_calibration(folder / "calibration.toml")
+    return read_tracks(paths, format="sleap"), reference, {"image_size": (1280, 1024)}
+
+
+def _dannce() -> tuple[Any, Any, dict[str, Any]]:
+    import scipy.io
+    from scipy.spatial.transform import Rotation
+
+    from mvfactor.io.calibration import CalibratedCamera
+    from mvfactor.tracks import Tracks
+
+    data = scipy.io.loadmat(DATA / "dannce-mouse/mouse1_label3d_dannce.mat", simplify_cells=True)
+    names = tuple(str(n) for n in data["camnames"])
+    xy, cameras = [], []
+    for i, name in enumerate(names):
+        labels = data["labelData"][i]["data_2d"]
+        xy.append(labels.reshape(len(labels), -1, 2) - 1.0)  # MATLAB pixels are 1-based
+        p = data["params"][i]
+        radial, tangential = np.ravel(p["RDistort"]), np.ravel(p["TDistort"])
+        cameras.append(
+            CalibratedCamera(
+                name=name,
+                size=(1152, 1024),
+                matrix=np.asarray(p["K"]).T,
+                distortions=np.array([radial[0], radial[1], tangential[0], tangential[1]]),
+                rotation=Rotation.from_matrix(np.asarray(p["r"]).T).as_rotvec(),
+                translation=np.ravel(p["t"]),
+            )
+        )
+    stacked = np.stack(xy)
+    tracks = Tracks(
+        xy=stacked,
+        confidence=None,
+        views=names,
+        points=tuple(f"k{j}" for j in range(stacked.shape[2])),
+        frames=np.arange(stacked.shape[1]),
+        fps=None,
+    )
+    return tracks, tuple(cameras), {"image_size": (1152, 1024)}
+
+
+def real_recordings() -> str:
+    """The gate and the uncertainty on every real recording, against its reference."""
+    runs = [
+        ("Pose2Sim demo", _demo, {}),
+        ("Pose2Sim demo", _demo, {"shared_intrinsics": True}),
+        ("Pose2Sim demo", _demo, {"distortion": "k1"}),
+        ("sleap mouse", _sleap, {}),
+        ("sleap mouse", _sleap, {"distortion": "k1"}),
+        ("dannce mouse 1", _dannce, {}),
+    ]
+    lines = [
+        "## The quality gate on real recordings (`benchmarks/bench_uncertainty.py --real`)",
+        "",
+        f"Machine: {machine_description()}.",
+        "",
+        "Self-calibrated with `reconstruct(camera='perspective', accept_poor_calibration=True)`"
+        " and the options shown, compared with each recording's reference calibration by "
+        "`compare_calibrations`. Per recording: the gate's status, the largest errors "
+        "(focal %, orientation deg), the largest 1-sigma uncertainty, and the first reason. "
+        '"Good and wrong" = good with a focal error above 10% or an orientation error '
+        "above 5 deg.",
+        "",
+        "| recording | options | status | max focal err | max orient err | max sigma focal "
+        "| max sigma orient | converged | time | first reason |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, load, options in runs:
+        tracks, reference, base = load()
+        start = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = reconstruct(
+                tracks,
+                camera="perspective",
+                accept_poor_calibration=True,
+                **base,
+                **options,
+            )
+        elapsed = time.perf_counter() - start
+        assert result.calibration is not None
+        comparison = compare_calibrations(result.cameras, reference)
+        sigma = result.calibration["uncertainty"]
+        quality = result.calibration["quality"]
+        reason = quality["reasons"][0] if quality["reasons"] else ""
+        flags = ", ".join(f"{k}={v}" for k, v in options.items()) or "default"
+        lines.append(
+            f"| {label} | {flags} | {quality['status']} | {comparison.max_focal_error:.1f}% | "
+            f"{comparison.max_orientation_error:.2f} | "
+            f"{max(s['focal_percent'] for s in sigma):.3g}% | "
+            f"{max(s['orientation_deg'] for s in sigma):.3g} | "
+            f"{result.calibration['bundle_adjustment']['converged']} | {elapsed:.0f} s | "
+            f"{reason[:110]}{'...' if len(reason) > 110 else ''} |"
+        )
+        print(lines[-1], flush=True)
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--labs", type=int, default=40)
+    parser.add_argument("--real", action="store_true")
     parser.add_argument("--write", type=Path, default=None)
     args = parser.parse_args()
+    if args.real:
+        text = real_recordings()
+        print(text)
+        if args.write is not None:
+            replace_section(args.write, "quality_gate", text)
+        return
     rows: list[dict[str, float]] = []
     times = []
     verdicts = []

@@ -247,9 +247,12 @@ def test_the_sleap_mouse_is_refused_with_exit_3_and_one_line(sleap_inputs, tmp_p
     process = run_cli(*sleap_inputs, *options, "--accept-poor-calibration")
     assert process.returncode == 0, process.stderr
     assert "poor self-calibration kept" in process.stderr
+    assert "the bundle adjustment did not converge" in process.stderr  # its 200 ran out
     summary = json.loads((out / "summary.json").read_text())
     quality = summary["calibration"]["quality"]
     assert quality["status"] == "poor"
+    bundle = summary["calibration"]["bundle_adjustment"]
+    assert bundle["iterations"] == bundle["max_iterations"] and bundle["converged"] is False
     # the conditioning flags it (the mouse's cameras are undetermined)
     assert any("do not determine" in reason for reason in quality["reasons"])
     assert (out / "calibration.toml").is_file()

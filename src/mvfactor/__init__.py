@@ -33,6 +33,7 @@ from mvfactor.errors import (
     InputError,
     MetricUpgradeWarning,
     MvfactorError,
+    PoorCalibrationError,
 )
 from mvfactor.io import read_tracks
 from mvfactor.io.calibration import CalibratedCamera, read_calibration, write_calibration
@@ -54,6 +55,7 @@ __all__ = [
     "InputError",
     "MetricUpgradeWarning",
     "MvfactorError",
+    "PoorCalibrationError",
     "Reconstruction",
     "SimilarityTransform",
     "Simulation",

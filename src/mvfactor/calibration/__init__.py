@@ -9,21 +9,28 @@ The modules, in the order the pipeline uses them:
 - :mod:`~mvfactor.calibration.bundle` -- the bundle adjustment.
 - :mod:`~mvfactor.calibration.selfcal` -- the whole self-calibration
   (:func:`self_calibrate`): the start, the mirror test, the adjustment.
+- :mod:`~mvfactor.calibration.uncertainty` -- the cameras' standard deviations
+  (:func:`camera_uncertainty`).
+- :mod:`~mvfactor.calibration.quality` -- the quality gate (:func:`assess`), imported on
+  its own: ``from mvfactor.calibration.quality import assess``.
 """
 
 from mvfactor.calibration.bundle import BundleResult, bundle_adjust
 from mvfactor.calibration.pinhole import DISTORTION_MODELS, Intrinsics, PinholeParameters
 from mvfactor.calibration.selfcal import SelfCalibration, calibration_frames, self_calibrate
 from mvfactor.calibration.start import pinhole_from_affine
+from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
 
 __all__ = [
     "DISTORTION_MODELS",
     "BundleResult",
+    "CameraUncertainty",
     "Intrinsics",
     "PinholeParameters",
     "SelfCalibration",
     "bundle_adjust",
     "calibration_frames",
+    "camera_uncertainty",
     "pinhole_from_affine",
     "self_calibrate",
 ]
