@@ -184,6 +184,7 @@ def real_recordings() -> str:
         "| max sigma orient | converged | time | first reason |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    good_and_wrong: list[str] = []
     for label, load, options in runs:
         tracks, reference, base = load()
         start = time.perf_counter()
@@ -212,6 +213,22 @@ def real_recordings() -> str:
             f"{reason[:110]}{'...' if len(reason) > 110 else ''} |"
         )
         print(lines[-1], flush=True)
+        wrong = comparison.max_focal_error > 10.0 or comparison.max_orientation_error > 5.0
+        if quality["status"] == "good" and wrong:
+            good_and_wrong.append(f"{label} ({flags})")
+    from mvfactor.calibration import quality as gate
+
+    lines += [
+        "",
+        f"Good and wrong: {len(good_and_wrong)} of {len(runs)} "
+        f"({'; '.join(good_and_wrong) or 'none'}). Thresholds "
+        f"(`calibration/quality.py`): focal sigma <= {gate.MAX_FOCAL_SIGMA_PERCENT:g}%, "
+        f"orientation sigma <= {gate.MAX_ORIENTATION_SIGMA_DEG:g} deg, centre sigma <= "
+        f"{100 * gate.MAX_CENTRE_SIGMA:g}% of the camera's distance, focal "
+        f"{gate.FOCAL_RANGE[0]:g}-{gate.FOCAL_RANGE[1]:g} x the larger image side, mirror "
+        f"ratio >= {gate.MIN_MIRROR_RATIO:g}, a camera's median <= {gate.WORSE_FACTOR:g} x "
+        f"the others' (or <= {gate.WORSE_FLOOR_PX:g} px), convergence.",
+    ]
     return "\n".join(lines)
 
 

@@ -16,6 +16,15 @@ variance ``sigma^2`` per pixel coordinate, the parameters' covariance is
   (``sqrt(confidence) e``, both coordinates, the outliers the Huber loss down-weights
   included but not dominating), inflated by ``m / (m - n)`` for the ``n`` parameters the
   ``m`` residuals were fitted with (the residuals are smaller than the noise by that).
+- **Errors that repeat over the frames.** A detector's keypoint is not the same physical
+  point in every view (a hip seen from the front and from the side): its error in one
+  camera repeats over the frames, which independent errors do not describe (on the
+  Pose2Sim demo they give standard deviations several times smaller than the errors against
+  the wand calibration). So a second covariance is computed, the sandwich
+  ``H^-1 B H^-1`` with ``B`` the outer products of the gradients summed over the frames
+  per keypoint and camera (cluster-robust; White 1980, Liang & Zeger 1986), and each
+  standard deviation below is the larger of the two. On independent noise the first is
+  the larger (the second, from few clusters, comes out small).
 - **The gauge.** The world's position, orientation and scale are arbitrary (a 7-dof
   similarity), so ``S`` is singular along 7 directions. The covariance is taken on the
   complement of those directions, then expressed *after the alignment a comparison
@@ -36,7 +45,8 @@ returns; :func:`mvfactor.world.to_world` rescales it with the world), the orient
 degrees.
 
 What it cannot know: errors the model does not describe (a lens the camera model does
-not fit, detections biased by the view), which give errors larger than these; the bone
+not fit: the dannce mouse's off-centre principal points give orientations 1-3 deg off
+with standard deviations of 0.05 deg), which give errors larger than these; the bone
 length terms of the adjustment (left out: the standard deviations are then a little
 larger than with them) and the per-camera keypoint offsets (left out: smaller).
 """
@@ -271,7 +281,8 @@ def camera_uncertainty(
     centres = cams.centres()
     centroid = np.nanmean(points.reshape(-1, 3), axis=0)
     unit = float(np.mean(np.linalg.norm(centres - centroid, axis=1)))
-    focal_index = 6 * n_views + group * n_intr
+    # no intrinsics column: the focal lengths were given, not estimated (sigma 0)
+    focal_index = 6 * n_views + group * n_intr if n_intr else None
     sigmas = []
     covariances = {}
     for name, covariance in (("independent", independent), ("clustered", clustered)):
@@ -294,11 +305,15 @@ def camera_uncertainty(
 
 
 def _camera_sigmas(
-    covariance: FloatArray, cams: PinholeParameters, focal_index: IntArray, unit: float
+    covariance: FloatArray, cams: PinholeParameters, focal_index: IntArray | None, unit: float
 ) -> FloatArray:
     """(3, F): relative focal, centre (in ``unit``) and orientation (radians) sigmas."""
     n_views = len(cams.focal)
-    focal = np.sqrt(np.maximum(covariance[focal_index, focal_index], 0.0))
+    focal = (
+        np.zeros(n_views)
+        if focal_index is None
+        else np.sqrt(np.maximum(covariance[focal_index, focal_index], 0.0))
+    )
     orientation = np.empty(n_views)
     centre = np.empty(n_views)
     for f in range(n_views):
