@@ -257,3 +257,33 @@ def test_the_sleap_mouse_is_refused_with_exit_3_and_one_line(sleap_inputs, tmp_p
     assert any("do not determine" in reason for reason in quality["reasons"])
     assert (out / "calibration.toml").is_file()
     assert Path(out / "points3d.csv").is_file()
+
+
+def test_reconstruct_raises_with_the_verdict_unless_accepted():
+    from mvfactor.simulate import simulate
+
+    far = simulate("walk", n_views=4, camera="weak-perspective", seed=0)  # affine cameras
+    with pytest.raises(PoorCalibrationError, match="focal length") as caught:
+        reconstruct(far.tracks, camera="perspective", image_size=(640, 480))
+    assert caught.value.quality.status == "poor"
+    with pytest.warns(UserWarning):  # the affine limit, still said when accepted
+        result = reconstruct(
+            far.tracks, camera="perspective", image_size=(640, 480), accept_poor_calibration=True
+        )
+    assert result.calibration["quality"]["status"] == "poor"
+
+
+def test_the_centres_uncertainty_scales_with_the_world():
+    from mvfactor import to_world
+    from mvfactor.simulate import simulate
+
+    sim = simulate("sit-stand", n_views=4, camera="perspective", noise_px=0.5, seed=1)
+    result = reconstruct(sim.tracks, camera="perspective", image_size=(640, 480))
+    metric = to_world(result, known_length=("right_hip", "left_hip", 0.3))
+    factor = metric.world["scale"]["factor"]
+    assert factor != pytest.approx(1.0)
+    for before, after in zip(
+        result.calibration["uncertainty"], metric.calibration["uncertainty"], strict=True
+    ):
+        assert after["centre"] == pytest.approx(factor * before["centre"])
+        assert after["orientation_deg"] == before["orientation_deg"]
