@@ -201,6 +201,16 @@ def _input_options(function: Any) -> Any:
     return function
 
 
+_intrinsics_option = click.option(
+    "--intrinsics",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Perspective: known intrinsics (anipose/Pose2Sim calibration TOML; cameras "
+    "matched to the views by name, else by order): its K, distortion and image size are "
+    "used, its poses ignored; only the extrinsics are estimated.",
+)
+
+
 def _read_inputs(
     inputs: tuple[Path, ...],
     input_format: str,
@@ -305,6 +315,7 @@ def _read_inputs(
     help="Known cameras (anipose/Pose2Sim calibration TOML, cameras in view order): no "
     "self-calibration, every frame triangulated with them.",
 )
+@_intrinsics_option
 @click.option(
     "--up",
     type=click.Choice(UP_MODES),
@@ -407,6 +418,7 @@ def reconstruct(
     shared_intrinsics: bool,
     refine_principal_point: bool,
     calibration: Path | None,
+    intrinsics: Path | None,
     up: str,
     up_axis: str,
     known_length: tuple[str, str, float] | None,
@@ -455,6 +467,7 @@ def reconstruct(
         if value is not None and not value > 0:
             raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
     cameras = read_calibration(calibration) if calibration is not None else None
+    known = _read_intrinsics(intrinsics, camera, calibration, backend)
     if backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs):
         from mvfactor.io.zarr_store import reconstruct_to_zarr
 
@@ -508,6 +521,7 @@ def reconstruct(
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
             calibration=cameras,
+            intrinsics=known,
         )
         result = to_world(
             result, up, up_axis, known_length=known_length, subject_height=subject_height
@@ -553,12 +567,183 @@ def reconstruct(
         f"{result.camera_model} ({result.algorithm}): {result.n_reconstructed} of "
         f"{result.points3d[..., 0].size} points reconstructed; reprojection RMS px: {rms}."
     )
-    if result.calibration is not None and "intrinsics" in result.calibration:
-        focal = ", ".join(
-            f"{item['name']} {item['focal_px']:.0f}" for item in result.calibration["intrinsics"]
-        )
-        click.echo(f"Focal lengths px: {focal}.")
+    _echo_intrinsics(result.calibration, intrinsics)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
+
+
+@cli.command()
+@click.argument("inputs", metavar="INPUT...", nargs=-1, type=click.Path(path_type=Path))
+@click.option(
+    "--trial",
+    "trial_groups",
+    multiple=True,
+    metavar="PATHS",
+    help="A trial given as one file or folder per camera, in camera order, the paths "
+    f"joined by {os.pathsep!r} (e.g. back.h5{os.pathsep}mid.h5{os.pathsep}top.h5). "
+    "Repeatable; after the INPUT trials.",
+)
+@click.option(
+    "-o",
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Output folder: calibration.toml, summary.json, cameras.json, points3d.csv "
+    "(created; an existing one is replaced only with --overwrite).",
+)
+def calibrate(
+    inputs: tuple[Path, ...],
+    trial_groups: tuple[str, ...],
+    out: Path,
+    overwrite: bool,
+    report: bool,
+    min_confidence: float,
+    input_format: str,
+    keypoints: str | None,
+    person: int | None,
+    individual: str | None,
+    frame_offsets: tuple[str, ...],
+    fps: float | None,
+    image_sizes: tuple[tuple[int, int], ...],
+    distortion: str,
+    shared_intrinsics: bool,
+    refine_principal_point: bool,
+    intrinsics: Path | None,
+    up: str,
+    up_axis: str,
+    known_length: tuple[str, str, float] | None,
+    subject_height: float | None,
+) -> None:
+    """Calibrate the cameras once from several trials (recordings) of the same cameras.
+
+    Each INPUT is one trial, a file or folder as `reconstruct` reads it (a Pose2Sim trial's
+    pose/ folder, a generic CSV, an NPZ); a trial of one file per camera (DeepLabCut,
+    SLEAP, anipose's pose-2d files) is given with --trial. Every trial must have the same
+    views in the same order; their points are matched by name. The trials are stacked
+    along the frames and self-calibrated together (perspective model): more motion
+    than any one trial. Writes OUT/calibration.toml (anipose/Pose2Sim layout; then
+    `mvfactor reconstruct TRIAL --calibration OUT/calibration.toml`), OUT/summary.json
+    with each trial's reprojection errors per camera, OUT/cameras.json and
+    OUT/points3d.csv (the stacked trials' points, frames numbered over all trials).
+    """
+    from mvfactor.calibrate import calibrate as run
+    from mvfactor.io.results import write_reconstruction
+    from mvfactor.world import to_world
+
+    if report:  # before the work: the report needs plotly
+        from mvfactor.report import plotly_js_path
+
+        plotly_js_path()
+    check_output_folder(out, overwrite)
+    groups = [(path,) for path in inputs] + [
+        tuple(Path(p) for p in group.split(os.pathsep) if p) for group in trial_groups
+    ]
+    if not groups or any(not group for group in groups):
+        raise click.UsageError("Give at least one trial: INPUT... or --trial PATHS.")
+    if subject_height is not None and known_length is not None:
+        raise click.UsageError("Give --known-length or --subject-height, not both.")
+    known = _read_intrinsics(intrinsics, "perspective", None, "numpy")
+    labels = [str(g[0]) if len(g) == 1 else os.pathsep.join(map(str, g)) for g in groups]
+    trials = []
+    for label, group in zip(labels, groups, strict=True):
+        try:
+            trials.append(
+                _read_inputs(
+                    group, input_format, keypoints, person, individual, frame_offsets, fps
+                )
+            )
+        except MvfactorError as exc:
+            raise type(exc)(f"{label}: {exc}") from None
+    if image_sizes and len(image_sizes) not in (1, trials[0].n_views):
+        raise click.UsageError(
+            f"--image-size: give it once for all cameras or once per camera "
+            f"({trials[0].n_views}), got {len(image_sizes)}."
+        )
+    size: Any = None
+    if image_sizes:
+        size = image_sizes[0] if len(image_sizes) == 1 else list(image_sizes)
+    calibration = run(
+        trials,
+        names=labels,
+        min_confidence=min_confidence,
+        image_size=size,
+        distortion=distortion,
+        shared_intrinsics=shared_intrinsics,
+        refine_principal_point=refine_principal_point,
+        intrinsics=known,
+    )
+    world = to_world(
+        calibration.reconstruction,
+        up,
+        up_axis,
+        known_length=known_length,
+        subject_height=subject_height,
+    )
+    calibration = dataclasses.replace(calibration, reconstruction=world)
+    with staged_folder(out, overwrite) as staging:
+        written = write_reconstruction(
+            staging,
+            world,
+            {
+                **calibration.trial_summary(),
+                "inputs": [[str(p.resolve()) for p in group] for group in groups],
+                "input_options": {
+                    "format": input_format,
+                    "keypoints": keypoints,
+                    "person": person,
+                    "individual": individual,
+                    "frame_offsets": list(frame_offsets),
+                    "fps": fps,
+                },
+                "min_confidence": min_confidence,
+            },
+        )
+        if report:
+            from mvfactor.report import write_report
+
+            written.append(write_report(staging))
+    for entry in calibration.trial_residuals():
+        medians = ", ".join(
+            f"{view} {values['median_px']:.2f}" if values["median_px"] is not None else view
+            for view, values in entry["reprojection_error"].items()
+        )
+        click.echo(f"{entry['name']} ({entry['n_frames']} frames): median px {medians}.")
+    _echo_intrinsics(world.calibration, intrinsics)
+    click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
+
+
+def _read_intrinsics(
+    intrinsics: Path | None, camera: str, calibration: Path | None, backend: str
+) -> Any:
+    """Read --intrinsics, refusing the options it cannot go with."""
+    if intrinsics is None:
+        return None
+    from mvfactor.io.calibration import read_calibration
+
+    if camera != "perspective":
+        raise click.UsageError("--intrinsics applies to --camera perspective only.")
+    if calibration is not None:
+        raise click.UsageError("Give --calibration (known cameras) or --intrinsics, not both.")
+    if backend == "dask":
+        raise click.UsageError("--intrinsics: not with --backend dask.")
+    return read_calibration(intrinsics)
+
+
+def _echo_intrinsics(calibration: dict[str, Any] | None, intrinsics: Path | None) -> None:
+    """Print the focal lengths, and how known intrinsics were matched to the views."""
+    if calibration is None or "intrinsics" not in calibration:
+        return
+    items = calibration["intrinsics"]
+    focal = ", ".join(f"{item['name']} {item['focal_px']:.0f}" for item in items)
+    known = calibration.get("known_intrinsics")
+    if known is None:
+        click.echo(f"Focal lengths px: {focal}.")
+        return
+    cameras = ", ".join(known["cameras"])
+    click.echo(
+        f"Known intrinsics from {intrinsics} (cameras {cameras}, matched to the views by "
+        f"{known['matched_by']}), held fixed; focal lengths px: {focal}."
+    )
 
 
 @cli.command()
@@ -921,6 +1106,31 @@ def plot(
     folder = written[0].parent if written else out
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {folder}/.")
 
+
+# calibrate takes reconstruct's options of the same meaning (one definition of each)
+_SHARED_WITH_CALIBRATE = (
+    "overwrite",
+    "report",
+    "min_confidence",
+    "input_format",
+    "keypoints",
+    "person",
+    "individual",
+    "frame_offsets",
+    "fps",
+    "image_sizes",
+    "distortion",
+    "shared_intrinsics",
+    "refine_principal_point",
+    "intrinsics",
+    "up",
+    "up_axis",
+    "known_length",
+    "subject_height",
+)
+calibrate.params.extend(
+    next(p for p in reconstruct.params if p.name == name) for name in _SHARED_WITH_CALIBRATE
+)
 
 # Every command, and the group itself (`mvfactor --quiet reconstruct ...`), takes
 # -q/--quiet and -v/--verbose.

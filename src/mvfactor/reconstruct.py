@@ -263,6 +263,7 @@ def reconstruct(
     refine_principal_point: bool = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
+    intrinsics: Sequence[CalibratedCamera] | None = None,
 ) -> Reconstruction:
     """Recover 3-D motion and cameras from 2-D tracks, by factorization.
 
@@ -318,6 +319,13 @@ def reconstruct(
     calibration : sequence of CalibratedCamera, optional
         Known cameras, one per view in order (e.g. :func:`mvfactor.read_calibration`):
         no factorization, every frame triangulated with them.
+    intrinsics : sequence of CalibratedCamera, optional
+        Perspective: cameras of known intrinsics (e.g. :func:`mvfactor.read_calibration`
+        of an anipose/Pose2Sim file), matched to the views by name, or by order when the
+        names differ; their K, distortion and image size are used and their poses
+        ignored: only the extrinsics are estimated (:mod:`mvfactor.calibration.known`).
+        Excludes ``distortion``, ``shared_intrinsics`` and ``refine_principal_point``;
+        ``image_size``, if given, must be the cameras'.
 
     Returns
     -------
@@ -337,6 +345,9 @@ def reconstruct(
     """
     if _is_chunked(tracks) or _is_chunked(confidence):  # larger than memory: Dask
         from mvfactor.chunked import reconstruct_chunked
+
+        if intrinsics is not None:
+            raise InputError("`intrinsics`: not with the Dask backend (chunked tracks).")
 
         return reconstruct_chunked(
             tracks,
@@ -362,18 +373,22 @@ def reconstruct(
             f"Expected at least 2 views, got {tracks.n_views}: one camera cannot see depth."
         )
     if calibration is not None:
+        if intrinsics is not None:
+            raise InputError("Give `calibration` (known cameras) or `intrinsics`, not both.")
         return _with_calibration(tracks, tuple(calibration))
     if camera == "perspective":
-        from mvfactor.calibration import Intrinsics
-
-        intrinsics = Intrinsics(
-            distortion=distortion,
-            shared=shared_intrinsics,
-            principal_point=refine_principal_point,
+        sizes, model, bone_index, known = _perspective_options(
+            tracks,
+            image_size,
+            distortion,
+            shared_intrinsics,
+            refine_principal_point,
+            bones,
+            intrinsics,
         )
-        sizes = _image_sizes(image_size, tracks.n_views)
-        bone_index = _bone_indices(bones, tracks.points)
-        return _perspective(tracks, sizes, intrinsics, bone_index, robust)
+        return _perspective(tracks, sizes, model, bone_index, robust, known=known)
+    if intrinsics is not None:
+        raise InputError(f"`intrinsics` applies to camera='perspective' only, got {camera!r}.")
     if tracks.is_complete:
         n_observations = tracks.xy[..., 0].size
     else:
@@ -599,29 +614,56 @@ def _perspective(
     intrinsics: Any,
     bones: tuple[tuple[int, int], ...],
     robust: bool | None = None,
+    *,
+    known: tuple[tuple[CalibratedCamera, ...], str] | None = None,
+    trials: NDArray[np.intp] | None = None,
 ) -> Reconstruction:
     """Self-calibrate pinhole cameras on a subset of frames, then triangulate every frame.
 
     The weak-perspective factorization that starts the calibration runs on the calibration
     frames only (:func:`mvfactor.calibration.calibration_frames`), so the cost of a long
     recording beyond them is the triangulation's, linear in the frames.
+
+    ``known``: cameras of known intrinsics (one per view) and how they were matched
+    ("name" or "order"); the calibration sees the detections undistorted through them
+    (:func:`mvfactor.calibration.known.ideal_pixels`) and estimates the poses only.
+    ``trials``: (n_frames,) the trial of each frame when several recordings of the same
+    cameras are stacked (:func:`mvfactor.calibrate.calibrate`): the calibration frames are
+    spread over the trials, and the affine start does not take a junction for motion.
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
     from mvfactor.triangulation import triangulate
 
-    frames = calibration_frames(tracks.observed)
+    work = tracks
+    focal = principal = None
+    if known is not None:
+        from mvfactor.calibration.known import ideal_pixels
+
+        ideal, focal, principal = ideal_pixels(known[0], tracks.xy)
+        work = replace(tracks, xy=ideal)
+    if trials is None:
+        frames = calibration_frames(work.observed)
+    else:
+        from mvfactor.calibrate import trial_calibration_frames
+
+        frames = trial_calibration_frames(work.observed, trials)
     if frames.size == 0:
         raise InputError("No frame has a point seen by two views: nothing to calibrate on.")
     subset = replace(
-        tracks,
-        xy=tracks.xy[:, frames],
-        confidence=None if tracks.confidence is None else tracks.confidence[:, frames],
-        frames=tracks.frames[frames],
+        work,
+        xy=work.xy[:, frames],
+        confidence=None if work.confidence is None else work.confidence[:, frames],
+        frames=work.frames[frames],
     )
+    start, kept = subset, np.arange(frames.size)
+    if trials is not None:
+        from mvfactor.calibrate import separate_trials
+
+        start, kept = separate_trials(subset, trials[frames])
     with warnings.catch_warnings():
         # the affine start of a perspective scene is expected to misfit
         warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
-        affine = reconstruct(subset, algorithm="S", camera="weak-perspective", robust=robust)
+        affine = reconstruct(start, algorithm="S", camera="weak-perspective", robust=robust)
 
     affine_cameras = [c for c in affine.cameras if isinstance(c, AffineCamera)]
     calibration = self_calibrate(
@@ -630,17 +672,103 @@ def _perspective(
         np.stack([c.rotation for c in affine_cameras]),
         np.array([c.scale for c in affine_cameras]),
         np.stack([c.offset for c in affine_cameras]),
-        affine.points3d,
+        affine.points3d[kept],
         views=tracks.views,
         image_sizes=sizes,
         intrinsics=intrinsics,
         bones=bones,
+        known_intrinsics=None if focal is None or principal is None else (focal, principal),
     )
     cameras = _normalised_world(calibration.cameras, calibration.bundle.points)
+    info = calibration.to_dict()
+    if known is not None:
+        from mvfactor.calibration.known import with_poses_of
+
+        cameras = with_poses_of(known[0], cameras)
+        info["intrinsics"] = [
+            {
+                "name": camera.name,
+                "focal_px": float(0.5 * (camera.matrix[0, 0] + camera.matrix[1, 1])),
+                "principal_point_px": camera.matrix[:2, 2].tolist(),
+                "distortions": camera.distortions.tolist(),
+            }
+            for camera in cameras
+        ]
+        info["known_intrinsics"] = {
+            "matched_by": known[1],
+            "cameras": [camera.name for camera in known[0]],
+            "note": "K, distortion and image size given, held fixed; only the poses "
+            "(and the points) were estimated",
+        }
     points3d = triangulate(tracks, cameras)
-    return _calibrated_result(
-        tracks, cameras, points3d, "perspective", affine, calibration.to_dict()
+    return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info)
+
+
+def _perspective_options(
+    tracks: Tracks,
+    image_size: tuple[int, int] | Sequence[tuple[int, int]] | None,
+    distortion: str,
+    shared_intrinsics: bool,
+    refine_principal_point: bool,
+    bones: Sequence[tuple[str, str]] | None,
+    intrinsics: Sequence[CalibratedCamera] | None,
+) -> tuple[
+    list[tuple[int, int]] | None,
+    Any,
+    tuple[tuple[int, int], ...],
+    tuple[tuple[CalibratedCamera, ...], str] | None,
+]:
+    """Return the arguments of :func:`_perspective` from :func:`reconstruct`'s options."""
+    from mvfactor.calibration import Intrinsics
+
+    sizes = _image_sizes(image_size, tracks.n_views)
+    bone_index = _bone_indices(bones, tracks.points)
+    if intrinsics is not None:
+        known, sizes = _known_intrinsics(
+            intrinsics, tracks.views, sizes, distortion, shared_intrinsics, refine_principal_point
+        )
+        return sizes, Intrinsics(fixed=True), bone_index, known
+    model = Intrinsics(
+        distortion=distortion, shared=shared_intrinsics, principal_point=refine_principal_point
     )
+    return sizes, model, bone_index, None
+
+
+def _known_intrinsics(
+    cameras: Sequence[CalibratedCamera],
+    views: tuple[str, ...],
+    sizes: list[tuple[int, int]] | None,
+    distortion: str,
+    shared_intrinsics: bool,
+    refine_principal_point: bool,
+) -> tuple[tuple[tuple[CalibratedCamera, ...], str], list[tuple[int, int]]]:
+    """Match known cameras to the views; their image sizes (a given size must agree)."""
+    from mvfactor.calibration.known import match_cameras
+
+    given = [
+        name
+        for name, value in (
+            ("distortion", distortion != "none"),
+            ("shared_intrinsics", shared_intrinsics),
+            ("refine_principal_point", refine_principal_point),
+        )
+        if value
+    ]
+    if given:
+        raise InputError(
+            f"`intrinsics` are known and held fixed; expected no {', '.join(given)} with them."
+        )
+    matched, how = match_cameras(cameras, views)
+    known_sizes = [camera.size for camera in matched]
+    if sizes is not None:
+        for view, size, camera in zip(views, sizes, matched, strict=True):
+            if tuple(size) != tuple(camera.size):
+                raise InputError(
+                    f"Image size {size[0]} x {size[1]} given for view {view!r}, but its known "
+                    f"intrinsics ({camera.name!r}) are for {camera.size[0]} x "
+                    f"{camera.size[1]}; give no image size with known intrinsics."
+                )
+    return (matched, how), known_sizes
 
 
 def _normalised_world(

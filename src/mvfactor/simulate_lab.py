@@ -472,9 +472,11 @@ def lab_motion(
     return _lab_motion(n_frames, fps, n_points, height)
 
 
-def _lab_motion(n_frames: int, fps: float, n_points: int, height: float) -> FloatArray:
+def _lab_motion(
+    n_frames: int, fps: float, n_points: int, height: float, start_time: float = 0.0
+) -> FloatArray:
     body = _Body.of_height(height)
-    time = np.arange(n_frames, dtype=np.float64) / fps
+    time = start_time + np.arange(n_frames, dtype=np.float64) / fps
     heading = _rotation_z(2.0 * np.pi * time / TURN_PERIOD)
     pose = _pose(_channels(time), heading)
     joints = _forward_kinematics(body, np.zeros((n_frames, 3)), pose)
@@ -702,6 +704,8 @@ def simulate_lab(
     outlier_px: tuple[float, float] = (40.0, 200.0),
     height: float = 1.7,
     seed: int = 0,
+    camera_seed: int | None = None,
+    start_time: float = 0.0,
 ) -> LabSimulation:
     """Simulate a motion-lab recording: a subject moving in place, seen by calibrated cameras.
 
@@ -773,6 +777,14 @@ def simulate_lab(
         The subject's stature in metres.
     seed : int
         Non-negative seed: same arguments, bit-identical result.
+    camera_seed : int, optional
+        Seed of the cameras alone (default ``seed``): several trials of the same lab
+        (same cameras, other noise, gaps and outliers) share it and differ in ``seed``.
+    start_time : float
+        Seconds into the motion script at which the recording starts, non-negative
+        (trials of different motions: 0 starts with the squats, 5 with the arm raises;
+        the body has turned by ``start_time / TURN_PERIOD`` of a turn). The first frame's
+        pelvis is above the origin whatever the start.
 
     Returns
     -------
@@ -805,13 +817,16 @@ def simulate_lab(
     low, high = _outlier_px(outlier_px)
     height = _positive(height, "height")
     seed = _seed(seed)
+    camera_seed = seed if camera_seed is None else _seed(camera_seed)
+    start_time = _non_negative(start_time, "start_time")
 
     names, point_segments = lab_points(n_points)
-    points3d = _lab_motion(n_frames, fps, n_points, height)
+    points3d = _lab_motion(n_frames, fps, n_points, height, start_time)
     centre = np.array([0.0, 0.0, CENTRE_HEIGHT * height])
-    camera_rng, noise_rng, missing_rng, outlier_rng, confidence_rng = (
+    _, noise_rng, missing_rng, outlier_rng, confidence_rng = (
         np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)
     )
+    camera_rng = np.random.default_rng(np.random.SeedSequence(camera_seed).spawn(5)[0])
     cameras = _place_cameras(
         camera_rng,
         n_views,

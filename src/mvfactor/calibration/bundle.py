@@ -152,7 +152,7 @@ def bundle_adjust(
 
     n_radial = N_RADIAL[intrinsics.distortion]
     n_pp = 2 if intrinsics.principal_point else 0
-    n_intr = 1 + n_pp + n_radial
+    n_intr = 0 if intrinsics.fixed else 1 + n_pp + n_radial
     n_groups = 1 if intrinsics.shared else n_views
     group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
     offset_intr = 6 * n_views
@@ -181,7 +181,8 @@ def bundle_adjust(
     rotations = start.rotations.copy()
     translations = start.translations.copy()
     intr = np.zeros((n_groups, n_intr))
-    intr[:, 0] = np.log(start.focal[_first_of_group(group, n_groups)])
+    if n_intr:
+        intr[:, 0] = np.log(start.focal[_first_of_group(group, n_groups)])
     if n_pp:
         intr[:, 1:3] = start.principal[_first_of_group(group, n_groups)]
     if n_radial:
@@ -204,6 +205,8 @@ def bundle_adjust(
     bone_scale = bone_weight * pixels_per_unit * lengths
 
     def cameras_of(rot: FloatArray, trans: FloatArray, values: FloatArray) -> PinholeParameters:
+        if not n_intr:  # known intrinsics: the start's
+            return PinholeParameters(rot, trans, start.focal, start.principal, start.radial)
         per_view = values[group]
         principal = per_view[:, 1:3] if n_pp else fixed_principal
         radial = np.zeros((n_views, 2))
@@ -267,6 +270,7 @@ def bundle_adjust(
                 )
             w = confidence * huber  # IRLS weight of each observation's squared error
             jc, jp = observation_jacobian(cams, pts[frame, slot], view, n_pp, n_radial)
+            jc = jc[:, :, : 6 + n_intr]  # known intrinsics: the poses' columns only
             if n_bias:
                 jc = np.concatenate([jc, np.broadcast_to(np.eye(2), (len(view), 2, 2))], axis=2)
             # normal equations, weighted

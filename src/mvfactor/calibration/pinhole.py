@@ -54,6 +54,10 @@ class Intrinsics:
         Also estimate, per camera and point, a constant 2-D offset of the detections (a
         detector's view-dependent bias: a hip seen from the front and from the side),
         with a Gaussian prior of this standard deviation in pixels; None: no offsets.
+    fixed : bool
+        Known intrinsics: no intrinsic parameter is estimated, the focal lengths,
+        principal points and distortion stay those of the start (only the poses and the
+        points move). Excludes the three options above.
 
     """
 
@@ -61,12 +65,18 @@ class Intrinsics:
     shared: bool = False
     principal_point: bool = False
     keypoint_offsets_px: float | None = None
+    fixed: bool = False
 
     def __post_init__(self) -> None:
         if self.distortion not in DISTORTION_MODELS:
             raise InputError(
                 f"Expected `distortion` to be one of {', '.join(DISTORTION_MODELS)}, "
                 f"got {self.distortion!r}."
+            )
+        if self.fixed and (self.distortion != "none" or self.shared or self.principal_point):
+            raise InputError(
+                "Known intrinsics (`fixed`) leave nothing to estimate: expected no "
+                "distortion model, shared intrinsics or principal point to refine."
             )
 
 

@@ -191,6 +191,7 @@ def self_calibrate(
     max_frames: int = MAX_CALIBRATION_FRAMES,
     max_iterations: int = 200,
     huber_px: float = HUBER_PX,
+    known_intrinsics: tuple[FloatArray, FloatArray] | None = None,
 ) -> SelfCalibration:
     """Calibrate pinhole cameras from a weak-perspective factorization of the same tracks.
 
@@ -219,6 +220,10 @@ def self_calibrate(
     max_iterations : int
     huber_px : float
         Huber threshold of the reprojection error, pixels.
+    known_intrinsics : ((F,) array, (F, 2) array), optional
+        Focal lengths and principal points (pixels) of cameras whose intrinsics are known
+        (``xy`` then ideal, undistorted pixels): the start uses them instead of a guess,
+        and with ``intrinsics.fixed`` they stay.
 
     Returns
     -------
@@ -254,7 +259,10 @@ def self_calibrate(
     else:
         sizes = np.array(image_sizes, dtype=np.float64)
         principal = (sizes - 1.0) / 2.0  # OpenCV: pixel centres at integers
-    focal_guess = float(np.max(sizes))
+    focal_guess: float | FloatArray = float(np.max(sizes))
+    if known_intrinsics is not None:
+        focal_guess = np.asarray(known_intrinsics[0], dtype=np.float64)
+        principal = np.asarray(known_intrinsics[1], dtype=np.float64)
     model = replace(intrinsics, principal_point=estimate_principal)
     # without the image size the start (the detections' centre) is a guess: a weak prior
     principal_prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))

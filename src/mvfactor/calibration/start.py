@@ -23,7 +23,7 @@ def pinhole_from_affine(
     scales: FloatArray,
     offsets: FloatArray,
     principal: FloatArray,
-    focal: float,
+    focal: float | FloatArray,
 ) -> PinholeParameters:
     """Turn metric affine cameras into pinhole cameras with the same first-order image.
 
@@ -37,8 +37,8 @@ def pinhole_from_affine(
         The image of the world origin in each camera, pixels.
     principal : (F, 2) array
         Principal points, pixels.
-    focal : float
-        The focal length guess f0, pixels.
+    focal : float or (F,) array
+        The focal length guess f0 (or each camera's known focal length), pixels.
 
     Returns
     -------
@@ -54,7 +54,7 @@ def pinhole_from_affine(
     return PinholeParameters(
         rotations=rotations.copy(),
         translations=translations,
-        focal=np.full(n_views, float(focal)),
+        focal=np.broadcast_to(np.asarray(focal, dtype=np.float64), (n_views,)).copy(),
         principal=principal.astype(np.float64).copy(),
         radial=np.zeros((n_views, 2)),
     )
