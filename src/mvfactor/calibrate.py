@@ -33,6 +33,8 @@ from mvfactor.reconstruct import Reconstruction
 from mvfactor.tracks import Tracks
 
 __all__ = [
+    "FRAMES_PER_TRIAL",
+    "MAX_FRAMES",
     "TRIAL_GAP",
     "Calibration",
     "calibrate",
@@ -44,6 +46,12 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BoolArray = NDArray[np.bool_]
+
+#: Calibration frames per trial, and in all: each trial brings as many frames as one
+#: recording would, so more trials bring more motion (the bundle adjustment's time is
+#: linear in the frames).
+FRAMES_PER_TRIAL = 150
+MAX_FRAMES = 600
 
 #: Empty frames put between two trials for the affine start, so that a temporal check
 #: looking two frames either side (the robust jump test) never spans a junction.
@@ -121,8 +129,8 @@ def trial_calibration_frames(
 ) -> IntArray:
     """Pick calibration frames spread over every trial, not only the longest.
 
-    Each trial gets an equal share of ``limit`` (at most its useful frames; what a short
-    trial leaves goes to the others), picked within it by
+    Each trial gets an equal share of ``limit``, at most :data:`FRAMES_PER_TRIAL` and its
+    useful frames (what a short trial leaves goes to the others), picked within it by
     :func:`mvfactor.calibration.calibration_frames`.
 
     Parameters
@@ -131,7 +139,7 @@ def trial_calibration_frames(
     trial : (n_frames,) int array
         The trial of each frame (:func:`stack_trials`).
     limit : int, optional
-        Default :data:`mvfactor.calibration.MAX_CALIBRATION_FRAMES`.
+        Default :data:`MAX_FRAMES`.
 
     Returns
     -------
@@ -139,13 +147,15 @@ def trial_calibration_frames(
         Sorted frame indices.
 
     """
-    from mvfactor.calibration.selfcal import MAX_CALIBRATION_FRAMES, calibration_frames
+    from mvfactor.calibration.selfcal import calibration_frames
 
-    limit = MAX_CALIBRATION_FRAMES if limit is None else limit
+    limit = MAX_FRAMES if limit is None else limit
     ids = np.unique(trial)
     spans = [np.flatnonzero(trial == k) for k in ids]
     useful = np.count_nonzero(np.count_nonzero(observed, axis=0) >= 2, axis=1) > 0
-    available = np.array([int(np.count_nonzero(useful[span])) for span in spans])
+    available = np.array(
+        [min(int(np.count_nonzero(useful[span])), FRAMES_PER_TRIAL) for span in spans]
+    )
     share = np.zeros(len(spans), dtype=int)
     left = limit
     while left > 0 and np.any(share < available):

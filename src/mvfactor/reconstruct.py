@@ -677,6 +677,7 @@ def _perspective(
         image_sizes=sizes,
         intrinsics=intrinsics,
         bones=bones,
+        max_frames=max(frames.size, 1),  # the frames picked above, all of them
         known_intrinsics=None if focal is None or principal is None else (focal, principal),
     )
     cameras = _normalised_world(calibration.cameras, calibration.bundle.points)

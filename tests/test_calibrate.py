@@ -1,0 +1,175 @@
+"""One calibration from several trials of the same cameras (``mvfactor calibrate``).
+
+The truth is the simulator's: several short trials of one simulated lab (the same
+cameras, ``camera_seed``), each a different part of the motion script (``start_time``).
+"""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+from helpers import assert_user_error, run
+from mvfactor import point_error, read_calibration, reconstruct
+from mvfactor.calibrate import (
+    FRAMES_PER_TRIAL,
+    TRIAL_GAP,
+    calibrate,
+    separate_trials,
+    stack_trials,
+    trial_calibration_frames,
+)
+from mvfactor.errors import InputError
+from mvfactor.evaluate import compare_calibrations
+from mvfactor.io import write_tracks
+from mvfactor.simulate_lab import simulate_lab
+from mvfactor.tracks import Tracks
+
+SIZE = (1088, 1920)
+#: the start of each trial in the script: squats, arm raises, stepping, bend and twist
+STARTS = (0.0, 5.5, 10.5)
+
+
+@pytest.fixture(scope="module")
+def trials():
+    # the camera model the self-calibration fits (no distortion, centred principal
+    # points), so what is measured is what more motion brings
+    return [
+        simulate_lab(
+            n_views=4,
+            n_points=20,
+            n_frames=50,
+            noise_px=1.0,
+            k1_max=0.0,
+            principal_offset=0.0,
+            seed=k + 1,
+            camera_seed=7,
+            start_time=start,
+        )
+        for k, start in enumerate(STARTS)
+    ]
+
+
+def focal_errors(cameras, truth):
+    """Per camera, |focal error| in percent."""
+    table = compare_calibrations(cameras, truth).to_dict()["cameras"]
+    return np.array([abs(c["focal_error_percent"]) for c in table])
+
+
+@pytest.fixture(scope="module")
+def results(trials):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        single = [reconstruct(t.tracks, camera="perspective", image_size=SIZE) for t in trials]
+        joint = calibrate([t.tracks for t in trials], image_size=SIZE)
+    return single, joint
+
+
+def test_the_trials_share_the_cameras_and_differ_in_motion(trials):
+    first = trials[0]
+    for other in trials[1:]:
+        for a, b in zip(first.cameras, other.cameras, strict=True):
+            np.testing.assert_array_equal(a.matrix, b.matrix)
+            np.testing.assert_array_equal(a.translation, b.translation)
+        assert np.abs(other.points3d - first.points3d).max() > 0.1  # metres
+
+
+def test_more_motion_gives_better_cameras(trials, results):
+    single, joint = results
+    truth = trials[0].cameras
+    alone = [focal_errors(r.cameras, truth).max() for r in single]
+    together = focal_errors(joint.cameras, truth).max()
+    assert together < 1.0  # percent, the issue's target
+    assert together <= min(alone)
+
+
+def test_each_trial_is_reconstructed_with_the_joint_calibration(trials, results):
+    _, joint = results
+    for trial in trials:
+        result = reconstruct(trial.tracks, calibration=joint.cameras)
+        assert point_error(result.points3d, trial.points3d).mean < 0.005  # metres
+
+
+def test_the_summary_has_each_trials_residuals(trials, results):
+    _, joint = results
+    summary = joint.summary()
+    assert [t["n_frames"] for t in summary["trials"]] == [50, 50, 50]
+    assert [t["frames"] for t in summary["trials"]] == [[0, 49], [50, 99], [100, 149]]
+    for entry in summary["trials"]:
+        for view, values in entry["reprojection_error"].items():
+            # 1 px noise per axis: a median distance of 1.18 px for the true points
+            # (2% of detections are gross outliers, which the median ignores)
+            assert 0.5 < values["median_px"] < 2.0, (entry["name"], view)
+            assert values["rms_px"] >= values["median_px"]
+    assert summary["camera_model"] == "perspective"
+
+
+def test_stack_trials_unites_the_points_by_name():
+    a = Tracks(xy=np.ones((2, 3, 2, 2)), views=("L", "R"), points=("p", "q"), fps=30.0)
+    b = Tracks(xy=2 * np.ones((2, 4, 2, 2)), views=("L", "R"), points=("q", "r"), fps=30.0)
+    stacked, trial = stack_trials([a, b])
+    assert stacked.points == ("p", "q", "r")
+    assert stacked.n_frames == 7 and stacked.fps == 30.0
+    assert trial.tolist() == [0, 0, 0, 1, 1, 1, 1]
+    assert np.isnan(stacked.xy[:, 3:, 0]).all() and np.isnan(stacked.xy[:, :3, 2]).all()
+    assert (stacked.xy[:, 3:, 1] == 2).all() and (stacked.xy[:, :3, 1] == 1).all()
+    other = Tracks(xy=np.ones((2, 3, 2, 2)), views=("R", "L"), points=("p", "q"))
+    with pytest.raises(InputError, match=r"^second: views R, L differ from first's L, R"):
+        stack_trials([a, other], ["first", "second"])
+
+
+def test_calibration_frames_are_spread_over_every_trial():
+    observed = np.ones((2, 1050, 3), dtype=bool)
+    trial = np.repeat([0, 1], [1000, 50])
+    frames = trial_calibration_frames(observed, trial, limit=200)
+    assert np.count_nonzero(trial[frames] == 1) == 50  # all of the short trial
+    assert np.count_nonzero(trial[frames] == 0) == 150
+    assert frames[trial[frames] == 0].max() > 900  # spread over the long one
+    frames = trial_calibration_frames(observed, trial)
+    assert np.count_nonzero(trial[frames] == 0) == FRAMES_PER_TRIAL
+
+
+def test_junctions_get_empty_frames():
+    subset = Tracks(xy=np.ones((2, 5, 1, 2)), views=("L", "R"), points=("p",))
+    gapped, kept = separate_trials(subset, np.array([0, 0, 1, 1, 2]))
+    assert kept.tolist() == [0, 1, 2 + TRIAL_GAP, 3 + TRIAL_GAP, 4 + 2 * TRIAL_GAP]
+    empty = np.setdiff1d(np.arange(gapped.n_frames), kept)
+    assert np.isnan(gapped.xy[:, empty]).all()
+    np.testing.assert_array_equal(gapped.xy[:, kept], subset.xy)
+
+
+def test_cli_calibrate_then_reconstruct_a_trial(trials, tmp_path):
+    paths = []
+    for k, trial in enumerate(trials[:2]):
+        paths.append(tmp_path / f"trial{k + 1}.csv")
+        write_tracks(paths[-1], trial.tracks)
+    out = tmp_path / "calib"
+    process = run(tmp_path, "calibrate", *paths, "--image-size", *SIZE, "-o", out)
+    assert process.returncode == 0, process.stderr
+    assert "trial1.csv (50 frames): median px" in process.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(summary["trials"]) == 2
+    cameras = read_calibration(out / "calibration.toml")
+    assert focal_errors(cameras, trials[0].cameras).max() < 2.0
+    again = run(tmp_path, "reconstruct", paths[0], "--calibration", out / "calibration.toml",
+                "-o", tmp_path / "again")  # fmt: skip
+    assert again.returncode == 0, again.stderr
+
+
+def test_cli_calibrate_refuses_trials_of_other_cameras(trials, tmp_path):
+    first = tmp_path / "first.csv"
+    write_tracks(first, trials[0].tracks)
+    tracks = trials[1].tracks
+    swapped = Tracks(
+        xy=tracks.xy[[1, 0, 2, 3]],
+        confidence=tracks.confidence[[1, 0, 2, 3]],
+        views=tuple(tracks.views[i] for i in (1, 0, 2, 3)),
+        points=tracks.points,
+    )
+    second = tmp_path / "second.csv"
+    write_tracks(second, swapped)
+    process = run(tmp_path, "calibrate", first, second, "--image-size", *SIZE, "-o", tmp_path / "c")
+    line = assert_user_error(process, "second.csv", "cam2, cam1, cam3, cam4", "cam1, cam2")
+    assert "same cameras" in line
+    assert not (tmp_path / "c").exists()
