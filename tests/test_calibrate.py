@@ -169,7 +169,8 @@ def test_cli_calibrate_refuses_trials_of_other_cameras(trials, tmp_path):
     )
     second = tmp_path / "second.csv"
     write_tracks(second, swapped)
-    process = run(tmp_path, "calibrate", first, second, "--image-size", *SIZE, "-o", tmp_path / "c")
+    out = tmp_path / "c"
+    process = run(tmp_path, "calibrate", first, second, "--image-size", *SIZE, "-o", out)
     line = assert_user_error(process, "second.csv", "cam2, cam1, cam3, cam4", "cam1, cam2")
     assert "same cameras" in line
-    assert not (tmp_path / "c").exists()
+    assert not out.exists()
