@@ -88,7 +88,11 @@ def test_each_trial_is_reconstructed_with_the_joint_calibration(trials, results)
     _, joint = results
     for trial in trials:
         result = reconstruct(trial.tracks, calibration=joint.cameras)
-        assert point_error(result.points3d, trial.points3d).mean < 0.005  # metres
+        error = point_error(result.points3d, trial.points3d).mean
+        assert error < 0.005  # metres, the issue's target
+        # what is left is the detections' noise: the true cameras do no better
+        truth = reconstruct(trial.tracks, calibration=trial.cameras)
+        assert error < 1.05 * point_error(truth.points3d, trial.points3d).mean
 
 
 def test_the_summary_has_each_trials_residuals(trials, results):
@@ -174,3 +178,20 @@ def test_cli_calibrate_refuses_trials_of_other_cameras(trials, tmp_path):
     line = assert_user_error(process, "second.csv", "cam2, cam1, cam3, cam4", "cam1, cam2")
     assert "same cameras" in line
     assert not out.exists()
+
+
+def test_the_junction_of_two_trials_is_not_taken_for_motion(trials):
+    # the robust start withholds two-view points that jump off their trajectory; the
+    # jump from the last frame of one trial to the first of the next is no such jump
+    stacked, trial = stack_trials([t.tracks for t in trials])
+    near = np.zeros(len(trial), dtype=bool)
+    for junction in np.flatnonzero(np.diff(trial)) + 1:
+        near[junction - 2 : junction + 2] = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        joined = reconstruct(stacked, robust=True).withheld
+        gapped, kept = separate_trials(stacked, trial)
+        separated = reconstruct(gapped, robust=True).withheld[kept]
+    rate = separated[~near].mean()  # withheld per (frame, point) away from the junctions
+    assert separated[near].mean() < 2 * rate
+    assert joined[near].mean() > 2 * rate  # without the gap the junction looks like jumps
