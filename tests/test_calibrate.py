@@ -12,7 +12,7 @@ import pytest
 
 from helpers import assert_user_error, run
 from mvfactor import point_error, read_calibration, reconstruct
-from mvfactor.calibrate import (
+from mvfactor.calibration.trials import (
     FRAMES_PER_TRIAL,
     TRIAL_GAP,
     calibrate,

@@ -181,3 +181,20 @@ def test_demo_known_intrinsics_3d_within_25_mm(demo_evaluation):
 )
 def test_demo_known_intrinsics_3d_within_12_mm(demo_evaluation):
     assert demo_evaluation["points_after_own_similarity"]["mean"] < 0.012
+
+
+def test_cli_intrinsics_needs_the_perspective_model(lab, tmp_path):
+    tracks = tmp_path / "tracks.csv"
+    write_tracks(tracks, lab.tracks)
+    write_calibration(tmp_path / "intrinsics.toml", lab.cameras)
+    process = run(
+        tmp_path, "reconstruct", tracks, "--intrinsics", tmp_path / "intrinsics.toml",
+        "-o", tmp_path / "out",
+    )  # fmt: skip
+    assert_user_error(process, "--intrinsics", "--camera perspective")
+    process = run(
+        tmp_path, "reconstruct", tracks, "--camera", "perspective", "--backend", "dask",
+        "--intrinsics", tmp_path / "intrinsics.toml", "-o", tmp_path / "out",
+    )  # fmt: skip
+    assert_user_error(process, "intrinsics", "Dask")
+    assert not (tmp_path / "out").exists()

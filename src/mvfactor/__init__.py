@@ -10,6 +10,8 @@ Main entry points:
 - :func:`reconstruct` -- 2-D tracks in, 3-D points and cameras out (affine cameras by
   the paper's factorization, or pinhole cameras self-calibrated from it with
   ``camera="perspective"``).
+- :func:`calibrate` -- one perspective calibration from several trials of the same
+  cameras.
 - :func:`read_calibration`, :func:`triangulate` -- known (anipose / Pose2Sim) cameras,
   and 3-D points from them.
 - :func:`to_world` -- a levelled, floored, optionally metric world frame.
@@ -26,6 +28,7 @@ pixels (x right, y down), NaN where not seen; confidence
 """
 
 from mvfactor.alignment import SimilarityTransform, align_similarity
+from mvfactor.calibration.trials import Calibration, calibrate
 from mvfactor.cameras import AffineCamera
 from mvfactor.errors import (
     DegenerateDataWarning,
@@ -49,6 +52,7 @@ __version__ = "0.1.0"
 __all__ = [
     "AffineCamera",
     "CalibratedCamera",
+    "Calibration",
     "DegenerateDataWarning",
     "FactorizationError",
     "InputError",
@@ -62,6 +66,7 @@ __all__ = [
     "align_similarity",
     "as_tracks",
     "butterworth",
+    "calibrate",
     "fill_gaps",
     "point_error",
     "read_calibration",

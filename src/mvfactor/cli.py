@@ -467,7 +467,7 @@ def reconstruct(
         if value is not None and not value > 0:
             raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
     cameras = read_calibration(calibration) if calibration is not None else None
-    known = _read_intrinsics(intrinsics, camera, calibration, backend)
+    known = _read_intrinsics(intrinsics, camera, calibration)
     if backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs):
         from mvfactor.io.zarr_store import reconstruct_to_zarr
 
@@ -492,6 +492,7 @@ def reconstruct(
             distortion=distortion,
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
+            intrinsics=known,
         )
         read = (input_format, keypoints, person, individual, frame_offsets, fps)
         with staged_folder(out, overwrite) as staging:
@@ -626,7 +627,7 @@ def calibrate(
     with each trial's reprojection errors per camera, OUT/cameras.json and
     OUT/points3d.csv (the stacked trials' points, frames numbered over all trials).
     """
-    from mvfactor.calibrate import calibrate as run
+    from mvfactor.calibration.trials import calibrate as run
     from mvfactor.io.results import write_reconstruction
     from mvfactor.world import to_world
 
@@ -642,7 +643,7 @@ def calibrate(
         raise click.UsageError("Give at least one trial: INPUT... or --trial PATHS.")
     if subject_height is not None and known_length is not None:
         raise click.UsageError("Give --known-length or --subject-height, not both.")
-    known = _read_intrinsics(intrinsics, "perspective", None, "numpy")
+    known = _read_intrinsics(intrinsics, "perspective", None)
     labels = [str(g[0]) if len(g) == 1 else os.pathsep.join(map(str, g)) for g in groups]
     trials = []
     for label, group in zip(labels, groups, strict=True):
@@ -712,9 +713,7 @@ def calibrate(
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 
-def _read_intrinsics(
-    intrinsics: Path | None, camera: str, calibration: Path | None, backend: str
-) -> Any:
+def _read_intrinsics(intrinsics: Path | None, camera: str, calibration: Path | None) -> Any:
     """Read --intrinsics, refusing the options it cannot go with."""
     if intrinsics is None:
         return None
@@ -724,8 +723,6 @@ def _read_intrinsics(
         raise click.UsageError("--intrinsics applies to --camera perspective only.")
     if calibration is not None:
         raise click.UsageError("Give --calibration (known cameras) or --intrinsics, not both.")
-    if backend == "dask":
-        raise click.UsageError("--intrinsics: not with --backend dask.")
     return read_calibration(intrinsics)
 
 

@@ -628,7 +628,7 @@ def _perspective(
     ("name" or "order"); the calibration sees the detections undistorted through them
     (:func:`mvfactor.calibration.known.ideal_pixels`) and estimates the poses only.
     ``trials``: (n_frames,) the trial of each frame when several recordings of the same
-    cameras are stacked (:func:`mvfactor.calibrate.calibrate`): the calibration frames are
+    cameras are stacked (:func:`mvfactor.calibration.trials.calibrate`): the calibration frames are
     spread over the trials, and the affine start does not take a junction for motion.
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
@@ -644,7 +644,7 @@ def _perspective(
     if trials is None:
         frames = calibration_frames(work.observed)
     else:
-        from mvfactor.calibrate import trial_calibration_frames
+        from mvfactor.calibration.trials import trial_calibration_frames
 
         frames = trial_calibration_frames(work.observed, trials)
     if frames.size == 0:
@@ -657,7 +657,7 @@ def _perspective(
     )
     start, kept = subset, np.arange(frames.size)
     if trials is not None:
-        from mvfactor.calibrate import separate_trials
+        from mvfactor.calibration.trials import separate_trials
 
         start, kept = separate_trials(subset, trials[frames])
     with warnings.catch_warnings():
