@@ -691,6 +691,8 @@ def _perspective(
                 "name": camera.name,
                 "focal_px": float(0.5 * (camera.matrix[0, 0] + camera.matrix[1, 1])),
                 "principal_point_px": camera.matrix[:2, 2].tolist(),
+                "k1": float(camera.distortions[0]),
+                "k2": float(camera.distortions[1]),
                 "distortions": camera.distortions.tolist(),
             }
             for camera in cameras

@@ -1,7 +1,8 @@
 """Bundle adjustment of pinhole cameras and 3-D points: robust, weighted Levenberg-Marquardt.
 
 :func:`bundle_adjust` refines the rotations, translations, focal lengths (per camera, or
-one shared), optionally principal points and radial distortion, and the 3-D points, with
+one shared; or none, with known intrinsics held fixed), optionally principal points and
+radial distortion, and the 3-D points, with
 a Huber loss on the reprojection error in pixels and residuals weighted by the detection
 confidence. Optionally the body itself adds a constraint: the distance between the two
 ends of each bone stays the same over the recording (one unknown length per bone).
