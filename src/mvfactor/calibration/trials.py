@@ -88,6 +88,8 @@ def stack_trials(
     if not trials:
         raise InputError("Expected at least one trial, got none.")
     labels = list(names) if names is not None else [f"trial {k + 1}" for k in range(len(trials))]
+    if len(labels) != len(trials):
+        raise InputError(f"Expected one name per trial ({len(trials)}), got {len(labels)}.")
     views = trials[0].views
     for label, trial in zip(labels[1:], trials[1:], strict=True):
         if trial.views != views:
