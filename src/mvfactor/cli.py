@@ -467,8 +467,9 @@ def reconstruct(
         if value is not None and not value > 0:
             raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
     cameras = read_calibration(calibration) if calibration is not None else None
-    known = _read_intrinsics(intrinsics, camera, calibration)
-    if backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs):
+    dask = backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs)
+    known = _read_intrinsics(intrinsics, camera, calibration, dask)
+    if dask:
         from mvfactor.io.zarr_store import reconstruct_to_zarr
 
         numpy_only = {
@@ -713,7 +714,9 @@ def calibrate(
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 
-def _read_intrinsics(intrinsics: Path | None, camera: str, calibration: Path | None) -> Any:
+def _read_intrinsics(
+    intrinsics: Path | None, camera: str, calibration: Path | None, dask: bool = False
+) -> Any:
     """Read --intrinsics, refusing the options it cannot go with."""
     if intrinsics is None:
         return None
@@ -723,6 +726,8 @@ def _read_intrinsics(intrinsics: Path | None, camera: str, calibration: Path | N
         raise click.UsageError("--intrinsics applies to --camera perspective only.")
     if calibration is not None:
         raise click.UsageError("Give --calibration (known cameras) or --intrinsics, not both.")
+    if dask:
+        raise click.UsageError("--intrinsics: not with the Dask backend (--backend dask, .zarr).")
     return read_calibration(intrinsics)
 
 
