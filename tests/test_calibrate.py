@@ -5,6 +5,7 @@ cameras, ``camera_seed``), each a different part of the motion script (``start_t
 """
 
 import json
+import os
 import warnings
 
 import numpy as np
@@ -195,3 +196,24 @@ def test_the_junction_of_two_trials_is_not_taken_for_motion(trials):
     rate = separated[~near].mean()  # withheld per (frame, point) away from the junctions
     assert separated[near].mean() < 2 * rate
     assert joined[near].mean() > 2 * rate  # without the gap the junction looks like jumps
+
+
+def test_cli_trial_of_one_file_per_camera(shared_data, tmp_path):
+    # the sleap-anipose mouse: one SLEAP analysis file per camera, joined by os.pathsep
+    mouse = shared_data / "sleap-anipose-mouse"
+    files = [
+        mouse / name / f"minimal_{name}_proofread.analysis.h5"
+        for name in ("back", "mid", "side", "top")
+    ]
+    out = tmp_path / "calib"
+    process = run(
+        tmp_path, "calibrate", "--trial", os.pathsep.join(map(str, files)),
+        "--intrinsics", mouse / "calibration.toml", "-o", out,
+    )  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert [t["n_frames"] for t in summary["trials"]] == [120]
+    assert summary["views"] == [f"minimal_{n}_proofread" for n in ("back", "mid", "side", "top")]
+    reference = read_calibration(mouse / "calibration.toml")
+    for ours, theirs in zip(read_calibration(out / "calibration.toml"), reference, strict=True):
+        np.testing.assert_array_equal(ours.matrix, theirs.matrix)
