@@ -348,7 +348,6 @@ def reconstruct(
 
         if intrinsics is not None:
             raise InputError("`intrinsics`: not with the Dask backend (chunked tracks).")
-
         return reconstruct_chunked(
             tracks,
             algorithm,
@@ -628,8 +627,9 @@ def _perspective(
     ("name" or "order"); the calibration sees the detections undistorted through them
     (:func:`mvfactor.calibration.known.ideal_pixels`) and estimates the poses only.
     ``trials``: (n_frames,) the trial of each frame when several recordings of the same
-    cameras are stacked (:func:`mvfactor.calibration.trials.calibrate`): the calibration frames are
-    spread over the trials, and the affine start does not take a junction for motion.
+    cameras are stacked (:func:`mvfactor.calibration.trials.calibrate`): the calibration
+    frames are spread over the trials, and the affine start does not take a junction
+    for motion.
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
     from mvfactor.triangulation import triangulate
