@@ -126,25 +126,33 @@ def test_the_observation_jacobian_matches_finite_differences():
         translations=np.array([[0.1, -0.2, 4.0], [0.3, 0.1, 3.0]]),
         focal=np.array([1500.0, 1700.0]),
         principal=np.array([[500.0, 400.0], [520.0, 390.0]]),
-        radial=np.array([[-0.05, 0.01], [0.03, -0.02]]),
+        distortion=np.array(
+            [[-0.05, 0.01, 0.002, -0.003, 0.02], [0.03, -0.02, -0.001, 0.004, -0.01]]
+        ),
     )
     points = rng.normal(0, 0.5, (6, 3))
     view = np.array([0, 1, 0, 1, 0, 1])
-    jc, jp = observation_jacobian(cams, points, view, n_pp=2, n_radial=2)
+    jc, jp = observation_jacobian(cams, points, view, n_pp=2, terms=(0, 1, 2, 3, 4))
 
-    def pixels(rot_inc, trans, log_f, pp, radial, pts):
+    def pixels(rot_inc, trans, log_f, pp, distortion, pts):
         moved = PinholeParameters(
             Rotation.from_rotvec(rot_inc).as_matrix() @ cams.rotations,
             trans,
             np.exp(log_f),
             pp,
-            radial,
+            distortion,
         )
         return moved.project(pts, view)
 
-    base = (np.zeros((2, 3)), cams.translations, np.log(cams.focal), cams.principal, cams.radial)
+    base = (
+        np.zeros((2, 3)),
+        cams.translations,
+        np.log(cams.focal),
+        cams.principal,
+        cams.distortion,
+    )
     h = 1e-6
-    for column in range(11):  # w (3), t (3), log f, c (2), k1, k2
+    for column in range(14):  # w (3), t (3), log f, c (2), k1, k2, p1, p2, k3
         plus, minus = [a.copy() for a in base], [a.copy() for a in base]
         if column < 3:
             plus[0][:, column] += h

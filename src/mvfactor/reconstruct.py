@@ -260,9 +260,11 @@ def reconstruct(
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None = None,
     distortion: str = "none",
     shared_intrinsics: bool = False,
-    refine_principal_point: bool = False,
+    refine_principal_point: bool | str = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
+    refine_aspect: bool = False,
+    refine_skew: bool = False,
 ) -> Reconstruction:
     """Recover 3-D motion and cameras from 2-D tracks, by factorization.
 
@@ -370,6 +372,8 @@ def reconstruct(
             distortion=distortion,
             shared=shared_intrinsics,
             principal_point=refine_principal_point,
+            aspect=refine_aspect,
+            skew=refine_skew,
         )
         sizes = _image_sizes(image_size, tracks.n_views)
         bone_index = _bone_indices(bones, tracks.points)

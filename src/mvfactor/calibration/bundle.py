@@ -1,7 +1,7 @@
 """Bundle adjustment of pinhole cameras and 3-D points: robust, weighted Levenberg-Marquardt.
 
 :func:`bundle_adjust` refines the rotations, translations, focal lengths (per camera, or
-one shared), optionally principal points and radial distortion, and the 3-D points, with
+one shared), optionally principal points and distortion, and the 3-D points, with
 a Huber loss on the reprojection error in pixels and residuals weighted by the detection
 confidence. Optionally the body itself adds a constraint: the distance between the two
 ends of each bone stays the same over the recording (one unknown length per bone).
@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from mvfactor import progress
 from mvfactor.calibration.pinhole import (
-    N_RADIAL,
+    AUTO,
     Intrinsics,
     PinholeParameters,
     observation_jacobian,
@@ -150,9 +150,15 @@ def bundle_adjust(
     confidence = weights[view, frame, point]
     slot = point  # index of the point within its frame block
 
-    n_radial = N_RADIAL[intrinsics.distortion]
+    terms = list(intrinsics.terms)  # "auto" is the self-calibration's, not ours
+    if intrinsics.principal_point == AUTO:
+        raise ValueError("principal_point='auto' is chosen by self_calibrate, not here")
     n_pp = 2 if intrinsics.principal_point else 0
-    n_intr = 1 + n_pp + n_radial
+    n_dist = len(terms)
+    # per group: log f, principal point, distortion terms, aspect, skew (as asked)
+    n_intr = 1 + n_pp + n_dist + int(intrinsics.aspect) + int(intrinsics.skew)
+    aspect_col = 1 + n_pp + n_dist if intrinsics.aspect else None
+    skew_col = 1 + n_pp + n_dist + int(intrinsics.aspect) if intrinsics.skew else None
     n_groups = 1 if intrinsics.shared else n_views
     group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
     offset_intr = 6 * n_views
@@ -184,9 +190,14 @@ def bundle_adjust(
     intr[:, 0] = np.log(start.focal[_first_of_group(group, n_groups)])
     if n_pp:
         intr[:, 1:3] = start.principal[_first_of_group(group, n_groups)]
-    if n_radial:
-        intr[:, 1 + n_pp :] = start.radial[_first_of_group(group, n_groups), :n_radial]
+    firsts = _first_of_group(group, n_groups)
+    intr[:, 1 + n_pp : 1 + n_pp + n_dist] = start.distortion[firsts][:, terms]
+    if aspect_col is not None:
+        intr[:, aspect_col] = start.aspect[firsts]
+    if skew_col is not None:
+        intr[:, skew_col] = start.skew[firsts]
     fixed_principal = start.principal.copy()
+    fixed_distortion = start.distortion.copy()  # the coefficients not estimated stay
     pts = np.where(active[..., None], points, 0.0)
     pair_active = (
         np.stack([active[:, a] & active[:, b] for a, b in bone_pairs], axis=1)
@@ -206,9 +217,13 @@ def bundle_adjust(
     def cameras_of(rot: FloatArray, trans: FloatArray, values: FloatArray) -> PinholeParameters:
         per_view = values[group]
         principal = per_view[:, 1:3] if n_pp else fixed_principal
-        radial = np.zeros((n_views, 2))
-        radial[:, :n_radial] = per_view[:, 1 + n_pp :]
-        return PinholeParameters(rot, trans, np.exp(per_view[:, 0]), principal, radial)
+        distortion = fixed_distortion.copy()
+        distortion[:, terms] = per_view[:, 1 + n_pp : 1 + n_pp + n_dist]
+        aspect = start.aspect if aspect_col is None else per_view[:, aspect_col]
+        skew = start.skew if skew_col is None else per_view[:, skew_col]
+        return PinholeParameters(
+            rot, trans, np.exp(per_view[:, 0]), principal, distortion, aspect, skew
+        )
 
     def errors(
         cams: PinholeParameters, x: FloatArray, bone_length: FloatArray, bias: FloatArray
@@ -266,7 +281,15 @@ def bundle_adjust(
                     distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300)
                 )
             w = confidence * huber  # IRLS weight of each observation's squared error
-            jc, jp = observation_jacobian(cams, pts[frame, slot], view, n_pp, n_radial)
+            jc, jp = observation_jacobian(
+                cams,
+                pts[frame, slot],
+                view,
+                n_pp,
+                tuple(terms),
+                intrinsics.aspect,
+                intrinsics.skew,
+            )
             if n_bias:
                 jc = np.concatenate([jc, np.broadcast_to(np.eye(2), (len(view), 2, 2))], axis=2)
             # normal equations, weighted

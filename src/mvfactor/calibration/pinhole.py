@@ -1,17 +1,22 @@
 r"""The pinhole camera model of the self-calibration, as arrays (one row per camera).
 
     (x, y, z) = R_f X + t_f,   x' = x / z,  y' = y / z,  r^2 = x'^2 + y'^2
-    u = f_f x' (1 + k1 r^2 + k2 r^4) + c_x,   v = f_f y' (1 + k1 r^2 + k2 r^4) + c_y
+    g = 1 + k1 r^2 + k2 r^4 + k3 r^6
+    x'' = x' g + 2 p1 x' y' + p2 (r^2 + 2 x'^2),   y'' = y' g + p1 (r^2 + 2 y'^2) + 2 p2 x' y'
+    u = f_f (x'' + s_f y'') + c_x,   v = f_f a_f y'' + c_y
 
-OpenCV's model with square pixels, no skew and no tangential distortion; the cameras are
-returned as :class:`~mvfactor.io.calibration.CalibratedCamera`. :class:`Intrinsics` says
-which of the intrinsic parameters the bundle adjustment estimates;
-:func:`observation_jacobian` gives each observation's derivatives.
+OpenCV's model (``cv2.projectPoints`` with distortion k1, k2, p1, p2, k3), and the pixel
+aspect ratio a = f_y / f_x and skew s = K[0, 1] / f_x of MATLAB's and Bouguet's camera
+calibration (OpenCV's has none: a = 1, s = 0 by default); the cameras are returned as
+:class:`~mvfactor.io.calibration.CalibratedCamera`, whose ``matrix`` K carries them. :class:`Intrinsics` says which of the
+intrinsic parameters the bundle adjustment estimates (``distortion``: which of OpenCV's
+coefficients, named by them in OpenCV's order: ``"k1"``, ``"k1k2"``, ``"k1k2p1p2"``,
+``"k1k2p1p2k3"``); :func:`observation_jacobian` gives each observation's derivatives.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,9 +36,20 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
 
-#: ``--distortion``: the radial coefficients estimated.
-DISTORTION_MODELS = ("none", "k1", "k1k2")
-N_RADIAL = {"none": 0, "k1": 1, "k1k2": 2}
+#: ``--distortion``: the distortion coefficients estimated, by name -> their indices in
+#: OpenCV's vector (k1, k2, p1, p2, k3); the others are 0.
+DISTORTION_TERMS: dict[str, tuple[int, ...]] = {
+    "none": (),
+    "k1": (0,),
+    "k1k2": (0, 1),
+    "k1k2p1p2": (0, 1, 2, 3),
+    "k1k2p1p2k3": (0, 1, 2, 3, 4),
+}
+#: ``"auto"``: the data choose among the others (:mod:`mvfactor.calibration.selection`).
+AUTO = "auto"
+DISTORTION_MODELS = (*DISTORTION_TERMS, AUTO)
+#: The names of OpenCV's distortion coefficients, in its order.
+COEFFICIENT_NAMES = ("k1", "k2", "p1", "p2", "k3")
 
 
 @dataclass(frozen=True)
@@ -42,14 +58,23 @@ class Intrinsics:
 
     Attributes
     ----------
-    distortion : {"none", "k1", "k1k2"}
-        Radial distortion coefficients estimated (the others are 0).
+    distortion : {"none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3", "auto"}
+        The distortion coefficients estimated, named as OpenCV's (k1, k2 radial, p1, p2
+        tangential, k3 radial); the others are 0. ``"auto"``: chosen by the data (the
+        simplest model whose richer neighbours neither lower the cost significantly nor
+        stay well determined; see :func:`mvfactor.calibration.selfcal.self_calibrate`).
     shared : bool
         One focal length (and principal point offset and distortion) for all cameras --
         identical cameras -- instead of one per camera.
-    principal_point : bool
+    principal_point : bool or "auto"
         Estimate the principal points; otherwise they stay at the start (the image
-        centre when the image size is known).
+        centre when the image size is known). ``"auto"``: estimated when the data
+        determine them (as ``distortion="auto"``).
+    aspect : bool
+        Estimate the pixel aspect ratio f_y / f_x (otherwise kept, 1 from the start).
+    skew : bool
+        Estimate the skew K[0, 1] / f_x (otherwise kept, 0 from the start). OpenCV's
+        model has neither; MATLAB's and Bouguet's calibrations have both.
     keypoint_offsets_px : float or None
         Also estimate, per camera and point, a constant 2-D offset of the detections (a
         detector's view-dependent bias: a hip seen from the front and from the side),
@@ -59,8 +84,10 @@ class Intrinsics:
 
     distortion: str = "none"
     shared: bool = False
-    principal_point: bool = False
+    principal_point: bool | str = False
     keypoint_offsets_px: float | None = None
+    aspect: bool = False
+    skew: bool = False
 
     def __post_init__(self) -> None:
         if self.distortion not in DISTORTION_MODELS:
@@ -68,6 +95,18 @@ class Intrinsics:
                 f"Expected `distortion` to be one of {', '.join(DISTORTION_MODELS)}, "
                 f"got {self.distortion!r}."
             )
+        if not (isinstance(self.principal_point, bool | np.bool_) or self.principal_point == AUTO):
+            raise InputError(
+                "Expected `principal_point` to be True, False or 'auto', got "
+                f"{self.principal_point!r}."
+            )
+
+    @property
+    def terms(self) -> tuple[int, ...]:
+        """Indices of the estimated coefficients in OpenCV's (k1, k2, p1, p2, k3)."""
+        if self.distortion == AUTO:
+            raise ValueError("distortion='auto' has no terms until the data chose them")
+        return DISTORTION_TERMS[self.distortion]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,8 +123,13 @@ class PinholeParameters:
         Focal lengths, pixels.
     principal : (F, 2) array
         Principal points, pixels.
-    radial : (F, 2) array
-        k1, k2.
+    distortion : (F, 5) array
+        OpenCV's distortion coefficients k1, k2, p1, p2, k3 (an (F, 4) array is taken as
+        k3 = 0, as OpenCV does).
+    aspect : (F,) array, optional
+        Pixel aspect ratio f_y / f_x; default 1 (square pixels).
+    skew : (F,) array, optional
+        Skew K[0, 1] / f_x; default 0.
 
     """
 
@@ -93,7 +137,32 @@ class PinholeParameters:
     translations: FloatArray
     focal: FloatArray
     principal: FloatArray
-    radial: FloatArray
+    distortion: FloatArray
+    aspect: FloatArray = field(default_factory=lambda: np.ones(0))
+    skew: FloatArray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        coefficients = np.asarray(self.distortion, dtype=np.float64)
+        if coefficients.ndim != 2 or coefficients.shape[1] not in (4, 5):
+            raise ValueError(f"distortion must be (F, 4) or (F, 5), got {coefficients.shape}")
+        if coefficients.shape[1] == 4:
+            coefficients = np.column_stack([coefficients, np.zeros(len(coefficients))])
+        object.__setattr__(self, "distortion", coefficients)
+        n_views = len(self.focal)
+        for name, default in (("aspect", 1.0), ("skew", 0.0)):
+            values = np.asarray(getattr(self, name), dtype=np.float64)
+            object.__setattr__(self, name, np.full(n_views, default) if values.size == 0 else values)
+
+    @property
+    def matrices(self) -> FloatArray:
+        """(F, 3, 3) intrinsic matrices K."""
+        k = np.zeros((len(self.focal), 3, 3))
+        k[:, 0, 0] = self.focal
+        k[:, 0, 1] = self.focal * self.skew
+        k[:, 1, 1] = self.focal * self.aspect
+        k[:, :2, 2] = self.principal
+        k[:, 2, 2] = 1.0
+        return k
 
     def project(self, points: FloatArray, camera_index: IntArray | None = None) -> FloatArray:
         """Project points: (F, n, 3) or (n, 3) -> pixels (F, n, 2).
@@ -107,20 +176,12 @@ class PinholeParameters:
             shape = (-1,) + (1,) * (local.ndim - 2)
             return _distort(
                 local,
-                self.focal.reshape(shape),
-                self.principal.reshape(shape + (2,)),
-                self.radial[:, 0].reshape(shape),
-                self.radial[:, 1].reshape(shape),
+                self.matrices.reshape(shape + (3, 3)),
+                self.distortion.reshape(shape + (5,)),
             )
         local = np.einsum("nij,nj->ni", self.rotations[camera_index], points)
         local += self.translations[camera_index]
-        return _distort(
-            local,
-            self.focal[camera_index],
-            self.principal[camera_index],
-            self.radial[camera_index, 0],
-            self.radial[camera_index, 1],
-        )
+        return _distort(local, self.matrices[camera_index], self.distortion[camera_index])
 
     def centres(self) -> FloatArray:
         """(F, 3) camera centres ``-R_f^T t_f``."""
@@ -133,18 +194,15 @@ class PinholeParameters:
         from scipy.spatial.transform import Rotation
 
         rotvecs = Rotation.from_matrix(self.rotations).as_rotvec()
+        matrices = self.matrices
         return tuple(
             CalibratedCamera(
                 name=name,
                 size=sizes[f],
-                matrix=np.array(
-                    [
-                        [self.focal[f], 0.0, self.principal[f, 0]],
-                        [0.0, self.focal[f], self.principal[f, 1]],
-                        [0.0, 0.0, 1.0],
-                    ]
-                ),
-                distortions=np.array([self.radial[f, 0], self.radial[f, 1], 0.0, 0.0]),
+                matrix=matrices[f],
+                distortions=self.distortion[f].copy()
+                if self.distortion[f, 4] != 0
+                else self.distortion[f, :4].copy(),
                 rotation=rotvecs[f],
                 translation=self.translations[f],
             )
@@ -152,22 +210,26 @@ class PinholeParameters:
         )
 
 
-def _distort(
-    local: FloatArray,
-    focal: FloatArray,
-    principal: FloatArray,
-    k1: FloatArray,
-    k2: FloatArray,
-) -> FloatArray:
-    """Camera coordinates (..., 3) -> pixels (..., 2); NaN at or behind the camera."""
+def _distort(local: FloatArray, matrix: FloatArray, coefficients: FloatArray) -> FloatArray:
+    """Camera coordinates (..., 3) -> pixels (..., 2); NaN at or behind the camera.
+
+    ``matrix`` (..., 3, 3): K (upper triangular); ``coefficients`` (..., 5): k1, k2, p1,
+    p2, k3; both broadcast against the points.
+    """
     z = local[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         inverse = np.where(z > 0, 1.0 / z, np.nan)
     x = local[..., 0] * inverse
     y = local[..., 1] * inverse
+    k1, k2, p1, p2, k3 = np.moveaxis(coefficients, -1, 0)
     r2 = x * x + y * y
-    gain = focal * (1.0 + r2 * (k1 + r2 * k2))
-    return np.stack([gain * x, gain * y], axis=-1) + principal
+    gain = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    xy = 2.0 * x * y
+    xd = x * gain + p1 * xy + p2 * (r2 + 2.0 * x * x)
+    yd = y * gain + p1 * (r2 + 2.0 * y * y) + p2 * xy
+    u = matrix[..., 0, 0] * xd + matrix[..., 0, 1] * yd + matrix[..., 0, 2]
+    v = matrix[..., 1, 1] * yd + matrix[..., 1, 2]
+    return np.stack([u, v], axis=-1)
 
 
 def rotate(rotations: FloatArray, increments: FloatArray) -> FloatArray:
@@ -195,15 +257,20 @@ def observation_jacobian(
     points: FloatArray,
     view: IntArray,
     n_pp: int,
-    n_radial: int,
+    terms: int | tuple[int, ...],
+    aspect: bool = False,
+    skew: bool = False,
 ) -> tuple[FloatArray, FloatArray]:
     """Return the Jacobians of each observation's pixel: camera side and point side.
 
     Shapes (m, 2, 6 + n_intr) and (m, 2, 3).
 
     Camera-side columns: rotation increment w (``R <- exp([w]x) R``), translation, then log
-    focal length, principal point (if estimated), k1 (, k2).
+    focal length f_x, principal point (if ``n_pp``), the distortion coefficients
+    ``terms``: indices into OpenCV's (k1, k2, p1, p2, k3), in that order (an int n: the
+    first n, i.e. k1 (, k2)), then the aspect ratio and the skew if asked for.
     """
+    terms = tuple(range(terms)) if isinstance(terms, int) else terms
     rot = cams.rotations[view]
     rotated = np.einsum("mij,mj->mi", rot, points)
     local = rotated + cams.translations[view]
@@ -211,36 +278,61 @@ def observation_jacobian(
     x = local[:, 0] * inv_z
     y = local[:, 1] * inv_z
     r2 = x * x + y * y
-    k1 = cams.radial[view, 0]
-    k2 = cams.radial[view, 1]
+    k1, k2, p1, p2, k3 = cams.distortion[view].T
     f = cams.focal[view]
-    gain = 1.0 + r2 * (k1 + r2 * k2)
-    slope = k1 + 2.0 * k2 * r2  # d gain / d r2
-    # d(u, v) / d(x, y)
-    duv_dxy = np.empty((len(view), 2, 2))
-    duv_dxy[:, 0, 0] = f * (gain + 2.0 * x * x * slope)
-    duv_dxy[:, 0, 1] = f * 2.0 * x * y * slope
-    duv_dxy[:, 1, 0] = duv_dxy[:, 0, 1]
-    duv_dxy[:, 1, 1] = f * (gain + 2.0 * y * y * slope)
+    a = cams.aspect[view]
+    s = cams.skew[view]
+    gain = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    slope = k1 + r2 * (2.0 * k2 + 3.0 * r2 * k3)  # d gain / d r2
+    xy2 = 2.0 * x * y
+    xd = x * gain + p1 * xy2 + p2 * (r2 + 2.0 * x * x)
+    yd = y * gain + p1 * (r2 + 2.0 * y * y) + p2 * xy2
+    # d(u, v) / d(x'', y''), then d(x'', y'') / d(x, y)
+    pixel = np.zeros((len(view), 2, 2))
+    pixel[:, 0, 0] = f
+    pixel[:, 0, 1] = f * s
+    pixel[:, 1, 1] = f * a
+    cross = 2.0 * (x * y * slope + p1 * x + p2 * y)
+    dd_dxy = np.empty((len(view), 2, 2))
+    dd_dxy[:, 0, 0] = gain + 2.0 * x * x * slope + 2.0 * p1 * y + 6.0 * p2 * x
+    dd_dxy[:, 0, 1] = cross
+    dd_dxy[:, 1, 0] = cross
+    dd_dxy[:, 1, 1] = gain + 2.0 * y * y * slope + 6.0 * p1 * y + 2.0 * p2 * x
+    duv_dxy = np.einsum("mij,mjk->mik", pixel, dd_dxy)
     dxy_dlocal = np.zeros((len(view), 2, 3))
     dxy_dlocal[:, 0, 0] = inv_z
     dxy_dlocal[:, 1, 1] = inv_z
     dxy_dlocal[:, 0, 2] = -x * inv_z
     dxy_dlocal[:, 1, 2] = -y * inv_z
     d_local = np.einsum("mij,mjk->mik", duv_dxy, dxy_dlocal)  # (m, 2, 3)
-    n_intr = 1 + n_pp + n_radial
+    n_intr = 1 + n_pp + len(terms) + int(aspect) + int(skew)
     jc = np.empty((len(view), 2, 6 + n_intr))
     jc[:, :, :3] = -np.einsum("mij,mjk->mik", d_local, _skew(rotated))
     jc[:, :, 3:6] = d_local
-    jc[:, 0, 6] = f * x * gain
-    jc[:, 1, 6] = f * y * gain
+    jc[:, 0, 6] = f * (xd + s * yd)
+    jc[:, 1, 6] = f * a * yd
     if n_pp:
         jc[:, :, 7:9] = np.eye(2)
-    if n_radial:
-        jc[:, 0, 7 + n_pp] = f * x * r2
-        jc[:, 1, 7 + n_pp] = f * y * r2
-    if n_radial > 1:
-        jc[:, 0, 8 + n_pp] = f * x * r2 * r2
-        jc[:, 1, 8 + n_pp] = f * y * r2 * r2
+    # d(x'', y'') / d coefficient, for k1, k2, p1, p2, k3
+    partials = {
+        0: (x * r2, y * r2),
+        1: (x * r2 * r2, y * r2 * r2),
+        2: (xy2, r2 + 2.0 * y * y),
+        3: (r2 + 2.0 * x * x, xy2),
+        4: (x * r2**3, y * r2**3),
+    }
+    column = 7 + n_pp
+    for term in terms:
+        dx, dy = partials[term]
+        jc[:, 0, column] = f * (dx + s * dy)
+        jc[:, 1, column] = f * a * dy
+        column += 1
+    if aspect:
+        jc[:, 0, column] = 0.0
+        jc[:, 1, column] = f * yd
+        column += 1
+    if skew:
+        jc[:, 0, column] = f * yd
+        jc[:, 1, column] = 0.0
     jp = np.einsum("mij,mjk->mik", d_local, rot)
     return jc, jp

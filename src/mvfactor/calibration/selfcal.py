@@ -46,6 +46,12 @@ from numpy.typing import NDArray
 
 from mvfactor.calibration.bundle import HUBER_PX, PRINCIPAL_PRIOR_PX, BundleResult, bundle_adjust
 from mvfactor.calibration.pinhole import Intrinsics, PinholeParameters
+from mvfactor.calibration.selection import (
+    ModelStep,
+    automatic_base,
+    choose_model,
+    residual_scale,
+)
 from mvfactor.calibration.start import pinhole_from_affine
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import DegenerateDataWarning, FactorizationError
@@ -124,6 +130,11 @@ class SelfCalibration:
         The final bundle adjustment.
     principal_point_estimated : bool
         True when the principal points were estimated (no image size, or asked for).
+    model : Intrinsics
+        The intrinsics estimated (with ``"auto"``: those the data chose).
+    model_steps : tuple of ModelStep
+        With ``"auto"``: each step tried, what it gave and whether it was kept
+        (:mod:`mvfactor.calibration.selection`).
 
     """
 
@@ -133,6 +144,8 @@ class SelfCalibration:
     mirrored: bool
     bundle: BundleResult
     principal_point_estimated: bool
+    model: Intrinsics = Intrinsics()
+    model_steps: tuple[ModelStep, ...] = ()
 
     @property
     def mirror_cost_ratio(self) -> float:
@@ -162,6 +175,13 @@ class SelfCalibration:
                 "rms_px": bundle.rms_px,
             },
             "principal_point_estimated": self.principal_point_estimated,
+            "model": {
+                "distortion": self.model.distortion,
+                "principal_point": bool(self.model.principal_point),
+                "aspect": self.model.aspect,
+                "skew": self.model.skew,
+                "steps": [step.to_dict() for step in self.model_steps],
+            },
             "intrinsics": [
                 {
                     "name": camera.name,
@@ -169,6 +189,9 @@ class SelfCalibration:
                     "principal_point_px": camera.matrix[:2, 2].tolist(),
                     "k1": float(camera.distortions[0]),
                     "k2": float(camera.distortions[1]),
+                    "distortions": camera.distortions.tolist(),
+                    "aspect": float(camera.matrix[1, 1] / camera.matrix[0, 0]),
+                    "skew_px": float(camera.matrix[0, 1]),
                 }
                 for camera in self.cameras
             ],
@@ -237,7 +260,7 @@ def self_calibrate(
     frames = calibration_frames(observed, max_frames)
     if frames.size == 0:
         raise FactorizationError("No frame has a point seen by two views: nothing to calibrate.")
-    estimate_principal = intrinsics.principal_point
+    estimate_principal: bool | str = intrinsics.principal_point
     if image_sizes is None:
         estimate_principal = True
         warnings.warn(
@@ -263,7 +286,15 @@ def self_calibrate(
     start_points = affine_points[frames]
     reflect = np.array([1.0, 1.0, -1.0])
 
-    def adjust(start: PinholeParameters, points: FloatArray, **options: Any) -> BundleResult:
+    model, steps = automatic_base(model)  # "auto": start simple, grow below
+
+    def adjust(
+        start: PinholeParameters,
+        points: FloatArray,
+        model: Intrinsics = model,
+        sigma_px: float = huber_px,
+        **options: Any,
+    ) -> BundleResult:
         return bundle_adjust(
             start,
             points,
@@ -273,7 +304,8 @@ def self_calibrate(
             bones=bones,
             bone_weight=bone_weight,
             bias_px=model.keypoint_offsets_px,
-            principal_prior_px=principal_prior,
+            # a prior against data of scale sigma: it weakens as they fit better
+            principal_prior_px=principal_prior * huber_px / min(max(sigma_px, 1e-6), huber_px),
             principal_centre=principal,
             huber_px=huber_px,
             **options,
@@ -307,6 +339,21 @@ def self_calibrate(
     mirrored = bool(costs[1] < costs[0])
     probe = probes[int(mirrored)]
     bundle = adjust(probe.cameras, probe.points, max_iterations=max_iterations)
+
+    def readjust(result: BundleResult, candidate: Intrinsics) -> BundleResult:
+        return adjust(
+            result.cameras,
+            result.points,
+            candidate,
+            sigma_px=_residual_scale(result, sub_xy, sub_weights),
+            max_iterations=max_iterations,
+        )
+
+    bundle, model, chosen = choose_model(
+        readjust, bundle, model, steps, sub_xy, sub_weights, sizes, huber_px
+    )
+    if model.principal_point and _residual_scale(bundle, sub_xy, sub_weights) < huber_px:
+        bundle = readjust(bundle, model)  # the principal points' prior, weakened
     limit = AFFINE_LIMIT * float(np.max(sizes))
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
@@ -325,5 +372,15 @@ def self_calibrate(
         mirror_costs=costs,
         mirrored=mirrored,
         bundle=bundle,
-        principal_point_estimated=estimate_principal,
+        principal_point_estimated=bool(model.principal_point),
+        model=model,
+        model_steps=tuple(chosen),
     )
+
+
+def _residual_scale(result: BundleResult, xy: FloatArray, weights: FloatArray) -> float:
+    """Robust scale (pixels per axis) of an adjustment's reprojection errors."""
+    seen = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(result.points[None, ..., 0])
+    view, frame, point = np.nonzero(seen)
+    image = result.cameras.project(result.points[frame, point], view) - xy[view, frame, point]
+    return residual_scale(image)

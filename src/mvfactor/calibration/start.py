@@ -56,5 +56,5 @@ def pinhole_from_affine(
         translations=translations,
         focal=np.full(n_views, float(focal)),
         principal=principal.astype(np.float64).copy(),
-        radial=np.zeros((n_views, 2)),
+        distortion=np.zeros((n_views, 5)),
     )
