@@ -623,9 +623,11 @@ def reconstruct_chunked(
     image_size: Any = None,
     distortion: str = "none",
     shared_intrinsics: bool = False,
-    refine_principal_point: bool = False,
+    refine_principal_point: bool | str = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
+    refine_aspect: bool = False,
+    refine_skew: bool = False,
 ) -> Reconstruction:
     """:func:`mvfactor.reconstruct` for tracks held as Dask arrays, block by block.
 
@@ -635,7 +637,7 @@ def reconstruct_chunked(
         Pixels, NaN where not seen, in blocks of whole frames (see
         :func:`as_chunked_tracks`).
     algorithm, camera, confidence, min_confidence, robust, image_size, distortion, \
-shared_intrinsics, refine_principal_point, bones, calibration
+shared_intrinsics, refine_principal_point, bones, calibration, refine_aspect, refine_skew
         As for :func:`mvfactor.reconstruct`; ``algorithm="R"`` is refused.
 
     Returns
@@ -688,6 +690,8 @@ shared_intrinsics, refine_principal_point, bones, calibration
             shared_intrinsics,
             refine_principal_point,
             bones if _bone_indices(bones, data.points) else None,
+            refine_aspect,
+            refine_skew,
         )
     from mvfactor.robust import model_frames
 
@@ -964,8 +968,10 @@ def _perspective(
     image_size: Any,
     distortion: str,
     shared_intrinsics: bool,
-    refine_principal_point: bool,
+    refine_principal_point: bool | str,
     bones: Any,
+    refine_aspect: bool = False,
+    refine_skew: bool = False,
 ) -> Reconstruction:
     """Self-calibrate in memory on the gathered calibration frames; triangulate every block."""
     from mvfactor.reconstruct import reconstruct
@@ -999,6 +1005,8 @@ def _perspective(
         shared_intrinsics=shared_intrinsics,
         refine_principal_point=refine_principal_point,
         bones=bones or None,
+        refine_aspect=refine_aspect,
+        refine_skew=refine_skew,
     )
     cameras = cast(tuple[CalibratedCamera, ...], calibrated.cameras)
     info = dict(calibrated.calibration or {})

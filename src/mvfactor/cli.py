@@ -27,7 +27,7 @@ from mvfactor.world import UP_AXES, UP_MODES
 EXIT_USER_ERROR = 2
 
 _CAMERA_CHOICES = ("weak-perspective", "orthographic", "perspective")
-_DISTORTION_CHOICES = ("none", "k1", "k1k2")
+_DISTORTION_CHOICES = ("none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3", "auto")
 
 _overwrite_option = click.option(
     "--overwrite",
@@ -286,7 +286,10 @@ def _read_inputs(
     type=click.Choice(_DISTORTION_CHOICES),
     default="none",
     show_default=True,
-    help="Perspective: radial distortion coefficients to estimate.",
+    help="Perspective: the distortion coefficients to estimate, named as OpenCV's (k1, k2 "
+    "radial, p1, p2 tangential, k3 radial). auto: the data choose the principal points, "
+    "distortion, aspect ratio and skew, keeping each only when it lowers the cost "
+    "significantly and stays well determined (summary.json: calibration.model).",
 )
 @click.option(
     "--shared-intrinsics",
@@ -297,6 +300,17 @@ def _read_inputs(
     "--refine-principal-point",
     is_flag=True,
     help="Perspective: estimate the principal points (default: the image centres).",
+)
+@click.option(
+    "--refine-aspect",
+    is_flag=True,
+    help="Perspective: estimate the pixel aspect ratio fy/fx (default: square pixels).",
+)
+@click.option(
+    "--refine-skew",
+    is_flag=True,
+    help="Perspective: estimate the skew K[0, 1] (default: 0, as OpenCV's model; MATLAB's "
+    "calibrations have it).",
 )
 @click.option(
     "--calibration",
@@ -406,6 +420,8 @@ def reconstruct(
     distortion: str,
     shared_intrinsics: bool,
     refine_principal_point: bool,
+    refine_aspect: bool,
+    refine_skew: bool,
     calibration: Path | None,
     up: str,
     up_axis: str,
@@ -479,6 +495,8 @@ def reconstruct(
             distortion=distortion,
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
         read = (input_format, keypoints, person, individual, frame_offsets, fps)
         with staged_folder(out, overwrite) as staging:
@@ -508,6 +526,8 @@ def reconstruct(
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
             calibration=cameras,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
         result = to_world(
             result, up, up_axis, known_length=known_length, subject_height=subject_height

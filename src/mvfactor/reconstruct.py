@@ -307,19 +307,27 @@ def reconstruct(
         Perspective: the image size in pixels, for all cameras or one per camera; the
         principal points start (and by default stay) at the image centres. Without it
         they are estimated, poorly, and a warning says so.
-    distortion : {"none", "k1", "k1k2"}
-        Perspective: the radial distortion coefficients estimated.
+    distortion : {"none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3", "auto"}
+        Perspective: the distortion coefficients estimated, named as OpenCV's (k1, k2, k3
+        radial, p1, p2 tangential). ``"auto"``: the data choose the principal points (unless
+        ``refine_principal_point``), the distortion, the aspect ratio and the skew
+        (:mod:`mvfactor.calibration.selection`; what was chosen is in
+        ``calibration["model"]``).
     shared_intrinsics : bool
         Perspective: one focal length (and distortion, principal point offset) for all
         cameras -- identical cameras -- instead of one per camera.
-    refine_principal_point : bool
-        Perspective: estimate the principal points too.
+    refine_principal_point : bool or "auto"
+        Perspective: estimate the principal points too (``"auto"``: when the data
+        determine them).
     bones : sequence of (str, str), optional
         Perspective: pairs of point names whose distance stays constant (the body's
         segments), an extra constraint on the calibration.
     calibration : sequence of CalibratedCamera, optional
         Known cameras, one per view in order (e.g. :func:`mvfactor.read_calibration`):
         no factorization, every frame triangulated with them.
+    refine_aspect, refine_skew : bool
+        Perspective: estimate the pixel aspect ratio fy / fx, the skew K[0, 1] (OpenCV's
+        model has neither; MATLAB's and Bouguet's calibrations have both).
 
     Returns
     -------
@@ -353,6 +361,8 @@ def reconstruct(
             refine_principal_point=refine_principal_point,
             bones=bones,
             calibration=calibration,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
@@ -367,11 +377,14 @@ def reconstruct(
         return _with_calibration(tracks, tuple(calibration))
     if camera == "perspective":
         from mvfactor.calibration import Intrinsics
+        from mvfactor.calibration.pinhole import AUTO
 
         intrinsics = Intrinsics(
             distortion=distortion,
             shared=shared_intrinsics,
-            principal_point=refine_principal_point,
+            # "auto" distortion: the principal points chosen by the data too, unless asked
+            principal_point=refine_principal_point
+            or (AUTO if distortion == AUTO else False),
             aspect=refine_aspect,
             skew=refine_skew,
         )

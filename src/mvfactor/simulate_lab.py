@@ -554,6 +554,8 @@ def _place_cameras(
     principal_offset: float,
     k1_max: float,
     image_size: tuple[int, int],
+    k2_max: float = 0.0,
+    tangential_max: float = 0.0,
 ) -> tuple[CalibratedCamera, ...]:
     """Cameras all around ``target`` (see :func:`simulate_lab`), in order of azimuth."""
     spacing = 2.0 * math.pi / n_views
@@ -571,6 +573,13 @@ def _place_cameras(
     focals = focal * (1.0 + focal_spread * rng.uniform(-1.0, 1.0, n_views))
     offsets = principal_offset * rng.uniform(-1.0, 1.0, (n_views, 2))
     k1 = k1_max * rng.uniform(-1.0, 1.0, n_views)
+    # drawn only when asked, so that the default cameras stay those of earlier versions
+    k2 = k2_max * rng.uniform(-1.0, 1.0, n_views) if k2_max else np.zeros(n_views)
+    tangential = (
+        tangential_max * rng.uniform(-1.0, 1.0, (n_views, 2))
+        if tangential_max
+        else np.zeros((n_views, 2))
+    )
     width, height = image_size
     centre = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
     cameras = []
@@ -590,7 +599,7 @@ def _place_cameras(
                 matrix=np.array(
                     [[focals[number], 0.0, cx], [0.0, focals[number], cy], [0.0, 0.0, 1.0]]
                 ),
-                distortions=np.array([k1[number], 0.0, 0.0, 0.0]),
+                distortions=np.array([k1[number], k2[number], *tangential[number]]),
                 rotation=_rotation_vector(rotation),
                 translation=-rotation @ position,
             )
@@ -702,6 +711,8 @@ def simulate_lab(
     outlier_px: tuple[float, float] = (40.0, 200.0),
     height: float = 1.7,
     seed: int = 0,
+    k2_max: float = 0.0,
+    tangential_max: float = 0.0,
 ) -> LabSimulation:
     """Simulate a motion-lab recording: a subject moving in place, seen by calibrated cameras.
 
@@ -718,7 +729,8 @@ def simulate_lab(
     - have square pixels and no skew, the focal length
       ``focal * (1 + U(-focal_spread, focal_spread))`` pixels, the principal point
       at the image centre plus U(-principal_offset, principal_offset) pixels in each
-      axis, and the distortion ``(k1, 0, 0, 0)`` with k1 U(-k1_max, k1_max).
+      axis, and the distortion ``(k1, k2, p1, p2)`` (OpenCV's) with k1 U(-k1_max, k1_max),
+      k2 U(-k2_max, k2_max) and p1, p2 U(-tangential_max, tangential_max) (0 by default).
 
     The clean pixels are ``camera.project(points3d)``. Then, independently: Gaussian
     noise of ``noise_px`` on each coordinate; ``round(missing * size)`` detections
@@ -773,6 +785,10 @@ def simulate_lab(
         The subject's stature in metres.
     seed : int
         Non-negative seed: same arguments, bit-identical result.
+    k2_max : float
+        Largest magnitude of the radial distortion k2, in [0, 0.5]; default 0.
+    tangential_max : float
+        Largest magnitude of the tangential distortion p1, p2, in [0, 0.05]; default 0.
 
     Returns
     -------
@@ -797,6 +813,12 @@ def simulate_lab(
     k1_max = _non_negative(k1_max, "k1_max")
     if k1_max > 0.5:
         raise InputError(f"Expected `k1_max` to be at most 0.5, got {k1_max}.")
+    k2_max = _non_negative(k2_max, "k2_max")
+    if k2_max > 0.5:
+        raise InputError(f"Expected `k2_max` to be at most 0.5, got {k2_max}.")
+    tangential_max = _non_negative(tangential_max, "tangential_max")
+    if tangential_max > 0.05:
+        raise InputError(f"Expected `tangential_max` to be at most 0.05, got {tangential_max}.")
     width, image_height = _image_size(image_size)
     noise_px = _non_negative(noise_px, "noise_px")
     missing = _fraction(missing, "missing")
@@ -822,6 +844,8 @@ def simulate_lab(
         principal_offset,
         k1_max,
         (width, image_height),
+        k2_max,
+        tangential_max,
     )
     clean_xy = np.stack([camera.project(points3d) for camera in cameras])
     for camera, xy in zip(cameras, clean_xy, strict=True):

@@ -4,12 +4,13 @@ r"""The camera model chosen by the data: how well the bundle adjustment determin
 a time (:data:`STEPS`: principal points, k1, k2, p1 and p2, k3, then aspect ratio and
 skew), each step adjusted from the solution of the last, and keep a step only when
 
-1. it lowers the robust cost significantly: by at least :data:`MIN_GAIN` of it, and by
-   more than :data:`MIN_CHI2` times its parameters in units of the residuals' variance
-   (a likelihood-ratio test, scale-free), and
+1. it lowers the robust cost significantly: by more than :data:`MIN_CHI2` times its
+   parameters in units of the noise variance (a likelihood-ratio test; the noise from
+   the residuals of the richest model, whose misfit is the smallest), and
 2. its new parameters stay well determined: the standard deviation of each, from the
-   Gauss-Newton covariance at the solution (:func:`intrinsic_std`), moves an image
-   corner by less than :data:`MAX_STD_PX` pixels, and the focal length's stays below
+   Gauss-Newton covariance at the solution (:func:`intrinsic_std`), moves the corner of
+   the detections' extent by less than :data:`MAX_STD_PX` pixels, and the focal
+   length's stays below
    :data:`MAX_FOCAL_STD` (a parameter that trades off against the focal length -- the
    principal point against the rotation, on a small subject -- is not determined even
    when it lowers the cost).
@@ -41,7 +42,6 @@ __all__ = [
     "MAX_FOCAL_STD",
     "MAX_STD_PX",
     "MIN_CHI2",
-    "MIN_GAIN",
     "STEPS",
     "IntrinsicStd",
     "ModelStep",
@@ -62,14 +62,15 @@ STEPS: tuple[tuple[str, dict[str, object]], ...] = (
     ("k3", {"distortion": "k1k2p1p2k3"}),
     ("aspect and skew", {"aspect": True, "skew": True}),
 )
-#: A step must lower the robust cost by at least this fraction...
-MIN_GAIN = 0.02
-#: ... and by more than this many residual variances per new parameter.
+#: A step must lower the robust cost by more than this many noise variances per new
+#: parameter (5 sigma).
 MIN_CHI2 = 25.0
 #: A new parameter's standard deviation may move an image corner by at most this, pixels.
 MAX_STD_PX = 1.0
 #: The focal length's relative standard deviation after the step may be at most this.
 MAX_FOCAL_STD = 0.01
+#: Iterations of each step's trial adjustment (the chosen model is then adjusted fully).
+TRIAL_ITERATIONS = 40
 
 
 @dataclass(frozen=True)
@@ -84,8 +85,9 @@ class IntrinsicStd:
     std : (n_groups, n_intr) array
         Their standard deviations (``log focal``: relative).
     corner_px : (n_groups, n_intr) array
-        How far one standard deviation moves the image corner farthest from the principal
-        point, pixels.
+        How far one standard deviation moves the corner of the detections' extent (their
+        largest offsets from the principal point, per axis), pixels: beyond it the data
+        say nothing, and the model need not be right there.
     sigma_px : float
         The residual scale the covariance is scaled by, pixels per axis.
 
@@ -150,12 +152,9 @@ def residual_scale(residuals: FloatArray, weights: FloatArray | None = None) -> 
     return max(float(np.median(distance)) / float(np.sqrt(2.0 * np.log(2.0))), 1e-12)
 
 
-def corner_effect(
-    cams: PinholeParameters, names: tuple[str, ...], sizes: FloatArray
-) -> FloatArray:
-    """(F, n_intr): pixels the image corner farthest from the principal point moves by per
-    unit of each parameter (first order, at zero distortion)."""
-    far = np.maximum(cams.principal, sizes - 1.0 - cams.principal)  # (F, 2) pixels
+def corner_effect(cams: PinholeParameters, names: tuple[str, ...], far: FloatArray) -> FloatArray:
+    """(F, n_intr): pixels a point at offset ``far`` (F, 2) from the principal point moves
+    by per unit of each parameter (first order, at zero distortion)."""
     x, y = (far / cams.focal[:, None]).T
     r2 = x * x + y * y
     r = np.sqrt(r2)
@@ -239,14 +238,17 @@ def intrinsic_std(
         axis=1,
     )
     wjc = jc * w[:, None, None]
-    u = np.zeros((n_c, n_c))
-    np.add.at(u, (cols[:, :, None], cols[:, None, :]), np.einsum("mki,mkj->mij", wjc, jc))
-    pid = np.unique(frame * n_points + point, return_inverse=True)[1]
+    pair = (cols[:, :, None] * n_c + cols[:, None, :]).ravel()
+    u = np.bincount(pair, np.einsum("mki,mkj->mij", wjc, jc).ravel(), n_c * n_c)
+    u = u.reshape(n_c, n_c)
+    pid = np.unique(frame * n_points + point, return_inverse=True)[1].ravel()
     n_pid = int(pid.max()) + 1
-    v = np.zeros((n_pid, 3, 3))
-    np.add.at(v, pid, np.einsum("mki,mkj->mij", jp * w[:, None, None], jp))
-    cross = np.zeros((n_pid, n_c, 3))
-    np.add.at(cross, (pid[:, None], cols), np.einsum("mki,mkj->mij", wjc, jp))
+    index = (pid[:, None] * 9 + np.arange(9)).ravel()
+    v_values = np.einsum("mki,mkj->mij", jp * w[:, None, None], jp).ravel()
+    v = np.bincount(index, v_values, n_pid * 9).reshape(n_pid, 3, 3)
+    index = ((pid[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel()
+    w_values = np.einsum("mki,mkj->mij", wjc, jp).ravel()
+    cross = np.bincount(index, w_values, n_pid * n_c * 3).reshape(n_pid, n_c, 3)
     schur = u - np.einsum("pci,pij,pdj->cd", cross, np.linalg.inv(v), cross)
     # gauge: camera 0's pose, and the scale about its centre (camera 1's largest shift)
     centre0 = -cams.rotations[0].T @ cams.translations[0]
@@ -270,7 +272,11 @@ def intrinsic_std(
     intr_variance = variance[np.count_nonzero(keep[: 6 * n_views]) :].reshape(n_groups, n_intr)
     std = np.sqrt(intr_variance)
     first = np.array([int(np.flatnonzero(group == g)[0]) for g in range(n_groups)])
-    effect = corner_effect(cams, names, sizes)[first]
+    offsets = np.abs(xy[view, frame, point] - cams.principal[view])
+    far = np.stack(
+        [np.max(offsets[view == f], axis=0) if np.any(view == f) else sizes[f] / 2 for f in range(n_views)]
+    )
+    effect = corner_effect(cams, names, far)[first]
     return IntrinsicStd(names, std, std * effect, float(np.sqrt(sigma2)))
 
 
@@ -306,7 +312,7 @@ def automatic_base(intrinsics: Intrinsics) -> tuple[Intrinsics, tuple[tuple[str,
 
 
 def choose_model(
-    adjust: Callable[[BundleResult, Intrinsics], BundleResult],
+    adjust: Callable[[BundleResult, Intrinsics, int], BundleResult],
     bundle: BundleResult,
     current: Intrinsics,
     steps: tuple[tuple[str, dict[str, object]], ...],
@@ -318,8 +324,9 @@ def choose_model(
     """Grow the model by ``steps`` from ``bundle`` (adjusted with ``current``), keeping a step
     only when it lowers the cost significantly and stays well determined (module text).
 
-    ``adjust(result, model)`` adjusts from a previous result with another model.
-    Returns the final adjustment, its model and what each step gave.
+    ``adjust(result, model, iterations)`` adjusts from a previous result with another
+    model, for at most ``iterations`` (0: the full number). Returns the final adjustment,
+    its model and what each step gave.
     """
     record: list[ModelStep] = []
     if not steps:
@@ -328,15 +335,20 @@ def choose_model(
     richest = current
     for _, changes in steps:
         richest = step_intrinsics(richest, changes) or richest
-    rich = adjust(bundle, richest)
+    rich = adjust(bundle, richest, TRIAL_ITERATIONS)
     noise = intrinsic_std(
         rich.cameras, rich.points, xy, weights, richest, sizes, huber_px
     ).sigma_px
+    base_focal_std = float(np.max(intrinsic_std(
+        bundle.cameras, bundle.points, xy, weights, current, sizes, huber_px, noise
+    ).std[:, 0]))
+    start = ModelStep("start", bundle.cost, bundle.cost, 0.0, 0.0, base_focal_std, True)
+    record.append(start)
     for name, changes in steps:
         candidate = step_intrinsics(current, changes)
         if candidate is None:
             continue
-        trial = adjust(bundle, candidate)
+        trial = adjust(bundle, candidate, TRIAL_ITERATIONS)
         added = new_parameters(current, candidate)
         spread = intrinsic_std(
             trial.cameras, trial.points, xy, weights, candidate, sizes, huber_px, noise
@@ -347,8 +359,7 @@ def choose_model(
         worst = float(np.max(spread.corner_px[:, added]))
         focal_std = float(np.max(spread.std[:, 0]))
         accepted = bool(
-            gain >= MIN_GAIN * bundle.cost
-            and chi2 >= MIN_CHI2
+            chi2 >= MIN_CHI2
             and worst <= MAX_STD_PX
             and focal_std <= MAX_FOCAL_STD
         )
@@ -357,4 +368,6 @@ def choose_model(
         )
         if accepted:
             bundle, current = trial, candidate
+    if any(step.accepted for step in record[1:]):
+        bundle = adjust(bundle, current, 0)
     return bundle, current, record

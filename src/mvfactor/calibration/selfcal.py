@@ -340,13 +340,13 @@ def self_calibrate(
     probe = probes[int(mirrored)]
     bundle = adjust(probe.cameras, probe.points, max_iterations=max_iterations)
 
-    def readjust(result: BundleResult, candidate: Intrinsics) -> BundleResult:
+    def readjust(result: BundleResult, candidate: Intrinsics, iterations: int = 0) -> BundleResult:
         return adjust(
             result.cameras,
             result.points,
             candidate,
             sigma_px=_residual_scale(result, sub_xy, sub_weights),
-            max_iterations=max_iterations,
+            max_iterations=iterations or max_iterations,
         )
 
     bundle, model, chosen = choose_model(
