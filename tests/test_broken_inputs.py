@@ -315,6 +315,11 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
         ["reconstruct", "cam1.h5", "-o", "out"],
         ["cam1.h5"],
     ),
+    "label3d-not-matlab": (
+        text("labels.mat", "not a MATLAB file"),
+        ["reconstruct", "labels.mat", "-o", "out"],
+        ["labels.mat", "Label3D"],
+    ),
     "trc-truncated": (
         text("p.trc", "PathFileType\t4\t(X/Y/Z)\tp.trc\nDataRate\n"),
         ["convert", "p.trc", "q.csv"],

@@ -11,6 +11,7 @@ openpose   OpenPose JSON, a folder per camera           a folder
 deeplabcut DeepLabCut CSV / H5, a file per camera       ``.csv`` starting ``scorer``, ``.h5``
 sleap      SLEAP analysis HDF5, a file per camera       ``.h5`` / ``.hdf5`` with ``tracks``
 movement   movement's xarray dataset (NetCDF)           ``.nc``
+label3d    Label3D / DANNCE labels (MATLAB), all views  ``.mat``
 ========== ============================================ ==================================
 
 3-D points (:func:`read_points3d`, :func:`write_points3d`): ``csv`` (frame, point, x, y,
@@ -54,7 +55,7 @@ __all__ = [
     "write_tracks",
 ]
 
-TRACK_FORMATS = ("csv", "npz", "openpose", "deeplabcut", "sleap", "movement")
+TRACK_FORMATS = ("csv", "npz", "openpose", "deeplabcut", "sleap", "movement", "label3d")
 """The names of the 2-D track formats :func:`read_tracks` reads."""
 
 #: Formats with one file (or folder) per camera, given in camera order.
@@ -64,7 +65,7 @@ POINTS3D_FORMATS = ("csv", "trc", "c3d", "npz")
 """The names of the 3-D formats :func:`read_points3d` reads and :func:`write_points3d` writes."""
 
 _TRACK_WRITERS = {"csv": write_csv, "npz": write_npz}
-_FILE_SUFFIXES = (".csv", ".npz", ".nc", ".h5", ".hdf5", ".json", ".trc", ".c3d")
+_FILE_SUFFIXES = (".csv", ".npz", ".nc", ".h5", ".hdf5", ".json", ".trc", ".c3d", ".mat")
 
 
 def _first_line(path: Path) -> str:
@@ -102,6 +103,8 @@ def detect_tracks_format(paths: PathLike | Sequence[PathLike]) -> str:
         return "npz"
     if suffix in (".nc", ".netcdf", ".nc4"):
         return "movement"
+    if suffix == ".mat":
+        return "label3d"
     if suffix in (".h5", ".hdf5", ".slp.h5", ".analysis.h5"):
         return _hdf5_kind(first)
     if suffix == ".json":
@@ -111,7 +114,7 @@ def detect_tracks_format(paths: PathLike | Sequence[PathLike]) -> str:
         )
     raise InputError(
         f"{first}: cannot tell the tracks format from the suffix {suffix or '(none)'!r}; "
-        f"expected .csv, .npz, .h5, .nc or an OpenPose folder, or give --format (one of "
+        f"expected .csv, .npz, .h5, .nc, .mat or an OpenPose folder, or give --format (one of "
         f"{', '.join(TRACK_FORMATS)})."
     )
 
@@ -195,6 +198,14 @@ def read_tracks(
         if fps is not None:
             tracks = replace(tracks, fps=fps)
         return _with_frame_offsets(tracks, frame_offsets, str(path_list[0]))
+    if name == "label3d":
+        from mvfactor.io.label3d import read_label3d
+
+        if len(path_list) != 1:
+            raise InputError(
+                f"A Label3D file holds every view; got {len(path_list)} inputs, expected one."
+            )
+        return read_label3d(path_list[0], fps=fps)
     source: Any = path_list[0] if len(path_list) == 1 else path_list
     if name == "openpose":
         from mvfactor.io.openpose import read_openpose
@@ -245,7 +256,7 @@ def _check_options(name: str, **options: Any) -> None:
         "keypoints": ("openpose",),
         "person": ("openpose",),
         "individual": ("deeplabcut", "sleap", "movement"),
-        "frame_offsets": TRACK_FORMATS,
+        "frame_offsets": tuple(f for f in TRACK_FORMATS if f != "label3d"),
     }
     for option, value in options.items():
         if value is not None and value != {} and name not in applies[option]:
