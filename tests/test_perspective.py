@@ -129,53 +129,81 @@ def test_the_observation_jacobian_matches_finite_differences():
         distortion=np.array(
             [[-0.05, 0.01, 0.002, -0.003, 0.02], [0.03, -0.02, -0.001, 0.004, -0.01]]
         ),
+        aspect=np.array([1.004, 0.997]),
+        skew=np.array([-0.0035, 0.001]),
     )
     points = rng.normal(0, 0.5, (6, 3))
     view = np.array([0, 1, 0, 1, 0, 1])
-    jc, jp = observation_jacobian(cams, points, view, n_pp=2, terms=(0, 1, 2, 3, 4))
+    jc, jp = observation_jacobian(
+        cams, points, view, n_pp=2, terms=(0, 1, 2, 3, 4), aspect=True, skew=True
+    )
+    # w (3), t (3), log f, c (2), k1, k2, p1, p2, k3, aspect, skew
+    assert jc.shape == (6, 2, 16)
 
-    def pixels(rot_inc, trans, log_f, pp, distortion, pts):
+    def pixels(parameters, pts):
+        rot_inc, trans, log_f, pp, distortion, aspect, skew = parameters
         moved = PinholeParameters(
             Rotation.from_rotvec(rot_inc).as_matrix() @ cams.rotations,
             trans,
             np.exp(log_f),
             pp,
             distortion,
+            aspect,
+            skew,
         )
         return moved.project(pts, view)
 
-    base = (
+    base = [
         np.zeros((2, 3)),
         cams.translations,
-        np.log(cams.focal),
+        np.log(cams.focal)[:, None],
         cams.principal,
         cams.distortion,
-    )
+        cams.aspect[:, None],
+        cams.skew[:, None],
+    ]
+    columns = [(block, k) for block, part in enumerate(base) for k in range(part.shape[1])]
     h = 1e-6
-    for column in range(14):  # w (3), t (3), log f, c (2), k1, k2, p1, p2, k3
+    for column, (block, k) in enumerate(columns):
         plus, minus = [a.copy() for a in base], [a.copy() for a in base]
-        if column < 3:
-            plus[0][:, column] += h
-            minus[0][:, column] -= h
-        elif column < 6:
-            plus[1][:, column - 3] += h
-            minus[1][:, column - 3] -= h
-        elif column == 6:
-            plus[2] += h
-            minus[2] -= h
-        elif column < 9:
-            plus[3][:, column - 7] += h
-            minus[3][:, column - 7] -= h
-        else:
-            plus[4][:, column - 9] += h
-            minus[4][:, column - 9] -= h
-        numeric = (pixels(*plus, points) - pixels(*minus, points)) / (2 * h)
+        plus[block][:, k] += h
+        minus[block][:, k] -= h
+        plus[2], minus[2] = plus[2][:, 0], minus[2][:, 0]
+        plus[5], minus[5] = plus[5][:, 0], minus[5][:, 0]
+        plus[6], minus[6] = plus[6][:, 0], minus[6][:, 0]
+        numeric = (pixels(plus, points) - pixels(minus, points)) / (2 * h)
         np.testing.assert_allclose(jc[:, :, column], numeric, rtol=1e-5, atol=1e-4)
+    flat = [a[:, 0] if a.shape[1] == 1 else a for a in base]
     for axis in range(3):
         step = np.zeros(3)
         step[axis] = h
-        numeric = (pixels(*base, points + step) - pixels(*base, points - step)) / (2 * h)
+        numeric = (pixels(flat, points + step) - pixels(flat, points - step)) / (2 * h)
         np.testing.assert_allclose(jp[:, :, axis], numeric, rtol=1e-5, atol=1e-4)
+    # a subset of the terms gives the same columns
+    some, _ = observation_jacobian(cams, points, view, n_pp=0, terms=(2, 3))
+    np.testing.assert_allclose(some[:, :, 7:9], jc[:, :, 11:13])
+
+
+def test_the_pinhole_model_projects_as_opencv():
+    import cv2
+
+    rng = np.random.default_rng(1)
+    cams = PinholeParameters(
+        rotations=Rotation.from_rotvec(rng.normal(0, 0.3, (2, 3))).as_matrix(),
+        translations=np.array([[0.1, -0.2, 4.0], [0.3, 0.1, 3.0]]),
+        focal=np.array([1500.0, 1700.0]),
+        principal=np.array([[500.0, 400.0], [520.0, 390.0]]),
+        distortion=np.array([[-0.2, 0.1, 0.002, -0.003, -0.05], [0.03, -0.02, 0.0, 0.0, 0.0]]),
+        aspect=np.array([1.004, 1.0]),
+    )
+    points = rng.normal(0, 0.8, (20, 3))
+    ours = cams.project(points)
+    for f, camera in enumerate(cams.to_cameras(("a", "b"), [(1000, 800)] * 2)):
+        expected, _ = cv2.projectPoints(
+            points, camera.rotation, camera.translation, camera.matrix, camera.distortions
+        )
+        np.testing.assert_allclose(ours[f], expected[:, 0], atol=1e-8)
+    assert len(cams.to_cameras(("a", "b"), [(1000, 800)] * 2)[1].distortions) == 4
 
 
 def test_pinhole_from_affine_sees_the_origin_where_the_affine_camera_did():

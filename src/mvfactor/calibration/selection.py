@@ -2,7 +2,9 @@ r"""The camera model chosen by the data: how well the bundle adjustment determin
 
 ``distortion="auto"`` (and ``principal_point="auto"``) grow the camera model one step at
 a time (:data:`STEPS`: principal points, k1, k2, p1 and p2, k3, then aspect ratio and
-skew), each step adjusted from the solution of the last, and keep a step only when
+skew), each step adjusted from the solution of the last kept (a distortion step after a
+rejected one adds the rejected coefficients too: k2 rejected, the next step tries k2, p1
+and p2 together), and keep a step only when
 
 1. it lowers the robust cost significantly: by more than :data:`MIN_CHI2` times its
    parameters in units of the noise variance (a likelihood-ratio test; the noise from

@@ -77,6 +77,9 @@ MAX_CALIBRATION_FRAMES = 150
 AFFINE_LIMIT = 20.0
 #: Iterations of each mirror hypothesis before the better one is chosen.
 PROBE_ITERATIONS = 5
+#: At most this many re-adjustments with the principal points' prior weakened to the
+#: residual scale (each while it still halves): exact data need two or three.
+PRIOR_ROUNDS = 3
 
 
 def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES) -> IntArray:
@@ -352,8 +355,15 @@ def self_calibrate(
     bundle, model, chosen = choose_model(
         readjust, bundle, model, steps, sub_xy, sub_weights, sizes, huber_px
     )
-    if model.principal_point and _residual_scale(bundle, sub_xy, sub_weights) < huber_px:
-        bundle = readjust(bundle, model)  # the principal points' prior, weakened
+    # the principal points' prior weakens as the data fit better: again while they do
+    scale = _residual_scale(bundle, sub_xy, sub_weights)
+    for _ in range(PRIOR_ROUNDS if model.principal_point else 0):
+        if not scale < huber_px:
+            break
+        bundle = readjust(bundle, model)
+        scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
+        if not scale < 0.5 * previous:
+            break
     limit = AFFINE_LIMIT * float(np.max(sizes))
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
