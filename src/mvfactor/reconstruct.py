@@ -383,8 +383,7 @@ def reconstruct(
             distortion=distortion,
             shared=shared_intrinsics,
             # "auto" distortion: the principal points chosen by the data too, unless asked
-            principal_point=refine_principal_point
-            or (AUTO if distortion == AUTO else False),
+            principal_point=refine_principal_point or (AUTO if distortion == AUTO else False),
             aspect=refine_aspect,
             skew=refine_skew,
         )

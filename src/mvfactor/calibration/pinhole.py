@@ -8,10 +8,11 @@ r"""The pinhole camera model of the self-calibration, as arrays (one row per cam
 OpenCV's model (``cv2.projectPoints`` with distortion k1, k2, p1, p2, k3), and the pixel
 aspect ratio a = f_y / f_x and skew s = K[0, 1] / f_x of MATLAB's and Bouguet's camera
 calibration (OpenCV's has none: a = 1, s = 0 by default); the cameras are returned as
-:class:`~mvfactor.io.calibration.CalibratedCamera`, whose ``matrix`` K carries them. :class:`Intrinsics` says which of the
-intrinsic parameters the bundle adjustment estimates (``distortion``: which of OpenCV's
-coefficients, named by them in OpenCV's order: ``"k1"``, ``"k1k2"``, ``"k1k2p1p2"``,
-``"k1k2p1p2k3"``); :func:`observation_jacobian` gives each observation's derivatives.
+:class:`~mvfactor.io.calibration.CalibratedCamera`, whose ``matrix`` K carries them.
+:class:`Intrinsics` says which of the intrinsic parameters the bundle adjustment
+estimates (``distortion``: which of OpenCV's coefficients, named by them in OpenCV's
+order: ``"k1"``, ``"k1k2"``, ``"k1k2p1p2"``, ``"k1k2p1p2k3"``);
+:func:`observation_jacobian` gives each observation's derivatives.
 """
 
 from __future__ import annotations
@@ -151,7 +152,9 @@ class PinholeParameters:
         n_views = len(self.focal)
         for name, default in (("aspect", 1.0), ("skew", 0.0)):
             values = np.asarray(getattr(self, name), dtype=np.float64)
-            object.__setattr__(self, name, np.full(n_views, default) if values.size == 0 else values)
+            object.__setattr__(
+                self, name, np.full(n_views, default) if values.size == 0 else values
+            )
 
     @property
     def matrices(self) -> FloatArray:

@@ -127,7 +127,7 @@ class ModelStep:
 
 
 def parameter_names(intrinsics: Intrinsics) -> tuple[str, ...]:
-    """The names of the bundle adjustment's intrinsic parameters, in its order."""
+    """Return the names of the bundle adjustment's intrinsic parameters, in its order."""
     names = ["log focal"]
     if intrinsics.principal_point:
         names += ["cx", "cy"]
@@ -155,8 +155,11 @@ def residual_scale(residuals: FloatArray, weights: FloatArray | None = None) -> 
 
 
 def corner_effect(cams: PinholeParameters, names: tuple[str, ...], far: FloatArray) -> FloatArray:
-    """(F, n_intr): pixels a point at offset ``far`` (F, 2) from the principal point moves
-    by per unit of each parameter (first order, at zero distortion)."""
+    """Return how far each parameter moves a point at offset ``far`` from the principal point.
+
+    ``far`` (F, 2) pixels; the result (F, n_intr), pixels per unit of each parameter (first
+    order, at zero distortion).
+    """
     x, y = (far / cams.focal[:, None]).T
     r2 = x * x + y * y
     r = np.sqrt(r2)
@@ -186,7 +189,7 @@ def intrinsic_std(
     huber_px: float,
     sigma_px: float | None = None,
 ) -> IntrinsicStd:
-    """Standard deviations of the intrinsics from the data alone, at a solution.
+    """Return the standard deviations of the intrinsics from the data alone, at a solution.
 
     The Gauss-Newton normal matrix of the robust, weighted reprojection cost (the
     observations' Huber and confidence weights at the solution), the points eliminated
@@ -236,7 +239,10 @@ def intrinsic_std(
     group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
     n_c = 6 * n_views + n_intr * n_groups
     cols = np.concatenate(
-        [view[:, None] * 6 + np.arange(6), 6 * n_views + group[view][:, None] * n_intr + np.arange(n_intr)],
+        [
+            view[:, None] * 6 + np.arange(6),
+            6 * n_views + group[view][:, None] * n_intr + np.arange(n_intr),
+        ],
         axis=1,
     )
     wjc = jc * w[:, None, None]
@@ -276,14 +282,17 @@ def intrinsic_std(
     first = np.array([int(np.flatnonzero(group == g)[0]) for g in range(n_groups)])
     offsets = np.abs(xy[view, frame, point] - cams.principal[view])
     far = np.stack(
-        [np.max(offsets[view == f], axis=0) if np.any(view == f) else sizes[f] / 2 for f in range(n_views)]
+        [
+            np.max(offsets[view == f], axis=0) if np.any(view == f) else sizes[f] / 2
+            for f in range(n_views)
+        ]
     )
     effect = corner_effect(cams, names, far)[first]
     return IntrinsicStd(names, std, std * effect, float(np.sqrt(sigma2)))
 
 
 def step_intrinsics(current: Intrinsics, changes: dict[str, object]) -> Intrinsics | None:
-    """The Intrinsics of one step from ``current``; None when it adds nothing."""
+    """Return the Intrinsics of one step from ``current``; None when it adds nothing."""
     candidate = replace(current, **changes)  # type: ignore[arg-type]
     if parameter_names(candidate) == parameter_names(current):
         return None
@@ -293,13 +302,15 @@ def step_intrinsics(current: Intrinsics, changes: dict[str, object]) -> Intrinsi
 
 
 def new_parameters(before: Intrinsics, after: Intrinsics) -> list[int]:
-    """Indices (in ``after``'s order) of the parameters ``after`` adds to ``before``."""
+    """Return the indices (in ``after``'s order) of the parameters ``after`` adds."""
     old = set(parameter_names(before))
     return [i for i, name in enumerate(parameter_names(after)) if name not in old]
 
 
-def automatic_base(intrinsics: Intrinsics) -> tuple[Intrinsics, tuple[tuple[str, dict[str, object]], ...]]:
-    """The model to start from and the steps to try, for an Intrinsics with ``"auto"``."""
+def automatic_base(
+    intrinsics: Intrinsics,
+) -> tuple[Intrinsics, tuple[tuple[str, dict[str, object]], ...]]:
+    """Return the model to start from and the steps to try (``"auto"`` resolved)."""
     base = intrinsics
     steps: list[tuple[str, dict[str, object]]] = []
     if intrinsics.principal_point == AUTO:
@@ -307,9 +318,11 @@ def automatic_base(intrinsics: Intrinsics) -> tuple[Intrinsics, tuple[tuple[str,
         steps.append(STEPS[0])
     if intrinsics.distortion == AUTO:
         base = replace(base, distortion="none")
-        steps += [step for step in STEPS[1:] if not all(
-            getattr(base, key) == value for key, value in step[1].items()
-        )]
+        steps += [
+            step
+            for step in STEPS[1:]
+            if not all(getattr(base, key) == value for key, value in step[1].items())
+        ]
     return base, tuple(steps)
 
 
@@ -323,8 +336,10 @@ def choose_model(
     sizes: FloatArray,
     huber_px: float,
 ) -> tuple[BundleResult, Intrinsics, list[ModelStep]]:
-    """Grow the model by ``steps`` from ``bundle`` (adjusted with ``current``), keeping a step
-    only when it lowers the cost significantly and stays well determined (module text).
+    """Grow the model by ``steps`` from ``bundle`` (adjusted with ``current``).
+
+    A step is kept only when it lowers the cost significantly and stays well determined
+    (see the module description).
 
     ``adjust(result, model, iterations)`` adjusts from a previous result with another
     model, for at most ``iterations`` (0: the full number). Returns the final adjustment,
@@ -341,9 +356,13 @@ def choose_model(
     noise = intrinsic_std(
         rich.cameras, rich.points, xy, weights, richest, sizes, huber_px
     ).sigma_px
-    base_focal_std = float(np.max(intrinsic_std(
-        bundle.cameras, bundle.points, xy, weights, current, sizes, huber_px, noise
-    ).std[:, 0]))
+    base_focal_std = float(
+        np.max(
+            intrinsic_std(
+                bundle.cameras, bundle.points, xy, weights, current, sizes, huber_px, noise
+            ).std[:, 0]
+        )
+    )
     start = ModelStep("start", bundle.cost, bundle.cost, 0.0, 0.0, base_focal_std, True)
     record.append(start)
     for name, changes in steps:
@@ -360,14 +379,8 @@ def choose_model(
         chi2 = 2.0 * gain / max(sigma2, 1e-300) / len(added)
         worst = float(np.max(spread.corner_px[:, added]))
         focal_std = float(np.max(spread.std[:, 0]))
-        accepted = bool(
-            chi2 >= MIN_CHI2
-            and worst <= MAX_STD_PX
-            and focal_std <= MAX_FOCAL_STD
-        )
-        record.append(
-            ModelStep(name, bundle.cost, trial.cost, chi2, worst, focal_std, accepted)
-        )
+        accepted = bool(chi2 >= MIN_CHI2 and worst <= MAX_STD_PX and focal_std <= MAX_FOCAL_STD)
+        record.append(ModelStep(name, bundle.cost, trial.cost, chi2, worst, focal_std, accepted))
         if accepted:
             bundle, current = trial, candidate
     if any(step.accepted for step in record[1:]):

@@ -52,7 +52,9 @@ def _load(path: PathLike) -> dict[str, Any]:
             f"{name}: a MATLAB v7.3 (HDF5) file; expected {_EXPECTED} saved as v7 or older."
         ) from None
     except (MatReadError, ValueError, TypeError, OSError) as exc:
-        raise InputError(f"{name}: cannot be read as MATLAB ({exc}); expected {_EXPECTED}.") from None
+        raise InputError(
+            f"{name}: cannot be read as MATLAB ({exc}); expected {_EXPECTED}."
+        ) from None
     for key in ("camnames", "labelData"):
         if key not in document:
             raise InputError(f"{name}: has no `{key}`; expected {_EXPECTED}.")
@@ -192,7 +194,7 @@ def read_label3d_calibration(
             )
         matrix[:2, 2] -= 1.0
         distortions = np.concatenate([radial[:2], tangential, radial[2:]])
-        size = image_size or tuple(int(round(2 * c + 1)) for c in matrix[:2, 2])
+        size = image_size or (int(round(2 * matrix[0, 2] + 1)), int(round(2 * matrix[1, 2] + 1)))
         cameras.append(
             CalibratedCamera(
                 name=view,
