@@ -750,7 +750,15 @@ def test_save_npz_atomic_is_readable_and_deterministic(
 
 
 def test_track_formats() -> None:
-    assert TRACK_FORMATS == ("csv", "npz", "openpose", "deeplabcut", "sleap", "movement")
+    assert TRACK_FORMATS == (
+        "csv",
+        "npz",
+        "openpose",
+        "deeplabcut",
+        "sleap",
+        "movement",
+        "label3d",
+    )
 
 
 def test_read_tracks_picks_the_format_by_suffix(tmp_path: Path) -> None:
