@@ -217,7 +217,9 @@ def intrinsic_std(
     Returns
     -------
     IntrinsicStd
-        ``std`` is inf for a parameter the data do not determine at all.
+        ``std`` is inf for a parameter the data do not determine at all. Bone-length and
+        keypoint-offset terms of the adjustment are left out (bones would add
+        information, offsets take some away).
 
     """
     names = parameter_names(intrinsics)
@@ -257,7 +259,11 @@ def intrinsic_std(
     index = ((pid[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel()
     w_values = np.einsum("mki,mkj->mij", wjc, jp).ravel()
     cross = np.bincount(index, w_values, n_pid * n_c * 3).reshape(n_pid, n_c, 3)
-    schur = u - np.einsum("pci,pij,pdj->cd", cross, np.linalg.inv(v), cross)
+    try:
+        v_inverse = np.linalg.inv(v)
+    except np.linalg.LinAlgError:  # a point its views do not fix: nothing is determined
+        v_inverse = np.linalg.pinv(v)
+    schur = u - np.einsum("pci,pij,pdj->cd", cross, v_inverse, cross)
     # gauge: camera 0's pose, and the scale about its centre (camera 1's largest shift)
     centre0 = -cams.rotations[0].T @ cams.translations[0]
     shift = cams.translations[1] + cams.rotations[1] @ centre0  # d t_1 / d scale
