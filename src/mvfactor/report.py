@@ -603,7 +603,7 @@ def _calibration_html(result: ResultFolder) -> str:
                     "fx px",
                     "fy px",
                     "principal point px",
-                    "distortion k1 k2 p1 p2",
+                    "distortion k1 k2 p1 p2 (k3)",
                     "centre (world)",
                 ],
                 rows,

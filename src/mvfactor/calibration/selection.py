@@ -72,7 +72,7 @@ MAX_STD_PX = 1.0
 #: The focal length's relative standard deviation after the step may be at most this.
 MAX_FOCAL_STD = 0.01
 #: Iterations of each step's trial adjustment (the chosen model is then adjusted fully).
-TRIAL_ITERATIONS = 40
+TRIAL_ITERATIONS = 20
 
 
 @dataclass(frozen=True)
