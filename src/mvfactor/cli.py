@@ -310,7 +310,8 @@ def _read_inputs(
     "--refine-skew",
     is_flag=True,
     help="Perspective: estimate the skew K[0, 1] (default: 0, as OpenCV's model; MATLAB's "
-    "calibrations have it).",
+    "calibrations have it). calibration.toml keeps it in the matrix, but OpenCV-based tools "
+    "(anipose, Pose2Sim) ignore K[0, 1].",
 )
 @click.option(
     "--calibration",
