@@ -1,12 +1,16 @@
 """The camera model chosen by the data (distortion="auto"), against simulated labs' truth."""
 
+import json
+
 import numpy as np
 import pytest
 
-from mvfactor import reconstruct
+from mvfactor import read_calibration, reconstruct
 from mvfactor.calibration import Intrinsics
+from mvfactor.cli import main
 from mvfactor.errors import InputError
 from mvfactor.evaluate import compare_calibrations
+from mvfactor.io import write_tracks
 from mvfactor.simulate_lab import simulate_lab
 
 
@@ -28,16 +32,39 @@ def chosen(result):
     return model["distortion"], model["principal_point"], model["aspect"], model["skew"]
 
 
-def test_auto_keeps_what_the_lenses_have_and_nothing_else():
+def test_auto_keeps_what_the_lenses_have_and_nothing_else(tmp_path):
     lab = small_lab(n_frames=40)  # k1 only, principal points at the centres
-    result = reconstruct(
-        lab.tracks, camera="perspective", image_size=lab.cameras[0].size, distortion="auto"
+    write_tracks(tmp_path / "lab.csv", lab.tracks)
+    width, height = lab.cameras[0].size
+    with pytest.raises(SystemExit) as done:
+        main(
+            [
+                "reconstruct",
+                str(tmp_path / "lab.csv"),
+                "--camera",
+                "perspective",
+                "--image-size",
+                str(width),
+                str(height),
+                "--distortion",
+                "auto",
+                "-o",
+                str(tmp_path / "out"),
+            ]
+        )
+    assert done.value.code in (0, None)
+    model = json.loads((tmp_path / "out" / "summary.json").read_text())["calibration"]["model"]
+    assert (model["distortion"], model["principal_point"], model["aspect"], model["skew"]) == (
+        "k1",
+        False,
+        False,
+        False,
     )
-    assert chosen(result) == ("k1", False, False, False)
-    comparison = compare_calibrations(result.cameras, lab.cameras)
-    assert comparison.max_focal_error < 0.3  # percent; 0.66 % without k1
-    steps = {step["step"]: step for step in result.calibration["model"]["steps"]}
+    steps = {step["step"]: step for step in model["steps"]}
     assert not steps["principal point"]["accepted"]
+    cameras = read_calibration(tmp_path / "out" / "calibration.toml")
+    comparison = compare_calibrations(cameras, lab.cameras)
+    assert comparison.max_focal_error < 0.3  # percent; 0.66 % without k1
 
 
 def test_auto_finds_tangential_distortion():
