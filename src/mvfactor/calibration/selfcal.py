@@ -7,8 +7,9 @@ pinhole model, which this package fits to every observation:
     (x, y, z) = R_f X + t_f,   x' = x / z,  y' = y / z,  r^2 = x'^2 + y'^2
     u = f_f x' (1 + k1 r^2 + k2 r^4) + c_x,   v = f_f y' (1 + k1 r^2 + k2 r^4) + c_y
 
-(OpenCV's model with square pixels, no skew and no tangential distortion; the cameras are
-returned as :class:`~mvfactor.io.calibration.CalibratedCamera`). The steps:
+(OpenCV's model, shown here with its radial terms only; :mod:`~mvfactor.calibration.pinhole`
+has all of it: tangential p1 p2, k3, aspect ratio and skew. The cameras are returned as
+:class:`~mvfactor.io.calibration.CalibratedCamera`.) The steps:
 
 1. **Start** (:func:`pinhole_from_affine`): each weak-perspective camera ``s_f R_f[:2]``
    with image offset ``o_f`` becomes a pinhole camera with the same rotation, focal length
@@ -21,8 +22,9 @@ returned as :class:`~mvfactor.io.calibration.CalibratedCamera`). The steps:
    the wrong one the adjustment drifts towards the affine limit (focal lengths of tens of
    thousands of pixels) and stalls (see ``NOTES.md``).
 3. **Bundle adjustment** (:func:`bundle_adjust`) of the rotations, translations, focal
-   lengths (per camera, or one shared), optionally principal points and radial distortion,
-   and the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), with
+   lengths (per camera, or one shared), optionally principal points, distortion, aspect
+   and skew (``"auto"``: chosen by the data, :mod:`~mvfactor.calibration.selection`), and
+   the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), with
    ``scipy.optimize.least_squares`` (trust region, sparse Jacobian pattern), a Huber loss
    on the reprojection error in pixels, and residuals weighted by the square root of the
    detection confidence. Optionally the body itself adds a constraint: the distance
