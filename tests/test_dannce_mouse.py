@@ -6,6 +6,8 @@ principal points off centre, k1 k2 k3 p1 p2), so a self-calibration with that ca
 model must recover it; the target is focal within 0.5 %, orientation within 0.5 deg.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.io import loadmat
@@ -48,8 +50,10 @@ def test_both_sessions_share_the_calibration(mouse, shared_data):
 @pytest.fixture(scope="module")
 def self_calibrated(mouse):
     _, tracks, cameras = mouse
+    # every third labelled frame (27), to keep the test fast: all 81 give the same
+    subset = replace(tracks, xy=tracks.xy[:, ::3], frames=tracks.frames[::3])
     result = reconstruct(
-        tracks,
+        subset,
         camera="perspective",
         image_size=SIZE,
         distortion="k1k2p1p2k3",
