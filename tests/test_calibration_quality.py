@@ -32,7 +32,7 @@ def true_start(lab):
         translations=np.array([c.translation for c in truth]),
         focal=np.array([c.matrix[0, 0] for c in truth]),
         principal=np.array([c.matrix[:2, 2] for c in truth]),
-        radial=np.zeros((len(truth), 2)),
+        distortion=np.zeros((len(truth), 5)),
     )
 
 

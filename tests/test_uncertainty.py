@@ -39,7 +39,7 @@ def adjusted(seed, noise_px=2.0, n_frames=60):
         translations=np.array([c.translation for c in truth]),
         focal=np.array([c.matrix[0, 0] for c in truth]),
         principal=np.array([c.matrix[:2, 2] for c in truth]),
-        radial=np.zeros((len(truth), 2)),
+        distortion=np.zeros((len(truth), 5)),
     )
     weights = np.nan_to_num(lab.tracks.confidence, nan=0.0)
     model = Intrinsics()

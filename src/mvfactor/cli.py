@@ -31,7 +31,7 @@ EXIT_USER_ERROR = 2
 EXIT_POOR_CALIBRATION = 3
 
 _CAMERA_CHOICES = ("weak-perspective", "orthographic", "perspective")
-_DISTORTION_CHOICES = ("none", "k1", "k1k2")
+_DISTORTION_CHOICES = ("none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3", "auto")
 
 _overwrite_option = click.option(
     "--overwrite",
@@ -300,7 +300,10 @@ def _read_inputs(
     type=click.Choice(_DISTORTION_CHOICES),
     default="none",
     show_default=True,
-    help="Perspective: radial distortion coefficients to estimate.",
+    help="Perspective: the distortion coefficients to estimate, named as OpenCV's (k1, k2 "
+    "radial, p1, p2 tangential, k3 radial). auto: the data choose the principal points, "
+    "distortion, aspect ratio and skew, keeping each only when it lowers the cost "
+    "significantly and stays well determined (summary.json: calibration.model).",
 )
 @click.option(
     "--shared-intrinsics",
@@ -317,6 +320,18 @@ def _read_inputs(
     is_flag=True,
     help="Perspective: write a self-calibration the quality gate judges poor (default: exit "
     "3, writing nothing).",
+)
+@click.option(
+    "--refine-aspect",
+    is_flag=True,
+    help="Perspective: estimate the pixel aspect ratio fy/fx (default: square pixels).",
+)
+@click.option(
+    "--refine-skew",
+    is_flag=True,
+    help="Perspective: estimate the skew K[0, 1] (default: 0, as OpenCV's model; MATLAB's "
+    "calibrations have it). calibration.toml keeps it in the matrix, but OpenCV-based tools "
+    "(anipose, Pose2Sim) ignore K[0, 1].",
 )
 @click.option(
     "--calibration",
@@ -428,6 +443,8 @@ def reconstruct(
     shared_intrinsics: bool,
     refine_principal_point: bool,
     accept_poor_calibration: bool,
+    refine_aspect: bool,
+    refine_skew: bool,
     calibration: Path | None,
     intrinsics: Path | None,
     up: str,
@@ -506,6 +523,8 @@ def reconstruct(
             refine_principal_point=refine_principal_point,
             accept_poor_calibration=accept_poor_calibration,
             intrinsics=known,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
         read = (input_format, keypoints, person, individual, frame_offsets, fps)
         with staged_folder(out, overwrite) as staging:
@@ -537,6 +556,8 @@ def reconstruct(
             calibration=cameras,
             accept_poor_calibration=accept_poor_calibration,
             intrinsics=known,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
         result = to_world(
             result, up, up_axis, known_length=known_length, subject_height=subject_height
@@ -666,6 +687,8 @@ def calibrate(
     shared_intrinsics: bool,
     refine_principal_point: bool,
     accept_poor_calibration: bool,
+    refine_aspect: bool,
+    refine_skew: bool,
     intrinsics: Path | None,
     up: str,
     up_axis: str,
@@ -730,6 +753,8 @@ def calibrate(
         refine_principal_point=refine_principal_point,
         intrinsics=known,
         accept_poor_calibration=accept_poor_calibration,
+        refine_aspect=refine_aspect,
+        refine_skew=refine_skew,
     )
     world = to_world(
         calibration.reconstruction,
@@ -1184,6 +1209,8 @@ _SHARED_WITH_CALIBRATE = (
     "shared_intrinsics",
     "refine_principal_point",
     "accept_poor_calibration",
+    "refine_aspect",
+    "refine_skew",
     "intrinsics",
     "up",
     "up_axis",

@@ -260,11 +260,13 @@ def reconstruct(
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None = None,
     distortion: str = "none",
     shared_intrinsics: bool = False,
-    refine_principal_point: bool = False,
+    refine_principal_point: bool | str = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
     accept_poor_calibration: bool = False,
     intrinsics: Sequence[CalibratedCamera] | None = None,
+    refine_aspect: bool = False,
+    refine_skew: bool = False,
 ) -> Reconstruction:
     """Recover 3-D motion and cameras from 2-D tracks, by factorization.
 
@@ -307,13 +309,18 @@ def reconstruct(
         Perspective: the image size in pixels, for all cameras or one per camera; the
         principal points start (and by default stay) at the image centres. Without it
         they are estimated, poorly, and a warning says so.
-    distortion : {"none", "k1", "k1k2"}
-        Perspective: the radial distortion coefficients estimated.
+    distortion : {"none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3", "auto"}
+        Perspective: the distortion coefficients estimated, named as OpenCV's (k1, k2, k3
+        radial, p1, p2 tangential). ``"auto"``: the data choose the principal points (unless
+        ``refine_principal_point``), the distortion, the aspect ratio and the skew
+        (:mod:`mvfactor.calibration.selection`; what was chosen is in
+        ``calibration["model"]``).
     shared_intrinsics : bool
         Perspective: one focal length (and distortion, principal point offset) for all
         cameras -- identical cameras -- instead of one per camera.
-    refine_principal_point : bool
-        Perspective: estimate the principal points too.
+    refine_principal_point : bool or "auto"
+        Perspective: estimate the principal points too (``"auto"``: when the data
+        determine them).
     bones : sequence of (str, str), optional
         Perspective: pairs of point names whose distance stays constant (the body's
         segments), an extra constraint on the calibration.
@@ -329,8 +336,12 @@ def reconstruct(
         of an anipose/Pose2Sim file), matched to the views by name, or by order when the
         names differ; their K, distortion and image size are used and their poses
         ignored: only the extrinsics are estimated (:mod:`mvfactor.calibration.known`).
-        Excludes ``distortion``, ``shared_intrinsics`` and ``refine_principal_point``;
+        Excludes ``distortion``, ``shared_intrinsics``, ``refine_principal_point``,
+        ``refine_aspect`` and ``refine_skew``;
         ``image_size``, if given, must be the cameras'.
+    refine_aspect, refine_skew : bool
+        Perspective: estimate the pixel aspect ratio fy / fx, the skew K[0, 1] (OpenCV's
+        model has neither; MATLAB's and Bouguet's calibrations have both).
 
     Returns
     -------
@@ -371,6 +382,8 @@ def reconstruct(
             bones=bones,
             calibration=calibration,
             accept_poor_calibration=accept_poor_calibration,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
     tracks = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
     algorithm = _check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
@@ -394,6 +407,8 @@ def reconstruct(
             refine_principal_point,
             bones,
             intrinsics,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
         )
         return _perspective(
             tracks, sizes, model, bone_index, robust, accept_poor_calibration, known=known
@@ -784,9 +799,12 @@ def _perspective_options(
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None,
     distortion: str,
     shared_intrinsics: bool,
-    refine_principal_point: bool,
+    refine_principal_point: bool | str,
     bones: Sequence[tuple[str, str]] | None,
     intrinsics: Sequence[CalibratedCamera] | None,
+    *,
+    refine_aspect: bool = False,
+    refine_skew: bool = False,
 ) -> tuple[
     list[tuple[int, int]] | None,
     Any,
@@ -795,19 +813,31 @@ def _perspective_options(
 ]:
     """Return the arguments of :func:`_perspective` from :func:`reconstruct`'s options."""
     from mvfactor.calibration import Intrinsics
+    from mvfactor.calibration.pinhole import AUTO
 
     sizes = _image_sizes(image_size, tracks.n_views)
     bone_index = _bone_indices(bones, tracks.points)
     if intrinsics is not None:
         known, sizes = _known_intrinsics(
-            intrinsics, tracks.views, sizes, distortion, shared_intrinsics, refine_principal_point
+            intrinsics,
+            tracks.views,
+            sizes,
+            distortion,
+            shared_intrinsics,
+            refine_principal_point,
+            refine_aspect or refine_skew,
         )
         check_image_extent(tracks, sizes, "of the known intrinsics")
         return sizes, Intrinsics(fixed=True), bone_index, known
     if sizes is not None:
         check_image_extent(tracks, sizes, "given")
     model = Intrinsics(
-        distortion=distortion, shared=shared_intrinsics, principal_point=refine_principal_point
+        distortion=distortion,
+        shared=shared_intrinsics,
+        # "auto" distortion: the principal points chosen by the data too, unless asked
+        principal_point=refine_principal_point or (AUTO if distortion == AUTO else False),
+        aspect=refine_aspect,
+        skew=refine_skew,
     )
     return sizes, model, bone_index, None
 
@@ -818,7 +848,8 @@ def _known_intrinsics(
     sizes: list[tuple[int, int]] | None,
     distortion: str,
     shared_intrinsics: bool,
-    refine_principal_point: bool,
+    refine_principal_point: bool | str,
+    refine_aspect_or_skew: bool = False,
 ) -> tuple[tuple[tuple[CalibratedCamera, ...], str], list[tuple[int, int]]]:
     """Match known cameras to the views; their image sizes (a given size must agree)."""
     from mvfactor.calibration.known import match_cameras
@@ -829,6 +860,7 @@ def _known_intrinsics(
             ("distortion", distortion != "none"),
             ("shared_intrinsics", shared_intrinsics),
             ("refine_principal_point", refine_principal_point),
+            ("refine_aspect or refine_skew", refine_aspect_or_skew),
         )
         if value
     ]

@@ -7,8 +7,9 @@ pinhole model, which this package fits to every observation:
     (x, y, z) = R_f X + t_f,   x' = x / z,  y' = y / z,  r^2 = x'^2 + y'^2
     u = f_f x' (1 + k1 r^2 + k2 r^4) + c_x,   v = f_f y' (1 + k1 r^2 + k2 r^4) + c_y
 
-(OpenCV's model with square pixels, no skew and no tangential distortion; the cameras are
-returned as :class:`~mvfactor.io.calibration.CalibratedCamera`). The steps:
+(OpenCV's model, shown here with its radial terms only; :mod:`~mvfactor.calibration.pinhole`
+has all of it: tangential p1 p2, k3, aspect ratio and skew. The cameras are returned as
+:class:`~mvfactor.io.calibration.CalibratedCamera`.) The steps:
 
 1. **Start** (:func:`pinhole_from_affine`): each weak-perspective camera ``s_f R_f[:2]``
    with image offset ``o_f`` becomes a pinhole camera with the same rotation, focal length
@@ -21,8 +22,9 @@ returned as :class:`~mvfactor.io.calibration.CalibratedCamera`). The steps:
    the wrong one the adjustment drifts towards the affine limit (focal lengths of tens of
    thousands of pixels) and stalls (see ``NOTES.md``).
 3. **Bundle adjustment** (:func:`bundle_adjust`) of the rotations, translations, focal
-   lengths (per camera, or one shared), optionally principal points and radial distortion,
-   and the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), with
+   lengths (per camera, or one shared), optionally principal points, distortion, aspect
+   and skew (``"auto"``: chosen by the data, :mod:`~mvfactor.calibration.selection`), and
+   the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), with
    ``scipy.optimize.least_squares`` (trust region, sparse Jacobian pattern), a Huber loss
    on the reprojection error in pixels, and residuals weighted by the square root of the
    detection confidence. Optionally the body itself adds a constraint: the distance
@@ -46,6 +48,12 @@ from numpy.typing import NDArray
 
 from mvfactor.calibration.bundle import HUBER_PX, PRINCIPAL_PRIOR_PX, BundleResult, bundle_adjust
 from mvfactor.calibration.pinhole import Intrinsics, PinholeParameters
+from mvfactor.calibration.selection import (
+    ModelStep,
+    automatic_base,
+    choose_model,
+    residual_scale,
+)
 from mvfactor.calibration.start import pinhole_from_affine
 from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
 from mvfactor.cameras import nearest_rotation
@@ -72,6 +80,9 @@ MAX_CALIBRATION_FRAMES = 150
 AFFINE_LIMIT = 20.0
 #: Iterations of each mirror hypothesis before the better one is chosen.
 PROBE_ITERATIONS = 5
+#: At most this many re-adjustments with the principal points' prior weakened to the
+#: residual scale (each while it still halves): exact data need two or three.
+PRIOR_ROUNDS = 3
 
 
 def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES) -> IntArray:
@@ -128,6 +139,11 @@ class SelfCalibration:
     uncertainty : CameraUncertainty or None
         The cameras' standard deviations at the solution
         (:func:`~mvfactor.calibration.uncertainty.camera_uncertainty`).
+    model : Intrinsics
+        The intrinsics estimated (with ``"auto"``: those the data chose).
+    model_steps : tuple of ModelStep
+        With ``"auto"``: each step tried, what it gave and whether it was kept
+        (:mod:`mvfactor.calibration.selection`).
 
     """
 
@@ -138,6 +154,8 @@ class SelfCalibration:
     bundle: BundleResult
     principal_point_estimated: bool
     uncertainty: CameraUncertainty | None = None
+    model: Intrinsics = Intrinsics()
+    model_steps: tuple[ModelStep, ...] = ()
 
     @property
     def mirror_cost_ratio(self) -> float:
@@ -172,6 +190,13 @@ class SelfCalibration:
                 "rms_px": bundle.rms_px,
             },
             "principal_point_estimated": self.principal_point_estimated,
+            "model": {
+                "distortion": self.model.distortion,
+                "principal_point": bool(self.model.principal_point),
+                "aspect": self.model.aspect,
+                "skew": self.model.skew,
+                "steps": [step.to_dict() for step in self.model_steps],
+            },
             "intrinsics": [
                 {
                     "name": camera.name,
@@ -179,6 +204,9 @@ class SelfCalibration:
                     "principal_point_px": camera.matrix[:2, 2].tolist(),
                     "k1": float(camera.distortions[0]),
                     "k2": float(camera.distortions[1]),
+                    "distortions": camera.distortions.tolist(),
+                    "aspect": float(camera.matrix[1, 1] / camera.matrix[0, 0]),
+                    "skew_px": float(camera.matrix[0, 1]),
                 }
                 for camera in self.cameras
             ],
@@ -253,7 +281,7 @@ def self_calibrate(
     frames = calibration_frames(observed, max_frames)
     if frames.size == 0:
         raise FactorizationError("No frame has a point seen by two views: nothing to calibrate.")
-    estimate_principal = intrinsics.principal_point
+    estimate_principal: bool | str = intrinsics.principal_point
     if image_sizes is None:
         estimate_principal = True
         warnings.warn(
@@ -282,7 +310,15 @@ def self_calibrate(
     start_points = affine_points[frames]
     reflect = np.array([1.0, 1.0, -1.0])
 
-    def adjust(start: PinholeParameters, points: FloatArray, **options: Any) -> BundleResult:
+    model, steps = automatic_base(model)  # "auto": start simple, grow below
+
+    def adjust(
+        start: PinholeParameters,
+        points: FloatArray,
+        model: Intrinsics = model,
+        sigma_px: float = huber_px,
+        **options: Any,
+    ) -> BundleResult:
         return bundle_adjust(
             start,
             points,
@@ -292,7 +328,8 @@ def self_calibrate(
             bones=bones,
             bone_weight=bone_weight,
             bias_px=model.keypoint_offsets_px,
-            principal_prior_px=principal_prior,
+            # a prior against data of scale sigma: it weakens as they fit better
+            principal_prior_px=principal_prior * huber_px / min(max(sigma_px, 1e-6), huber_px),
             principal_centre=principal,
             huber_px=huber_px,
             **options,
@@ -326,6 +363,28 @@ def self_calibrate(
     mirrored = bool(costs[1] < costs[0])
     probe = probes[int(mirrored)]
     bundle = adjust(probe.cameras, probe.points, max_iterations=max_iterations)
+
+    def readjust(result: BundleResult, candidate: Intrinsics, iterations: int = 0) -> BundleResult:
+        return adjust(
+            result.cameras,
+            result.points,
+            candidate,
+            sigma_px=_residual_scale(result, sub_xy, sub_weights),
+            max_iterations=iterations or max_iterations,
+        )
+
+    bundle, model, chosen = choose_model(
+        readjust, bundle, model, steps, sub_xy, sub_weights, sizes, huber_px
+    )
+    # the principal points' prior weakens as the data fit better: again while they do
+    scale = _residual_scale(bundle, sub_xy, sub_weights)
+    for _ in range(PRIOR_ROUNDS if model.principal_point else 0):
+        if not scale < huber_px:
+            break
+        bundle = readjust(bundle, model)
+        scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
+        if not scale < 0.5 * previous:
+            break
     limit = AFFINE_LIMIT * float(np.max(sizes))
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
@@ -353,6 +412,16 @@ def self_calibrate(
         mirror_costs=costs,
         mirrored=mirrored,
         bundle=bundle,
-        principal_point_estimated=estimate_principal,
+        principal_point_estimated=bool(model.principal_point),
         uncertainty=uncertainty,
+        model=model,
+        model_steps=tuple(chosen),
     )
+
+
+def _residual_scale(result: BundleResult, xy: FloatArray, weights: FloatArray) -> float:
+    """Robust scale (pixels per axis) of an adjustment's reprojection errors."""
+    seen = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(result.points[None, ..., 0])
+    view, frame, point = np.nonzero(seen)
+    image = result.cameras.project(result.points[frame, point], view) - xy[view, frame, point]
+    return residual_scale(image)

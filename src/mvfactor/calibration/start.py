@@ -56,5 +56,5 @@ def pinhole_from_affine(
         translations=translations,
         focal=np.broadcast_to(np.asarray(focal, dtype=np.float64), (n_views,)).copy(),
         principal=principal.astype(np.float64).copy(),
-        radial=np.zeros((n_views, 2)),
+        distortion=np.zeros((n_views, 5)),
     )

@@ -288,10 +288,12 @@ def calibrate(
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None = None,
     distortion: str = "none",
     shared_intrinsics: bool = False,
-    refine_principal_point: bool = False,
+    refine_principal_point: bool | str = False,
     bones: Sequence[tuple[str, str]] | None = None,
     intrinsics: Sequence[CalibratedCamera] | None = None,
     accept_poor_calibration: bool = False,
+    refine_aspect: bool = False,
+    refine_skew: bool = False,
 ) -> Calibration:
     """Calibrate pinhole cameras once from several trials of the same cameras.
 
@@ -303,7 +305,8 @@ def calibrate(
     names : sequence of str, optional
         The trials' names for messages and the summary (default ``trial 1``...).
     min_confidence, robust, image_size, distortion, shared_intrinsics, \
-refine_principal_point, bones, intrinsics, accept_poor_calibration
+refine_principal_point, bones, intrinsics, accept_poor_calibration, refine_aspect, \
+refine_skew
         As :func:`mvfactor.reconstruct` with ``camera="perspective"``.
 
     Returns
@@ -339,6 +342,8 @@ refine_principal_point, bones, intrinsics, accept_poor_calibration
         refine_principal_point,
         bones,
         intrinsics,
+        refine_aspect=refine_aspect,
+        refine_skew=refine_skew,
     )
     result = _perspective(
         stacked,

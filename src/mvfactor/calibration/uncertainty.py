@@ -60,7 +60,6 @@ from numpy.typing import NDArray
 
 from mvfactor.calibration.bundle import HUBER_PX, BundleResult
 from mvfactor.calibration.pinhole import (
-    N_RADIAL,
     Intrinsics,
     PinholeParameters,
     observation_jacobian,
@@ -197,8 +196,11 @@ def camera_uncertainty(
     error = cams.project(x, view) - xy[view, frame, point]
     confidence = weights[view, frame, point]
     n_pp = 2 if intrinsics.principal_point else 0
-    n_radial = N_RADIAL[intrinsics.distortion]
-    jc, jp = observation_jacobian(cams, x, view, n_pp, n_radial)
+    jc, jp = observation_jacobian(
+        cams, x, view, n_pp, intrinsics.terms, intrinsics.aspect, intrinsics.skew
+    )
+    if intrinsics.fixed:  # known intrinsics: the poses' columns only
+        jc = jc[:, :, :6]
     n_intr = jc.shape[2] - 6
     n_groups = 1 if intrinsics.shared else n_views
     group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
