@@ -10,16 +10,21 @@ pinhole model, which this package fits to every observation:
 (OpenCV's model with square pixels, no skew and no tangential distortion; the cameras are
 returned as :class:`~mvfactor.io.calibration.CalibratedCamera`). The steps:
 
-1. **Start** (:func:`pinhole_from_affine`): each weak-perspective camera ``s_f R_f[:2]``
-   with image offset ``o_f`` becomes a pinhole camera with the same rotation, focal length
-   ``f0`` (a guess: the larger image side), distance ``Z_f = f0 / s_f`` to the world
-   origin, and translation ``t_f = ((o_f - c) Z_f / f0, Z_f)``; the points are the
-   factorization's.
-2. **The mirror**: the affine start cannot tell the motion from its mirror image (depth
-   reversed); perspective can. Both starts are adjusted for a few iterations and the one
-   with the lower cost is kept; the ratio of the two costs says how clearly it won. From
-   the wrong one the adjustment drifts towards the affine limit (focal lengths of tens of
-   thousands of pixels) and stalls (see ``NOTES.md``).
+1. **Starts**: several hypotheses. (a) :func:`pinhole_from_affine`: each weak-perspective
+   camera ``s_f R_f[:2]`` with image offset ``o_f`` becomes a pinhole camera with the same
+   rotation, focal length ``f0`` (a guess: the larger image side), distance
+   ``Z_f = f0 / s_f`` to the world origin, and translation ``t_f = ((o_f - c) Z_f / f0,
+   Z_f)``; the points are the factorization's. (b) The same, mirrored (below). (c)
+   :func:`pinhole_from_epipolar` at each focal guess ``f0 x`` :data:`EPIPOLAR_FOCAL_FACTORS`:
+   pairwise essential matrices, cameras registered one by one from the best-connected
+   pair, points triangulated. It needs no affine approximation and no good camera 1.
+2. **Choice of start**: every hypothesis is adjusted for :data:`PROBE_ITERATIONS`
+   iterations on the same observations (at most :data:`PROBE_FRAMES` frames) and scored
+   by the bundle adjustment's robust cost; the lowest wins. The affine start cannot tell
+   the motion from its mirror image (depth reversed); perspective can: the ratio of the
+   two affine hypotheses' costs says how clearly. From the wrong one the adjustment
+   drifts towards the affine limit (focal lengths of tens of thousands of pixels) and
+   stalls (see ``NOTES.md``).
 3. **Bundle adjustment** (:func:`bundle_adjust`) of the rotations, translations, focal
    lengths (per camera, or one shared), optionally principal points and radial distortion,
    and the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), with
@@ -46,14 +51,16 @@ from numpy.typing import NDArray
 
 from mvfactor.calibration.bundle import HUBER_PX, PRINCIPAL_PRIOR_PX, BundleResult, bundle_adjust
 from mvfactor.calibration.pinhole import Intrinsics, PinholeParameters
-from mvfactor.calibration.start import pinhole_from_affine
+from mvfactor.calibration.start import pinhole_from_affine, pinhole_from_epipolar
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import DegenerateDataWarning, FactorizationError
 from mvfactor.io.calibration import CalibratedCamera
 
 __all__ = [
     "AFFINE_LIMIT",
+    "EPIPOLAR_FOCAL_FACTORS",
     "MAX_CALIBRATION_FRAMES",
+    "PROBE_FRAMES",
     "PROBE_ITERATIONS",
     "SelfCalibration",
     "calibration_frames",
@@ -69,8 +76,14 @@ MAX_CALIBRATION_FRAMES = 150
 #: A focal length beyond this many times the image size is the affine limit: the
 #: perspective effects are too weak to measure (or the mirror start was wrong).
 AFFINE_LIMIT = 20.0
-#: Iterations of each mirror hypothesis before the better one is chosen.
+#: Iterations of each start hypothesis before the best one is chosen.
 PROBE_ITERATIONS = 5
+#: The hypotheses are scored on at most this many of the calibration frames (time).
+PROBE_FRAMES = 50
+#: Focal guesses of the epipolar starts, in units of the larger image side: a wrong
+#: guess biases the epipolar rotations by degrees and can leave the adjustment in
+#: another minimum, so three guesses a factor of two apart are tried.
+EPIPOLAR_FOCAL_FACTORS = (0.5, 1.0, 2.0)
 
 
 def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES) -> IntArray:
@@ -124,6 +137,11 @@ class SelfCalibration:
         The final bundle adjustment.
     principal_point_estimated : bool
         True when the principal points were estimated (no image size, or asked for).
+    start_costs : tuple of (str, float)
+        Each start hypothesis tried and its cost after :data:`PROBE_ITERATIONS`
+        iterations (inf: it could not be adjusted).
+    start_kept : str
+        The hypothesis the final adjustment started from.
 
     """
 
@@ -133,6 +151,8 @@ class SelfCalibration:
     mirrored: bool
     bundle: BundleResult
     principal_point_estimated: bool
+    start_costs: tuple[tuple[str, float], ...] = ()
+    start_kept: str = ""
 
     @property
     def mirror_cost_ratio(self) -> float:
@@ -155,6 +175,16 @@ class SelfCalibration:
                 f"{PROBE_ITERATIONS} iterations; the one perspective fits better was kept. "
                 "A ratio near 1 means the data barely tell the motion from its mirror "
                 "image.",
+            },
+            "start": {
+                "hypotheses": [
+                    {"name": name, "cost": cost if np.isfinite(cost) else None}
+                    for name, cost in self.start_costs
+                ],
+                "kept": self.start_kept,
+                "note": f"each start was adjusted for {PROBE_ITERATIONS} iterations on the "
+                "same observations and scored by the bundle adjustment's robust cost; the "
+                "lowest was refined.",
             },
             "bundle_adjustment": {
                 "iterations": bundle.n_iterations,
@@ -263,12 +293,16 @@ def self_calibrate(
     start_points = affine_points[frames]
     reflect = np.array([1.0, 1.0, -1.0])
 
-    def adjust(start: PinholeParameters, points: FloatArray, **options: Any) -> BundleResult:
+    def adjust(
+        start: PinholeParameters,
+        points: FloatArray,
+        observations: tuple[FloatArray, FloatArray] = (sub_xy, sub_weights),
+        **options: Any,
+    ) -> BundleResult:
         return bundle_adjust(
             start,
             points,
-            sub_xy,
-            sub_weights,
+            *observations,
             model,
             bones=bones,
             bone_weight=bone_weight,
@@ -279,7 +313,11 @@ def self_calibrate(
             **options,
         )
 
-    probes = []
+    # the hypotheses are scored on the same observations of a few frames, so that their
+    # costs compare and the probing stays cheap
+    probe_frames = calibration_frames(sub_weights > 0, PROBE_FRAMES)
+    probe_xy = sub_xy[:, probe_frames]
+    hypotheses = []
     for mirrored in (False, True):
         flip = reflect if mirrored else np.ones(3)
         rotations = nearest_rotation(
@@ -295,18 +333,44 @@ def self_calibrate(
         start = pinhole_from_affine(
             rotations, affine_scales, affine_offsets, principal, focal_guess
         )
-        probes.append(
-            adjust(
-                start,
-                start_points * flip,
-                max_iterations=PROBE_ITERATIONS,
-                description="mirror test, " + ("mirrored" if mirrored else "as factorized"),
+        name = "affine mirrored" if mirrored else "affine as factorized"
+        hypotheses.append((name, start, start_points[probe_frames] * flip))
+    for factor in EPIPOLAR_FOCAL_FACTORS:
+        try:
+            epipolar = pinhole_from_epipolar(
+                probe_xy, sub_weights[:, probe_frames] > 0, principal, factor * focal_guess
             )
-        )
-    costs = np.array([probe.cost for probe in probes])
+        except FactorizationError:
+            continue  # not enough common observations: the affine hypotheses remain
+        hypotheses.append((f"epipolar f0 x {factor:g}", epipolar.cameras, epipolar.points))
+    common = np.all([np.isfinite(h[2][..., 0]) for h in hypotheses], axis=0)
+    probe_weights = np.where(common[None], sub_weights[:, probe_frames], 0.0)
+    probes: list[BundleResult | None] = []
+    for name, start, points in hypotheses:
+        try:
+            probes.append(
+                adjust(
+                    start,
+                    np.where(common[..., None], points, np.nan),
+                    (probe_xy, probe_weights),
+                    max_iterations=PROBE_ITERATIONS,
+                    description=f"start: {name}",
+                )
+            )
+        except FactorizationError:  # a start with points behind a camera
+            probes.append(None)
+    all_costs = np.array([np.inf if p is None else p.cost for p in probes])
+    costs = all_costs[:2]
     mirrored = bool(costs[1] < costs[0])
-    probe = probes[int(mirrored)]
-    bundle = adjust(probe.cameras, probe.points, max_iterations=max_iterations)
+    best = int(np.argmin(all_costs))
+    winner = probes[best]
+    if winner is None:
+        raise FactorizationError("No start hypothesis could be adjusted.")
+    # the frames and points the probe left out, seen through its cameras
+    points = _triangulate(winner.cameras, sub_xy, sub_weights, views, sizes)
+    probed = points[probe_frames]
+    points[probe_frames] = np.where(np.isfinite(winner.points), winner.points, probed)
+    bundle = adjust(winner.cameras, points, max_iterations=max_iterations)
     limit = AFFINE_LIMIT * float(np.max(sizes))
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
@@ -326,4 +390,22 @@ def self_calibrate(
         mirrored=mirrored,
         bundle=bundle,
         principal_point_estimated=estimate_principal,
+        start_costs=tuple(
+            (name, float(cost)) for (name, _, _), cost in zip(hypotheses, all_costs, strict=True)
+        ),
+        start_kept=hypotheses[best][0],
     )
+
+
+def _triangulate(
+    cameras: PinholeParameters,
+    xy: FloatArray,
+    weights: FloatArray,
+    views: tuple[str, ...],
+    sizes: FloatArray,
+) -> FloatArray:
+    """Triangulate every observation through the given cameras: (n_frames, n_points, 3)."""
+    from mvfactor.triangulation import triangulate
+
+    size_list = [(int(w), int(h)) for w, h in np.round(sizes)]
+    return triangulate(xy, cameras.to_cameras(views, size_list), confidence=weights)

@@ -1,21 +1,46 @@
 """Starting cameras for the bundle adjustment.
 
-:func:`pinhole_from_affine`: each weak-perspective camera ``s_f R_f[:2]`` with image offset
-``o_f`` becomes a pinhole camera with the same rotation, focal length ``f0`` (a guess: the
-larger image side), distance ``Z_f = f0 / s_f`` to the world origin, and translation
-``t_f = ((o_f - c) Z_f / f0, Z_f)``; the points are the factorization's.
+Two kinds of start, both returning :class:`PinholeParameters` and points
+``(n_frames, n_points, 3)`` (NaN where none) for :func:`~mvfactor.calibration.bundle_adjust`:
+
+- :func:`pinhole_from_affine`: each weak-perspective camera ``s_f R_f[:2]`` with image
+  offset ``o_f`` becomes a pinhole camera with the same rotation, focal length ``f0`` (a
+  guess: the larger image side), distance ``Z_f = f0 / s_f`` to the world origin, and
+  translation ``t_f = ((o_f - c) Z_f / f0, Z_f)``; the points are the factorization's. Good
+  when the cameras are nearly affine (far from a small subject), poor when perspective is
+  strong.
+- :func:`pinhole_from_epipolar`: from pairwise epipolar geometry under a focal guess, which
+  needs perspective rather than suffering from it. Every (frame, point) seen by two cameras
+  is a correspondence; OpenCV's essential matrices (MAGSAC) and ``recoverPose`` give the
+  relative pose of each pair; the cameras are then registered one by one, starting from
+  the pair with the most inliers (not from camera 1) and adding next the camera that sees
+  most of the points triangulated so far (``cv2.solvePnPRansac``, which also fixes the
+  unknown scale of each pair's translation).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor.calibration.pinhole import PinholeParameters
+from mvfactor.errors import FactorizationError
 
-__all__ = ["pinhole_from_affine"]
+__all__ = ["EpipolarStart", "pinhole_from_affine", "pinhole_from_epipolar"]
+
+#: A camera pair needs this many common observations to estimate its essential matrix.
+MIN_PAIR_CORRESPONDENCES = 30
+#: A camera is registered on at least this many triangulated points it sees.
+MIN_REGISTRATION_POINTS = 12
+#: At most this many correspondences per pair go into its essential matrix.
+MAX_PAIR_CORRESPONDENCES = 1000
+#: Sweeps of re-registering every camera on all the triangulated points.
+POLISH_SWEEPS = 1
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 
 def pinhole_from_affine(
@@ -58,3 +83,236 @@ def pinhole_from_affine(
         principal=principal.astype(np.float64).copy(),
         radial=np.zeros((n_views, 2)),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class EpipolarStart:
+    """What :func:`pinhole_from_epipolar` returns.
+
+    Attributes
+    ----------
+    cameras : PinholeParameters
+        World-to-camera poses (the world is the first camera of the seed pair, the seed
+        baseline has length 1), the focal guess, the given principal points, no distortion.
+    points : (n_frames, n_points, 3) array
+        The observations triangulated with these cameras; NaN where seen by fewer than two
+        of them, or not in front of every camera that sees it.
+    order : tuple of int
+        The cameras in the order they were registered (the first two: the seed pair).
+    pair_inliers : (F, F) int array
+        Inliers of each pair's essential matrix (0: pair not estimated; at most
+        :data:`MAX_PAIR_CORRESPONDENCES` were tried), the weights of the camera graph.
+
+    """
+
+    cameras: PinholeParameters
+    points: FloatArray
+    order: tuple[int, ...]
+    pair_inliers: NDArray[np.int64]
+
+
+def pinhole_from_epipolar(
+    xy: FloatArray,
+    observed: BoolArray,
+    principal: FloatArray,
+    focal: float | FloatArray,
+    *,
+    distortions: FloatArray | None = None,
+    threshold_px: float = 8.0,
+    seed: int = 0,
+) -> EpipolarStart:
+    """Pinhole cameras from pairwise epipolar geometry, registered camera by camera.
+
+    Every (frame, point) that two cameras see is a correspondence of that pair. The
+    pixels are normalised with the focal guess and principal point (and undistorted with
+    ``cv2.undistortPoints`` where the distortion is known), each pair's essential matrix
+    is estimated by ``cv2.findEssentialMat`` (USAC MAGSAC++) and decomposed by
+    ``cv2.recoverPose`` (cheirality check). The pair with the most inliers seeds the
+    reconstruction: its inlier correspondences are triangulated. Then, repeatedly, the
+    unregistered camera that sees the most triangulated points is registered on them by
+    ``cv2.solvePnPRansac`` (which fixes the scale the pairwise translations lack), and all
+    points seen by two registered cameras are triangulated again (Huber-weighted,
+    :func:`~mvfactor.triangulation.triangulate_normalised`). So no camera, camera 1
+    included, has to be good for the others to be found.
+
+    Parameters
+    ----------
+    xy : (F, n_frames, n_points, 2) array
+        Detections, pixels; NaN where not seen.
+    observed : (F, n_frames, n_points) bool array
+        Which detections to use (e.g. weight > 0).
+    principal : (F, 2) array
+        Principal points, pixels (the image centres).
+    focal : float or (F,) array
+        Focal length guess, pixels. A wrong guess biases the rotations (by degrees for a
+        factor of two), which the bundle adjustment then corrects.
+    distortions : (F, 4) or (F, 5) array, optional
+        OpenCV distortion coefficients when known; default none.
+    threshold_px : float
+        Inlier threshold of the essential matrices and of the registrations, pixels.
+    seed : int
+        Seed of OpenCV's random sampling, for repeatable results.
+
+    Returns
+    -------
+    EpipolarStart
+
+    Raises
+    ------
+    FactorizationError
+        When no pair of cameras has :data:`MIN_PAIR_CORRESPONDENCES` common
+        observations, or a camera cannot be registered (too few points it sees are
+        triangulated, or PnP fails): then this start is not available.
+
+    What it cannot know: the world's position, orientation and scale; the focal lengths
+    (they stay at the guess).
+
+    """
+    import cv2
+
+    from mvfactor.triangulation import triangulate_normalised
+
+    cv2.setRNGSeed(seed)
+    rng = np.random.default_rng(seed)
+    n_views, n_frames, n_points = observed.shape
+    focals = np.broadcast_to(np.asarray(focal, dtype=np.float64), (n_views,)).copy()
+    seen = (observed & np.isfinite(xy[..., 0])).reshape(n_views, -1)
+    flat = xy.reshape(n_views, -1, 2)
+    normalised = np.full(flat.shape, np.nan)
+    for v in range(n_views):
+        matrix = np.array(
+            [[focals[v], 0.0, principal[v, 0]], [0.0, focals[v], principal[v, 1]], [0, 0, 1]]
+        )
+        pixels = flat[v, seen[v]].reshape(-1, 1, 2)
+        if not len(pixels):
+            continue
+        coefficients = None if distortions is None else np.asarray(distortions[v], np.float64)
+        normalised[v, seen[v]] = cv2.undistortPoints(pixels, matrix, coefficients).reshape(-1, 2)
+    threshold = threshold_px / float(np.median(focals))
+    eye = np.eye(3)
+
+    inliers = np.zeros((n_views, n_views), dtype=np.int64)
+    relative: dict[tuple[int, int], tuple[FloatArray, FloatArray, NDArray[np.intp]]] = {}
+    for a in range(n_views):
+        for b in range(a + 1, n_views):
+            common = np.flatnonzero(seen[a] & seen[b])
+            if common.size < MIN_PAIR_CORRESPONDENCES:
+                continue
+            if common.size > MAX_PAIR_CORRESPONDENCES:  # plenty for 5 unknowns; time
+                common = np.sort(rng.choice(common, MAX_PAIR_CORRESPONDENCES, replace=False))
+            pa, pb = normalised[a, common], normalised[b, common]
+            essential, mask = cv2.findEssentialMat(
+                pa, pb, eye, method=cv2.USAC_MAGSAC, prob=0.999, threshold=threshold
+            )
+            if essential is None or essential.shape != (3, 3):
+                continue
+            kept = np.flatnonzero(mask.ravel())
+            # the cheirality check picks one of four decompositions: a few hundred inliers
+            # decide it as well as all of them
+            vote = kept if kept.size <= 400 else rng.choice(kept, 400, replace=False)
+            count, rotation, translation, _ = cv2.recoverPose(essential, pa[vote], pb[vote], eye)
+            if count < 0.5 * vote.size or kept.size < MIN_PAIR_CORRESPONDENCES:
+                continue  # most inliers behind a camera: no consistent relative pose
+            inliers[a, b] = inliers[b, a] = kept.size
+            relative[a, b] = (rotation, translation.ravel(), common[kept])
+    if not relative:
+        raise FactorizationError(
+            "No pair of cameras shares enough observations for its epipolar geometry."
+        )
+
+    a, b = max(relative, key=lambda pair: inliers[pair])
+    rotations = np.tile(eye, (n_views, 1, 1))
+    translations = np.zeros((n_views, 3))
+    rotations[b], translations[b], seed_inliers = relative[a, b]
+    registered = [a, b]
+    points = np.full((n_frames * n_points, 3), np.nan)
+
+    def triangulate(cameras: list[int], subset: NDArray[np.intp]) -> FloatArray:
+        projections = np.concatenate([rotations[cameras], translations[cameras, :, None]], axis=2)
+        return triangulate_normalised(
+            normalised[cameras][:, subset],
+            projections,
+            seen[cameras][:, subset].astype(np.float64),
+            scales=focals[cameras],
+            huber=threshold_px,
+        )
+
+    points[seed_inliers] = triangulate(registered, seed_inliers)
+    while len(registered) < n_views:
+        known = np.isfinite(points[:, 0])
+        candidates = [v for v in range(n_views) if v not in registered]
+        counts = [int(np.count_nonzero(known & seen[v])) for v in candidates]
+        best = candidates[int(np.argmax(counts))]
+        usable = np.flatnonzero(known & seen[best])
+        if usable.size < MIN_REGISTRATION_POINTS:
+            raise FactorizationError(
+                f"Camera {best + 1} sees only {usable.size} of the points triangulated by the "
+                "others: it cannot be registered."
+            )
+        found, rvec, tvec, kept = cv2.solvePnPRansac(
+            points[usable],
+            normalised[best, usable],
+            eye,
+            None,
+            iterationsCount=200,
+            reprojectionError=threshold,
+            confidence=0.999,
+            flags=cv2.SOLVEPNP_SQPNP,
+        )
+        if not found or kept is None or len(kept) < MIN_REGISTRATION_POINTS:
+            raise FactorizationError(f"Camera {best + 1} could not be registered (PnP failed).")
+        chosen = usable[kept.ravel()]
+        rvec, tvec = cv2.solvePnPRefineLM(
+            points[chosen], normalised[best, chosen], eye, None, rvec, tvec
+        )
+        rotations[best] = cv2.Rodrigues(rvec)[0]
+        translations[best] = tvec.ravel()
+        registered.append(best)
+        # every point two registered cameras see; the seed's outliers are down-weighted now
+        everything = np.flatnonzero(np.count_nonzero(seen[registered], axis=0) >= 2)
+        points[:] = np.nan
+        points[everything] = triangulate(registered, everything)
+    everything = np.flatnonzero(np.count_nonzero(seen, axis=0) >= 2)
+    # each camera again on all the points (the early ones were placed on few): one sweep
+    for _ in range(POLISH_SWEEPS):
+        points[:] = np.nan
+        points[everything] = triangulate(registered, everything)
+        for v in range(n_views):
+            usable = np.flatnonzero(np.isfinite(points[:, 0]) & seen[v])
+            residual = _pnp_residual(points[usable], normalised[v, usable], rotations[v],
+                                     translations[v])
+            near = usable[residual < threshold]
+            if near.size < MIN_REGISTRATION_POINTS:
+                continue
+            rvec, tvec = cv2.solvePnPRefineLM(
+                points[near], normalised[v, near], eye, None,
+                cv2.Rodrigues(rotations[v])[0], translations[v].reshape(3, 1).copy(),
+            )
+            rotations[v] = cv2.Rodrigues(rvec)[0]
+            translations[v] = tvec.ravel()
+    points[:] = np.nan
+    points[everything] = triangulate(registered, everything)
+    cameras = PinholeParameters(
+        rotations=rotations,
+        translations=translations,
+        focal=focals,
+        principal=np.asarray(principal, dtype=np.float64).copy(),
+        radial=np.zeros((n_views, 2)),
+    )
+    return EpipolarStart(
+        cameras=cameras,
+        points=points.reshape(n_frames, n_points, 3),
+        order=tuple(registered),
+        pair_inliers=inliers,
+    )
+
+
+def _pnp_residual(
+    points: FloatArray, normalised: FloatArray, rotation: FloatArray, translation: FloatArray
+) -> FloatArray:
+    """Distance between observed and projected normalised coordinates (inf behind)."""
+    local = points @ rotation.T + translation
+    with np.errstate(divide="ignore", invalid="ignore"):
+        projected = local[:, :2] / local[:, 2:]
+    distance = np.linalg.norm(projected - normalised, axis=1)
+    return np.where(local[:, 2] > 0, distance, np.inf)
