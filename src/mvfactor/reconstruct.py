@@ -607,6 +607,7 @@ def _perspective(
     recording beyond them is the triangulation's, linear in the frames.
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
+    from mvfactor.errors import FactorizationError
     from mvfactor.triangulation import triangulate
 
     frames = calibration_frames(tracks.observed)
@@ -618,19 +619,29 @@ def _perspective(
         confidence=None if tracks.confidence is None else tracks.confidence[:, frames],
         frames=tracks.frames[frames],
     )
-    with warnings.catch_warnings():
-        # the affine start of a perspective scene is expected to misfit
-        warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
-        affine = reconstruct(subset, algorithm="S", camera="weak-perspective", robust=robust)
-
-    affine_cameras = [c for c in affine.cameras if isinstance(c, AffineCamera)]
+    affine: Reconstruction | None = None
+    try:
+        with warnings.catch_warnings():
+            # the affine start of a perspective scene is expected to misfit
+            warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
+            affine = reconstruct(subset, algorithm="S", camera="weak-perspective", robust=robust)
+    except FactorizationError as error:  # one start among several: the others may hold
+        warnings.warn(
+            f"The weak-perspective start failed ({error}); the cameras are calibrated from "
+            "the epipolar starts only.",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    affine_cameras = (
+        [] if affine is None else [c for c in affine.cameras if isinstance(c, AffineCamera)]
+    )
     calibration = self_calibrate(
         subset.xy,
         subset.confidence,
-        np.stack([c.rotation for c in affine_cameras]),
-        np.array([c.scale for c in affine_cameras]),
-        np.stack([c.offset for c in affine_cameras]),
-        affine.points3d,
+        np.stack([c.rotation for c in affine_cameras]) if affine is not None else None,
+        np.array([c.scale for c in affine_cameras]) if affine is not None else None,
+        np.stack([c.offset for c in affine_cameras]) if affine is not None else None,
+        affine.points3d if affine is not None else None,
         views=tracks.views,
         image_sizes=sizes,
         intrinsics=intrinsics,

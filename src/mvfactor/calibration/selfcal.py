@@ -130,7 +130,7 @@ class SelfCalibration:
         The frames (indices into the tracks) the cameras were calibrated on.
     mirror_costs : (2,) array
         The bundle adjustment's cost after :data:`PROBE_ITERATIONS` iterations from the
-        affine start as it is, and from its mirror image.
+        affine start as it is, and from its mirror image (NaN: no affine start).
     mirrored : bool
         True when the mirror image of the affine start won.
     bundle : BundleResult
@@ -159,6 +159,8 @@ class SelfCalibration:
         """Cost of the rejected mirror hypothesis over the kept one's (>= 1; large: clear)."""
         kept = self.mirror_costs[int(self.mirrored)]
         other = self.mirror_costs[1 - int(self.mirrored)]
+        if not np.isfinite(kept):
+            return float("nan")  # no affine start: no mirror test
         return float(other / kept) if kept > 0 else float("inf")
 
     def to_dict(self) -> dict[str, object]:
@@ -167,10 +169,10 @@ class SelfCalibration:
         return {
             "calibration_frames": len(self.frames),
             "mirror": {
-                "cost_as_factorized": float(self.mirror_costs[0]),
-                "cost_mirrored": float(self.mirror_costs[1]),
+                "cost_as_factorized": _finite(self.mirror_costs[0]),
+                "cost_mirrored": _finite(self.mirror_costs[1]),
                 "kept": "mirrored" if self.mirrored else "as factorized",
-                "cost_ratio": self.mirror_cost_ratio,
+                "cost_ratio": _finite(self.mirror_cost_ratio),
                 "note": "both depth orders of the affine start were adjusted for "
                 f"{PROBE_ITERATIONS} iterations; the one perspective fits better was kept. "
                 "A ratio near 1 means the data barely tell the motion from its mirror "
@@ -178,8 +180,7 @@ class SelfCalibration:
             },
             "start": {
                 "hypotheses": [
-                    {"name": name, "cost": cost if np.isfinite(cost) else None}
-                    for name, cost in self.start_costs
+                    {"name": name, "cost": _finite(cost)} for name, cost in self.start_costs
                 ],
                 "kept": self.start_kept,
                 "note": f"each start was adjusted for {PROBE_ITERATIONS} iterations on the "
@@ -208,10 +209,10 @@ class SelfCalibration:
 def self_calibrate(
     xy: FloatArray,
     confidence: FloatArray | None,
-    affine_rotations: FloatArray,
-    affine_scales: FloatArray,
-    affine_offsets: FloatArray,
-    affine_points: FloatArray,
+    affine_rotations: FloatArray | None,
+    affine_scales: FloatArray | None,
+    affine_offsets: FloatArray | None,
+    affine_points: FloatArray | None,
     *,
     views: tuple[str, ...],
     image_sizes: list[tuple[int, int]] | None = None,
@@ -231,8 +232,9 @@ def self_calibrate(
     confidence : (F, n_frames, n_points) array or None
         Their weights (NaN or None count as 1).
     affine_rotations, affine_scales, affine_offsets : arrays (F, 3, 3), (F,), (F, 2)
-        The metric weak-perspective cameras of the factorization.
-    affine_points : (n_frames, n_points, 3) array
+        The metric weak-perspective cameras of the factorization; all None when it
+        failed (then only the epipolar starts are tried).
+    affine_points : (n_frames, n_points, 3) array or None
         The factorization's points (NaN where none).
     views : tuple of str
         Camera names.
@@ -257,7 +259,8 @@ def self_calibrate(
     Raises
     ------
     FactorizationError
-        When no frame has points seen by two views.
+        When no frame has points seen by two views, or no start hypothesis could be
+        adjusted.
 
     """
     intrinsics = Intrinsics() if intrinsics is None else intrinsics
@@ -290,7 +293,6 @@ def self_calibrate(
     principal_prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))
     sub_xy = xy[:, frames]
     sub_weights = weights[:, frames]
-    start_points = affine_points[frames]
     reflect = np.array([1.0, 1.0, -1.0])
 
     def adjust(
@@ -318,23 +320,29 @@ def self_calibrate(
     probe_frames = calibration_frames(sub_weights > 0, PROBE_FRAMES)
     probe_xy = sub_xy[:, probe_frames]
     hypotheses = []
-    for mirrored in (False, True):
-        flip = reflect if mirrored else np.ones(3)
-        rotations = nearest_rotation(
-            np.stack(
-                [
-                    affine_rotations[:, 0] * flip,
-                    affine_rotations[:, 1] * flip,
-                    np.cross(affine_rotations[:, 0] * flip, affine_rotations[:, 1] * flip),
-                ],
-                axis=1,
+    if (
+        affine_rotations is not None
+        and affine_scales is not None
+        and affine_offsets is not None
+        and affine_points is not None
+    ):
+        for mirrored in (False, True):
+            flip = reflect if mirrored else np.ones(3)
+            rotations = nearest_rotation(
+                np.stack(
+                    [
+                        affine_rotations[:, 0] * flip,
+                        affine_rotations[:, 1] * flip,
+                        np.cross(affine_rotations[:, 0] * flip, affine_rotations[:, 1] * flip),
+                    ],
+                    axis=1,
+                )
             )
-        )
-        start = pinhole_from_affine(
-            rotations, affine_scales, affine_offsets, principal, focal_guess
-        )
-        name = "affine mirrored" if mirrored else "affine as factorized"
-        hypotheses.append((name, start, start_points[probe_frames] * flip))
+            start = pinhole_from_affine(
+                rotations, affine_scales, affine_offsets, principal, focal_guess
+            )
+            name = "affine mirrored" if mirrored else "affine as factorized"
+            hypotheses.append((name, start, affine_points[frames][probe_frames] * flip))
     for factor in EPIPOLAR_FOCAL_FACTORS:
         try:
             epipolar = pinhole_from_epipolar(
@@ -343,6 +351,11 @@ def self_calibrate(
         except FactorizationError:
             continue  # not enough common observations: the affine hypotheses remain
         hypotheses.append((f"epipolar f0 x {factor:g}", epipolar.cameras, epipolar.points))
+    if not hypotheses:
+        raise FactorizationError(
+            "No start for the self-calibration: the weak-perspective factorization failed "
+            "and no two cameras share enough observations for their epipolar geometry."
+        )
     common = np.all([np.isfinite(h[2][..., 0]) for h in hypotheses], axis=0)
     probe_weights = np.where(common[None], sub_weights[:, probe_frames], 0.0)
     probes: list[BundleResult | None] = []
@@ -360,7 +373,7 @@ def self_calibrate(
         except FactorizationError:  # a start with points behind a camera
             probes.append(None)
     all_costs = np.array([np.inf if p is None else p.cost for p in probes])
-    costs = all_costs[:2]
+    costs = all_costs[:2] if affine_rotations is not None else np.full(2, np.nan)
     mirrored = bool(costs[1] < costs[0])
     best = int(np.argmin(all_costs))
     winner = probes[best]
@@ -395,6 +408,11 @@ def self_calibrate(
         ),
         start_kept=hypotheses[best][0],
     )
+
+
+def _finite(value: float) -> float | None:
+    """Return the value for JSON: None for NaN or infinity (not tried, or failed)."""
+    return float(value) if np.isfinite(value) else None
 
 
 def _triangulate(

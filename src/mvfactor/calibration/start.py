@@ -214,7 +214,11 @@ def pinhole_from_epipolar(
             if count < 0.5 * vote.size or kept.size < MIN_PAIR_CORRESPONDENCES:
                 continue  # most inliers behind a camera: no consistent relative pose
             inliers[a, b] = inliers[b, a] = kept.size
-            relative[a, b] = (rotation, translation.ravel(), common[kept])
+            relative[a, b] = (
+                np.asarray(rotation, dtype=np.float64),
+                np.asarray(translation, dtype=np.float64).ravel(),
+                common[kept],
+            )
     if not relative:
         raise FactorizationError(
             "No pair of cameras shares enough observations for its epipolar geometry."
@@ -249,7 +253,7 @@ def pinhole_from_epipolar(
                 f"Camera {best + 1} sees only {usable.size} of the points triangulated by the "
                 "others: it cannot be registered."
             )
-        found, rvec, tvec, kept = cv2.solvePnPRansac(
+        found, rvec, tvec, pnp_inliers = cv2.solvePnPRansac(
             points[usable],
             normalised[best, usable],
             eye,
@@ -259,9 +263,9 @@ def pinhole_from_epipolar(
             confidence=0.999,
             flags=cv2.SOLVEPNP_SQPNP,
         )
-        if not found or kept is None or len(kept) < MIN_REGISTRATION_POINTS:
+        if not found or pnp_inliers is None or len(pnp_inliers) < MIN_REGISTRATION_POINTS:
             raise FactorizationError(f"Camera {best + 1} could not be registered (PnP failed).")
-        chosen = usable[kept.ravel()]
+        chosen = usable[np.asarray(pnp_inliers).ravel()]
         rvec, tvec = cv2.solvePnPRefineLM(
             points[chosen], normalised[best, chosen], eye, None, rvec, tvec
         )
@@ -279,14 +283,19 @@ def pinhole_from_epipolar(
         points[everything] = triangulate(registered, everything)
         for v in range(n_views):
             usable = np.flatnonzero(np.isfinite(points[:, 0]) & seen[v])
-            residual = _pnp_residual(points[usable], normalised[v, usable], rotations[v],
-                                     translations[v])
+            residual = _pnp_residual(
+                points[usable], normalised[v, usable], rotations[v], translations[v]
+            )
             near = usable[residual < threshold]
             if near.size < MIN_REGISTRATION_POINTS:
                 continue
             rvec, tvec = cv2.solvePnPRefineLM(
-                points[near], normalised[v, near], eye, None,
-                cv2.Rodrigues(rotations[v])[0], translations[v].reshape(3, 1).copy(),
+                points[near],
+                normalised[v, near],
+                eye,
+                None,
+                cv2.Rodrigues(rotations[v])[0],
+                translations[v].reshape(3, 1).copy(),
             )
             rotations[v] = cv2.Rodrigues(rvec)[0]
             translations[v] = tvec.ravel()

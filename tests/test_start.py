@@ -1,0 +1,177 @@
+"""The starts of the self-calibration: epipolar registration, and the choice among starts.
+
+Checked against the simulator's true cameras (:func:`mvfactor.simulate_lab.simulate_lab`),
+after the similarity that the self-calibration cannot know
+(:func:`mvfactor.evaluate.compare_calibrations`).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mvfactor import reconstruct
+from mvfactor.calibration import Intrinsics, calibration_frames, self_calibrate
+from mvfactor.calibration.start import pinhole_from_epipolar
+from mvfactor.cameras import AffineCamera
+from mvfactor.errors import FactorizationError
+from mvfactor.evaluate import compare_calibrations
+from mvfactor.simulate_lab import simulate_lab
+
+SIZE = (1088, 1920)
+PRINCIPAL = (np.array(SIZE, dtype=np.float64) - 1.0) / 2.0
+
+
+#: Frames the self-calibration tests calibrate on (the pipeline's default is 150): time.
+FRAMES = 60
+
+
+@pytest.fixture(scope="module")
+def lab():
+    return simulate_lab(n_frames=600, n_points=20, seed=2)
+
+
+def affine_start(lab):
+    """The weak-perspective factorization of a few frames, as ``_perspective`` computes it."""
+    frames = calibration_frames(lab.tracks.observed, FRAMES)
+    tracks = lab.tracks
+    subset = type(tracks)(
+        xy=tracks.xy[:, frames],
+        confidence=tracks.confidence[:, frames],
+        views=tracks.views,
+        points=tracks.points,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = reconstruct(subset, camera="weak-perspective", robust=False)  # time
+    cameras = [c for c in result.cameras if isinstance(c, AffineCamera)]
+    return subset, cameras, result.points3d
+
+
+@pytest.fixture(scope="module")
+def affine(lab):
+    return affine_start(lab)
+
+
+def epipolar(xy, observed, focal, n_frames=50):
+    frames = calibration_frames(observed, n_frames)
+    principal = np.tile(PRINCIPAL, (len(xy), 1))
+    return pinhole_from_epipolar(xy[:, frames], observed[:, frames], principal, focal)
+
+
+def errors(cameras, truth):
+    comparison = compare_calibrations(cameras, truth)
+    return (
+        np.array([c.orientation_error for c in comparison.cameras]),
+        np.array([c.focal_error for c in comparison.cameras]),
+    )
+
+
+def test_epipolar_start_recovers_the_cameras_before_any_adjustment(lab):
+    xy = lab.tracks.xy
+    start = epipolar(xy, np.isfinite(xy[..., 0]), focal=1700.0)  # the nominal focal length
+    cameras = start.cameras.to_cameras(lab.tracks.views, [SIZE] * len(xy))
+    orientation, _ = errors(cameras, lab.cameras)
+    assert orientation.max() < 3.0  # degrees; 2 px noise, 2% outliers, 10% missing
+    assert sorted(start.order) == list(range(len(xy)))
+    assert np.all(start.cameras.focal == 1700.0)  # the guess: a start, not an estimate
+    seen_twice = np.count_nonzero(np.isfinite(xy[..., 0]), axis=0) >= 2
+    frames = calibration_frames(np.isfinite(xy[..., 0]), 50)
+    # nearly every observation seen twice is triangulated (NaN: behind a camera)
+    assert np.isfinite(start.points[..., 0]).sum() >= 0.97 * seen_twice[frames].sum()
+
+
+def test_a_bad_first_camera_does_not_trap_the_epipolar_start(lab):
+    rng = np.random.default_rng(0)
+    xy = lab.tracks.xy.copy()
+    hidden = rng.random(xy.shape[1:3]) < 0.85  # camera 1 sees 15% of the points ...
+    xy[0][hidden] = np.nan
+    xy[0] += rng.normal(0.0, 10.0, xy[0].shape)  # ... and those with 10 px of noise
+    start = epipolar(xy, np.isfinite(xy[..., 0]), focal=1700.0)
+    assert 0 not in start.order[:2]  # the seed is a well-connected pair, not camera 1
+    cameras = start.cameras.to_cameras(lab.tracks.views, [SIZE] * len(xy))
+    orientation, _ = errors(cameras, lab.cameras)
+    assert orientation[1:].max() < 3.0
+    assert orientation[0] < 6.0  # registered on what it sees, by PnP
+
+
+def test_epipolar_start_needs_two_cameras_that_share_points(lab):
+    xy = lab.tracks.xy[:2].copy()
+    xy[0, :, :12] = np.nan
+    xy[1, :, 12:] = np.nan  # no point seen by both
+    with pytest.raises(FactorizationError, match="epipolar"):
+        epipolar(xy, np.isfinite(xy[..., 0]), focal=1700.0)
+
+
+def calibrate(subset, cameras, points, rotations=None, **options):
+    if rotations is None:
+        rotations = np.stack([c.rotation for c in cameras])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return self_calibrate(
+            subset.xy,
+            subset.confidence,
+            rotations,
+            np.array([c.scale for c in cameras]),
+            np.stack([c.offset for c in cameras]),
+            points,
+            views=subset.views,
+            image_sizes=[SIZE] * len(cameras),
+            max_frames=FRAMES,
+            **options,
+        )
+
+
+def test_a_wrong_affine_start_loses_to_the_epipolar_one(lab, affine):
+    subset, cameras, points = affine
+    # every affine camera turned by a random 40-90 deg: a start far from the truth
+    rng = np.random.default_rng(1)
+    axes = Rotation.random(len(cameras), random_state=3).as_rotvec()
+    angles = np.radians(rng.uniform(40.0, 90.0, len(cameras)))
+    turn = Rotation.from_rotvec(axes / np.linalg.norm(axes, axis=1)[:, None] * angles[:, None])
+    rotations = turn.as_matrix() @ np.stack([c.rotation for c in cameras])
+    result = calibrate(subset, cameras, points, rotations)
+    names = [name for name, _ in result.start_costs]
+    assert names[:2] == ["affine as factorized", "affine mirrored"]
+    assert any(name.startswith("epipolar") for name in names)
+    assert result.start_kept.startswith("epipolar")
+    assert result.start_kept == min(result.start_costs, key=lambda item: item[1])[0]
+    orientation, focal = errors(result.cameras, lab.cameras)
+    assert orientation.max() < 2.0
+    assert np.abs(focal).max() < 4.0  # percent; the model has no k1, the lab has
+
+
+def test_a_wrong_first_camera_in_the_affine_start_does_not_trap_the_calibration(lab, affine):
+    subset, cameras, points = affine
+    rotations = np.stack([c.rotation for c in cameras])
+    rotations[0] = Rotation.from_rotvec([0.0, np.radians(70.0), 0.0]).as_matrix() @ rotations[0]
+    result = calibrate(subset, cameras, points, rotations)
+    orientation, focal = errors(result.cameras, lab.cameras)
+    assert orientation.max() < 2.0
+    assert np.abs(focal).max() < 4.0
+    summary = result.to_dict()
+    start = summary["start"]
+    assert start["kept"] == result.start_kept
+    assert [h["name"] for h in start["hypotheses"]] == [n for n, _ in result.start_costs]
+    # the mirror test is still the two affine hypotheses' costs
+    mirror = summary["mirror"]
+    costs = [h["cost"] for h in start["hypotheses"][:2]]
+    assert mirror["cost_ratio"] == pytest.approx(max(costs) / min(costs))
+
+
+def test_strong_perspective_is_calibrated_and_the_start_reported():
+    # cameras 1.6 m from the subject with wide lenses (700 px)
+    close = simulate_lab(
+        n_frames=600, n_points=20, distance=1.6, focal=700.0, principal_offset=0.0, seed=1
+    )
+    result = calibrate(*affine_start(close), intrinsics=Intrinsics(distortion="k1"))
+    start = result.to_dict()["start"]
+    costs = {h["name"]: h["cost"] for h in start["hypotheses"]}
+    assert len(costs) == 5
+    assert costs[start["kept"]] == min(c for c in costs.values() if c is not None)
+    orientation, focal = errors(result.cameras, close.cameras)
+    assert orientation.max() < 2.0
+    assert np.abs(focal).max() < 3.0  # percent
