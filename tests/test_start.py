@@ -144,22 +144,52 @@ def test_a_wrong_affine_start_loses_to_the_epipolar_one(lab, affine):
     assert np.abs(focal).max() < 4.0  # percent; the model has no k1, the lab has
 
 
-def test_a_wrong_first_camera_in_the_affine_start_does_not_trap_the_calibration(lab, affine):
-    subset, cameras, points = affine
-    rotations = np.stack([c.rotation for c in cameras])
-    rotations[0] = Rotation.from_rotvec([0.0, np.radians(70.0), 0.0]).as_matrix() @ rotations[0]
-    result = calibrate(subset, cameras, points, rotations)
+def follows_another_person(lab, fraction):
+    """The lab's tracks, camera 1 following someone else in the first ``fraction`` of frames.
+
+    The other person is the motion of another seed, 1.2 m away: what a detector's person
+    association does when two people are in view.
+    """
+    n_frames = lab.tracks.n_frames
+    other = simulate_lab(n_frames=n_frames, n_points=lab.tracks.n_points, seed=50)
+    xy = lab.tracks.xy.copy()
+    wrong = lab.cameras[0].project((other.points3d + [1.0, 0.6, 0.0]).reshape(-1, 3))
+    swapped = np.arange(n_frames) < fraction * n_frames
+    seen = np.isfinite(xy[0, swapped, :, :1])
+    xy[0, swapped] = np.where(seen, wrong.reshape(xy.shape[1:])[swapped], np.nan)
+    return type(lab.tracks)(xy=xy, confidence=lab.tracks.confidence, views=lab.tracks.views)
+
+
+def test_camera_1_following_another_person_does_not_trap_the_calibration(lab):
+    tracks = follows_another_person(lab, 0.4)
+    # the weak-perspective factorization fails on these tracks (no metric upgrade), so
+    # reconstruct gives self_calibrate no affine start: the epipolar starts alone
+    with pytest.raises(FactorizationError, match="metric upgrade"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        frames = calibration_frames(tracks.observed, FRAMES)
+        reconstruct(type(tracks)(xy=tracks.xy[:, frames]), camera="weak-perspective")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = self_calibrate(
+            tracks.xy,
+            tracks.confidence,
+            None,
+            None,
+            None,
+            None,
+            views=tracks.views,
+            image_sizes=[SIZE] * tracks.n_views,
+            max_frames=FRAMES,
+        )
     orientation, focal = errors(result.cameras, lab.cameras)
     assert orientation.max() < 2.0
-    assert np.abs(focal).max() < 4.0
+    assert np.abs(focal).max() < 5.0  # percent
     summary = result.to_dict()
-    start = summary["start"]
-    assert start["kept"] == result.start_kept
-    assert [h["name"] for h in start["hypotheses"]] == [n for n, _ in result.start_costs]
-    # the mirror test is still the two affine hypotheses' costs
-    mirror = summary["mirror"]
-    costs = [h["cost"] for h in start["hypotheses"][:2]]
-    assert mirror["cost_ratio"] == pytest.approx(max(costs) / min(costs))
+    assert [h["name"] for h in summary["start"]["hypotheses"]] == [
+        f"epipolar f0 x {factor:g}" for factor in (0.5, 1, 2)
+    ]
+    assert summary["start"]["kept"] == result.start_kept
+    assert summary["mirror"]["cost_ratio"] is None  # no affine start, no mirror test
 
 
 def test_strong_perspective_is_calibrated_and_the_start_reported():

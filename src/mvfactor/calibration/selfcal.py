@@ -84,6 +84,9 @@ PROBE_FRAMES = 50
 #: guess biases the epipolar rotations by degrees and can leave the adjustment in
 #: another minimum, so three guesses a factor of two apart are tried.
 EPIPOLAR_FOCAL_FACTORS = (0.5, 1.0, 2.0)
+#: At most this many starts are refined, in the order of their probe costs: the next
+#: only when the refinement ends beyond the affine limit.
+REFINED_STARTS = 2
 
 
 def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES) -> IntArray:
@@ -141,7 +144,8 @@ class SelfCalibration:
         Each start hypothesis tried and its cost after :data:`PROBE_ITERATIONS`
         iterations (inf: it could not be adjusted).
     start_kept : str
-        The hypothesis the final adjustment started from.
+        The hypothesis the final adjustment started from: the lowest probe cost, unless
+        its refinement ended beyond the affine limit and the next one's did not.
 
     """
 
@@ -185,7 +189,8 @@ class SelfCalibration:
                 "kept": self.start_kept,
                 "note": f"each start was adjusted for {PROBE_ITERATIONS} iterations on the "
                 "same observations and scored by the bundle adjustment's robust cost; the "
-                "lowest was refined.",
+                "lowest was refined (the next, if the lowest ended beyond the affine limit "
+                "and the next did not).",
             },
             "bundle_adjustment": {
                 "iterations": bundle.n_iterations,
@@ -375,16 +380,26 @@ def self_calibrate(
     all_costs = np.array([np.inf if p is None else p.cost for p in probes])
     costs = all_costs[:2] if affine_rotations is not None else np.full(2, np.nan)
     mirrored = bool(costs[1] < costs[0])
-    best = int(np.argmin(all_costs))
-    winner = probes[best]
-    if winner is None:
+    ranked = [int(i) for i in np.argsort(all_costs, kind="stable") if np.isfinite(all_costs[i])]
+    if not ranked:
         raise FactorizationError("No start hypothesis could be adjusted.")
-    # the frames and points the probe left out, seen through its cameras
-    points = _triangulate(winner.cameras, sub_xy, sub_weights, views, sizes)
-    probed = points[probe_frames]
-    points[probe_frames] = np.where(np.isfinite(winner.points), winner.points, probed)
-    bundle = adjust(winner.cameras, points, max_iterations=max_iterations)
     limit = AFFINE_LIMIT * float(np.max(sizes))
+    # a refinement that ends at the affine limit is the sign of a wrong start when the
+    # next start ends within it (a few gross errors can make the affine limit cheaper);
+    # when every start ends there, perspective is too weak to measure
+    for attempt, best in enumerate(ranked[:REFINED_STARTS]):
+        winner = probes[best]
+        assert winner is not None
+        # the frames and points the probe left out, seen through its cameras
+        points = _triangulate(winner.cameras, sub_xy, sub_weights, views, sizes)
+        probed = points[probe_frames]
+        points[probe_frames] = np.where(np.isfinite(winner.points), winner.points, probed)
+        refined = adjust(winner.cameras, points, max_iterations=max_iterations)
+        if attempt == 0:
+            bundle, kept = refined, best
+        if np.all(refined.cameras.focal <= limit):
+            bundle, kept = refined, best
+            break
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
             "The focal lengths came out beyond "
@@ -406,7 +421,7 @@ def self_calibrate(
         start_costs=tuple(
             (name, float(cost)) for (name, _, _), cost in zip(hypotheses, all_costs, strict=True)
         ),
-        start_kept=hypotheses[best][0],
+        start_kept=hypotheses[kept][0],
     )
 
 
