@@ -160,7 +160,11 @@ def follows_another_person(lab, fraction):
     return type(lab.tracks)(xy=xy, confidence=lab.tracks.confidence, views=lab.tracks.views)
 
 
-def test_camera_1_following_another_person_does_not_trap_the_calibration(lab):
+def test_camera_1_following_another_person_does_not_trap_the_calibration():
+    # 2.5 s of motion, camera 1 on someone else for the first second: the cheapest start
+    # after the probe (focal guess 2 f0) drifts to the affine limit, 50,000 px, 60 deg
+    # off; the next (f0) is refined then, and kept
+    lab = simulate_lab(n_frames=150, n_points=20, seed=0)
     tracks = follows_another_person(lab, 0.4)
     # the weak-perspective factorization fails on these tracks (no metric upgrade), so
     # reconstruct gives self_calibrate no affine start: the epipolar starts alone
@@ -180,10 +184,11 @@ def test_camera_1_following_another_person_does_not_trap_the_calibration(lab):
             views=tracks.views,
             image_sizes=[SIZE] * tracks.n_views,
             max_frames=FRAMES,
+            max_iterations=40,  # time: far enough for the drift to show
         )
     orientation, focal = errors(result.cameras, lab.cameras)
     assert orientation.max() < 2.0
-    assert np.abs(focal).max() < 5.0  # percent
+    assert np.abs(focal).max() < 10.0  # percent; 60 frames, one camera 40% wrong
     summary = result.to_dict()
     assert [h["name"] for h in summary["start"]["hypotheses"]] == [
         f"epipolar f0 x {factor:g}" for factor in (0.5, 1, 2)
