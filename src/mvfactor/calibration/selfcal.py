@@ -390,6 +390,14 @@ def self_calibrate(
     for attempt, best in enumerate(ranked[:REFINED_STARTS]):
         winner = probes[best]
         assert winner is not None
+        if probe_frames.size < frames.size:  # on the few frames first: a third of the time
+            winner = adjust(
+                winner.cameras,
+                winner.points,
+                (probe_xy, probe_weights),
+                max_iterations=max_iterations,
+                description=f"start: {hypotheses[best][0]}, refined",
+            )
         # the frames and points the probe left out, seen through its cameras
         points = _triangulate(winner.cameras, sub_xy, sub_weights, views, sizes)
         probed = points[probe_frames]
