@@ -303,17 +303,18 @@ def self_calibrate(
     def adjust(
         start: PinholeParameters,
         points: FloatArray,
-        observations: tuple[FloatArray, FloatArray] = (sub_xy, sub_weights),
+        observations: tuple[FloatArray, FloatArray] | None = None,
         **options: Any,
     ) -> BundleResult:
+        # on the probe frames (``observations``): no keypoint offsets, a costly refinement
         return bundle_adjust(
             start,
             points,
-            *observations,
+            *((sub_xy, sub_weights) if observations is None else observations),
             model,
             bones=bones,
             bone_weight=bone_weight,
-            bias_px=model.keypoint_offsets_px,
+            bias_px=model.keypoint_offsets_px if observations is None else None,
             principal_prior_px=principal_prior,
             principal_centre=principal,
             huber_px=huber_px,
