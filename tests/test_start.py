@@ -203,10 +203,15 @@ def test_strong_perspective_is_calibrated_and_the_start_reported():
         n_frames=600, n_points=20, distance=1.6, focal=700.0, principal_offset=0.0, seed=1
     )
     result = calibrate(*affine_start(close), intrinsics=Intrinsics(distortion="k1"))
-    start = result.to_dict()["start"]
+    summary = result.to_dict()
+    start = summary["start"]
     costs = {h["name"]: h["cost"] for h in start["hypotheses"]}
     assert len(costs) == 5
     assert costs[start["kept"]] == min(c for c in costs.values() if c is not None)
+    # the mirror test is the two affine hypotheses' costs
+    pair = [costs["affine as factorized"], costs["affine mirrored"]]
+    assert summary["mirror"]["cost_ratio"] == pytest.approx(max(pair) / min(pair))
+    assert summary["mirror"]["kept"] == "mirrored" if pair[1] < pair[0] else "as factorized"
     orientation, focal = errors(result.cameras, close.cameras)
     assert orientation.max() < 2.0
     assert np.abs(focal).max() < 3.0  # percent

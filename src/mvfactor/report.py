@@ -506,7 +506,7 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
             )
         )
     mirror = calibration.get("mirror") or {}
-    if "cost_ratio" in mirror:
+    if mirror.get("cost_ratio") is not None:  # None: no affine start, no mirror test
         rows.append(
             (
                 "Mirror test",
@@ -516,6 +516,9 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
                 ),
             )
         )
+    start = calibration.get("start") or {}
+    if start.get("kept"):
+        rows.append(("Start", _e(f"kept {start['kept']} of {len(start['hypotheses'])} tried")))
     if evaluation:
         rows.append(("Against reference", _e(_evaluation_text(evaluation, _is_metric(result)))))
     if data.get("stride", 1) > 1:

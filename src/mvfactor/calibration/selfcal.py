@@ -135,7 +135,8 @@ class SelfCalibration:
         The bundle adjustment's cost after :data:`PROBE_ITERATIONS` iterations from the
         affine start as it is, and from its mirror image (NaN: no affine start).
     mirrored : bool
-        True when the mirror image of the affine start won.
+        True when the mirror image of the affine start was kept, or, when an epipolar
+        start was kept, had the lower cost of the two.
     bundle : BundleResult
         The final bundle adjustment.
     principal_point_estimated : bool
@@ -160,12 +161,14 @@ class SelfCalibration:
 
     @property
     def mirror_cost_ratio(self) -> float:
-        """Cost of the rejected mirror hypothesis over the kept one's (>= 1; large: clear)."""
-        kept = self.mirror_costs[int(self.mirrored)]
-        other = self.mirror_costs[1 - int(self.mirrored)]
-        if not np.isfinite(kept):
-            return float("nan")  # no affine start: no mirror test
-        return float(other / kept) if kept > 0 else float("inf")
+        """The higher of the two mirror hypotheses' costs over the lower (>= 1; large: clear).
+
+        NaN without an affine start (no mirror test).
+        """
+        low, high = float(np.min(self.mirror_costs)), float(np.max(self.mirror_costs))
+        if not np.isfinite(low):
+            return float("nan")
+        return high / low if low > 0 else float("inf")
 
     def to_dict(self) -> dict[str, object]:
         """Return a JSON-ready description for ``summary.json``."""
@@ -178,9 +181,9 @@ class SelfCalibration:
                 "kept": "mirrored" if self.mirrored else "as factorized",
                 "cost_ratio": _finite(self.mirror_cost_ratio),
                 "note": "both depth orders of the affine start were adjusted for "
-                f"{PROBE_ITERATIONS} iterations; the one perspective fits better was kept. "
-                "A ratio near 1 means the data barely tell the motion from its mirror "
-                "image.",
+                f"{PROBE_ITERATIONS} iterations (see start); the ratio is the higher cost "
+                "over the lower. A ratio near 1 means the data barely tell the motion from "
+                "its mirror image.",
             },
             "start": {
                 "hypotheses": [
@@ -379,7 +382,8 @@ def self_calibrate(
         except FactorizationError:  # a start with points behind a camera
             probes.append(None)
     all_costs = np.array([np.inf if p is None else p.cost for p in probes])
-    costs = all_costs[:2] if affine_rotations is not None else np.full(2, np.nan)
+    affine_names = [name for name, _, _ in hypotheses if name.startswith("affine")]
+    costs = all_costs[:2] if affine_names else np.full(2, np.nan)
     mirrored = bool(costs[1] < costs[0])
     ranked = [int(i) for i in np.argsort(all_costs, kind="stable") if np.isfinite(all_costs[i])]
     if not ranked:
@@ -424,7 +428,7 @@ def self_calibrate(
         cameras=cameras,
         frames=frames,
         mirror_costs=costs,
-        mirrored=mirrored,
+        mirrored=kept == 1 if kept < len(affine_names) else mirrored,
         bundle=bundle,
         principal_point_estimated=estimate_principal,
         start_costs=tuple(
