@@ -87,6 +87,9 @@ EPIPOLAR_FOCAL_FACTORS = (0.5, 1.0, 2.0)
 #: At most this many starts are refined, in the order of their probe costs: the next
 #: only when the refinement ends beyond the affine limit.
 REFINED_STARTS = 2
+#: A start is scored only if it triangulates this fraction of the observed points that
+#: the best start does.
+MIN_COVERAGE = 0.9
 
 
 def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES) -> IntArray:
@@ -365,10 +368,18 @@ def self_calibrate(
             "No start for the self-calibration: the weak-perspective factorization failed "
             "and no two cameras share enough observations for their epipolar geometry."
         )
-    common = np.all([np.isfinite(h[2][..., 0]) for h in hypotheses], axis=0)
+    # a start that leaves many points behind its cameras (NaN) is not scored: it would
+    # shrink the observations every start is scored on
+    finite = [np.isfinite(points[..., 0]) for _, _, points in hypotheses]
+    coverage = np.array([np.count_nonzero(f) for f in finite])
+    scored = coverage >= MIN_COVERAGE * coverage.max()
+    common = np.all([f for f, ok in zip(finite, scored, strict=True) if ok], axis=0)
     probe_weights = np.where(common[None], sub_weights[:, probe_frames], 0.0)
     probes: list[BundleResult | None] = []
-    for name, start, points in hypotheses:
+    for (name, start, points), ok in zip(hypotheses, scored, strict=True):
+        if not ok:
+            probes.append(None)
+            continue
         try:
             probes.append(
                 adjust(
