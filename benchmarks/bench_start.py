@@ -186,12 +186,15 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("cases", nargs="*", default=list(CASES), choices=[*CASES, []])
+    parser.add_argument("cases", nargs="*", help=f"default all: {', '.join(CASES)}")
     parser.add_argument("--write", type=Path, help="put the table into this Markdown file")
     parser.add_argument("--json", action="store_true", help="also print each row as JSON")
     args = parser.parse_args()
+    unknown = [name for name in args.cases if name not in CASES]
+    if unknown:
+        parser.error(f"unknown case {unknown[0]!r}; expected one of {', '.join(CASES)}")
     rows = []
-    for name in args.cases:
+    for name in args.cases or list(CASES):
         row = run(name)
         rows.append(row)
         if args.json:
