@@ -7,6 +7,7 @@ after the similarity that the self-calibration cannot know
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 import numpy as np
@@ -17,7 +18,7 @@ from mvfactor import reconstruct
 from mvfactor.calibration import Intrinsics, calibration_frames, self_calibrate
 from mvfactor.calibration.start import pinhole_from_epipolar
 from mvfactor.cameras import AffineCamera
-from mvfactor.errors import FactorizationError
+from mvfactor.errors import DegenerateDataWarning, FactorizationError
 from mvfactor.evaluate import compare_calibrations
 from mvfactor.simulate_lab import simulate_lab
 
@@ -215,3 +216,23 @@ def test_strong_perspective_is_calibrated_and_the_start_reported():
     orientation, focal = errors(result.cameras, close.cameras)
     assert orientation.max() < 2.0
     assert np.abs(focal).max() < 3.0  # percent
+
+
+def test_reconstruct_goes_on_from_the_epipolar_starts_when_the_factorization_fails(monkeypatch):
+    module = sys.modules["mvfactor.reconstruct"]  # the package's reconstruct is the function
+    small = simulate_lab(n_frames=50, n_points=20, seed=3)
+    real = module.reconstruct
+
+    def failing(tracks, *args, camera="weak-perspective", **options):
+        if camera == "weak-perspective":
+            raise FactorizationError("Algorithm S: no metric upgrade exists (simulated).")
+        return real(tracks, *args, camera=camera, **options)
+
+    monkeypatch.setattr(module, "reconstruct", failing)
+    with pytest.warns(DegenerateDataWarning, match="weak-perspective start failed"):
+        result = module._perspective(small.tracks, [SIZE] * 6, Intrinsics(), ())
+    start = result.calibration["start"]
+    assert all(h["name"].startswith("epipolar") for h in start["hypotheses"])
+    orientation, focal = errors(result.cameras, small.cameras)
+    assert orientation.max() < 2.0
+    assert np.abs(focal).max() < 5.0
