@@ -5,25 +5,28 @@ The modules, in the order the pipeline uses them:
 - :mod:`~mvfactor.calibration.pinhole` -- the camera model as arrays, and which
   intrinsics are estimated (:class:`Intrinsics`).
 - :mod:`~mvfactor.calibration.start` -- starting cameras (from the weak-perspective
-  factorization).
+  factorization, or from pairwise epipolar geometry).
 - :mod:`~mvfactor.calibration.bundle` -- the bundle adjustment.
 - :mod:`~mvfactor.calibration.selfcal` -- the whole self-calibration
-  (:func:`self_calibrate`): the start, the mirror test, the adjustment.
+  (:func:`self_calibrate`): the starts, the choice among them (with the mirror test),
+  the adjustment.
 """
 
 from mvfactor.calibration.bundle import BundleResult, bundle_adjust
 from mvfactor.calibration.pinhole import DISTORTION_MODELS, Intrinsics, PinholeParameters
 from mvfactor.calibration.selfcal import SelfCalibration, calibration_frames, self_calibrate
-from mvfactor.calibration.start import pinhole_from_affine
+from mvfactor.calibration.start import EpipolarStart, pinhole_from_affine, pinhole_from_epipolar
 
 __all__ = [
     "DISTORTION_MODELS",
     "BundleResult",
+    "EpipolarStart",
     "Intrinsics",
     "PinholeParameters",
     "SelfCalibration",
     "bundle_adjust",
     "calibration_frames",
     "pinhole_from_affine",
+    "pinhole_from_epipolar",
     "self_calibrate",
 ]

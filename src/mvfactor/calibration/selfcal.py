@@ -20,7 +20,9 @@ returned as :class:`~mvfactor.io.calibration.CalibratedCamera`). The steps:
    pair, points triangulated. It needs no affine approximation and no good camera 1.
 2. **Choice of start**: every hypothesis is adjusted for :data:`PROBE_ITERATIONS`
    iterations on the same observations (at most :data:`PROBE_FRAMES` frames) and scored
-   by the bundle adjustment's robust cost; the lowest wins. The affine start cannot tell
+   by the bundle adjustment's robust cost; the lowest wins (refined on those frames, then
+   on all), unless its refinement ends beyond the affine limit and the next one's does not
+   (a few gross errors can make the affine limit cheaper). The affine start cannot tell
    the motion from its mirror image (depth reversed); perspective can: the ratio of the
    two affine hypotheses' costs says how clearly. From the wrong one the adjustment
    drifts towards the affine limit (focal lengths of tens of thousands of pixels) and

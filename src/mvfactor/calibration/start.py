@@ -132,8 +132,10 @@ def pinhole_from_epipolar(
     unregistered camera that sees the most triangulated points is registered on them by
     ``cv2.solvePnPRansac`` (which fixes the scale the pairwise translations lack), and all
     points seen by two registered cameras are triangulated again (Huber-weighted,
-    :func:`~mvfactor.triangulation.triangulate_normalised`). So no camera, camera 1
-    included, has to be good for the others to be found.
+    :func:`~mvfactor.triangulation.triangulate_normalised`). Last, every camera is
+    refined once on all the points it sees within the threshold (``cv2.solvePnPRefineLM``)
+    and the points are triangulated again. So no camera, camera 1 included, has to be
+    good for the others to be found.
 
     Parameters
     ----------
