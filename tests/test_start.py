@@ -173,8 +173,7 @@ def test_camera_1_following_another_person_does_not_trap_the_calibration():
         warnings.simplefilter("ignore")
         frames = calibration_frames(tracks.observed, FRAMES)
         reconstruct(type(tracks)(xy=tracks.xy[:, frames]), camera="weak-perspective")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with pytest.warns(DegenerateDataWarning, match="ended beyond the affine limit"):
         result = self_calibrate(
             tracks.xy,
             tracks.confidence,

@@ -426,6 +426,15 @@ def self_calibrate(
         if np.all(refined.cameras.focal <= limit):
             bundle, kept = refined, best
             break
+    if kept != ranked[0]:
+        warnings.warn(
+            f"The start that fitted best after {PROBE_ITERATIONS} iterations "
+            f"({hypotheses[ranked[0]][0]}) ended beyond the affine limit; the next one "
+            f"({hypotheses[kept][0]}) was kept. The detections may hold gross errors (a "
+            "camera following another person); check the calibration.",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
             "The focal lengths came out beyond "
