@@ -712,6 +712,7 @@ def _perspective(
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
     from mvfactor.calibration.quality import assess
+    from mvfactor.errors import FactorizationError
     from mvfactor.triangulation import reprojection_errors, triangulate
 
     work = tracks
@@ -740,21 +741,36 @@ def _perspective(
         from mvfactor.calibration.trials import separate_trials
 
         start, kept = separate_trials(subset, trials[frames])
-    with warnings.catch_warnings():
-        # the affine start of a perspective scene is expected to misfit
-        warnings.filterwarnings("ignore", "the weak-perspective model", DegenerateDataWarning)
-        affine = reconstruct(start, algorithm="S", camera="weak-perspective", robust=robust)
-
-    affine_cameras = [c for c in affine.cameras if isinstance(c, AffineCamera)]
+    affine: Reconstruction | None = None
     # held back until the gate has spoken: a refused calibration is one line, its reason
     with warnings.catch_warnings(record=True) as held:
+        warnings.simplefilter("default")
+        try:
+            with warnings.catch_warnings():
+                # the affine start of a perspective scene is expected to misfit
+                warnings.filterwarnings(
+                    "ignore", "the weak-perspective model", DegenerateDataWarning
+                )
+                affine = reconstruct(
+                    start, algorithm="S", camera="weak-perspective", robust=robust
+                )
+        except FactorizationError as error:  # one start among several: the others may hold
+            warnings.warn(
+                f"The weak-perspective start failed ({error}); the cameras are calibrated "
+                "from the epipolar starts only.",
+                DegenerateDataWarning,
+                stacklevel=3,
+            )
+        affine_cameras = (
+            [] if affine is None else [c for c in affine.cameras if isinstance(c, AffineCamera)]
+        )
         calibration = self_calibrate(
             subset.xy,
             subset.confidence,
-            np.stack([c.rotation for c in affine_cameras]),
-            np.array([c.scale for c in affine_cameras]),
-            np.stack([c.offset for c in affine_cameras]),
-            affine.points3d[kept],
+            np.stack([c.rotation for c in affine_cameras]) if affine is not None else None,
+            np.array([c.scale for c in affine_cameras]) if affine is not None else None,
+            np.stack([c.offset for c in affine_cameras]) if affine is not None else None,
+            affine.points3d[kept] if affine is not None else None,
             views=tracks.views,
             image_sizes=sizes,
             intrinsics=intrinsics,

@@ -269,7 +269,9 @@ def assess(
                 )
     reasons = [reason for camera_reasons in per_camera for reason in camera_reasons]
     ratio_mirror = calibration.mirror_cost_ratio
-    if not ratio_mirror >= MIN_MIRROR_RATIO:
+    # NaN: no affine start, so no mirror pair to tell apart (the epipolar starts' depth
+    # order comes from the points being in front of the cameras)
+    if np.isfinite(ratio_mirror) and ratio_mirror < MIN_MIRROR_RATIO:
         reasons.append(
             f"the mirror test barely told the motion from its mirror image (cost ratio "
             f"{ratio_mirror:.2f}, below {MIN_MIRROR_RATIO:g}): every camera may be mirrored; "

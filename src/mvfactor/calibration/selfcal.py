@@ -11,16 +11,23 @@ pinhole model, which this package fits to every observation:
 has all of it: tangential p1 p2, k3, aspect ratio and skew. The cameras are returned as
 :class:`~mvfactor.io.calibration.CalibratedCamera`.) The steps:
 
-1. **Start** (:func:`pinhole_from_affine`): each weak-perspective camera ``s_f R_f[:2]``
-   with image offset ``o_f`` becomes a pinhole camera with the same rotation, focal length
-   ``f0`` (a guess: the larger image side), distance ``Z_f = f0 / s_f`` to the world
-   origin, and translation ``t_f = ((o_f - c) Z_f / f0, Z_f)``; the points are the
-   factorization's.
-2. **The mirror**: the affine start cannot tell the motion from its mirror image (depth
-   reversed); perspective can. Both starts are adjusted for a few iterations and the one
-   with the lower cost is kept; the ratio of the two costs says how clearly it won. From
-   the wrong one the adjustment drifts towards the affine limit (focal lengths of tens of
-   thousands of pixels) and stalls (see ``NOTES.md``).
+1. **Starts**: several hypotheses. (a) :func:`pinhole_from_affine`: each weak-perspective
+   camera ``s_f R_f[:2]`` with image offset ``o_f`` becomes a pinhole camera with the same
+   rotation, focal length ``f0`` (a guess: the larger image side), distance
+   ``Z_f = f0 / s_f`` to the world origin, and translation ``t_f = ((o_f - c) Z_f / f0,
+   Z_f)``; the points are the factorization's. (b) The same, mirrored (below). (c)
+   :func:`pinhole_from_epipolar` at each focal guess ``f0 x`` :data:`EPIPOLAR_FOCAL_FACTORS`:
+   pairwise essential matrices, cameras registered one by one from the best-connected
+   pair, points triangulated. It needs no affine approximation and no good camera 1.
+2. **Choice of start**: every hypothesis is adjusted for :data:`PROBE_ITERATIONS`
+   iterations on the same observations (at most :data:`PROBE_FRAMES` frames) and scored
+   by the bundle adjustment's robust cost; the lowest wins (refined on those frames, then
+   on all), unless its refinement ends beyond the affine limit and the next one's does not
+   (a few gross errors can make the affine limit cheaper). The affine start cannot tell
+   the motion from its mirror image (depth reversed); perspective can: the ratio of the
+   two affine hypotheses' costs says how clearly. From the wrong one the adjustment
+   drifts towards the affine limit (focal lengths of tens of thousands of pixels) and
+   stalls (see ``NOTES.md``).
 3. **Bundle adjustment** (:func:`bundle_adjust`) of the rotations, translations, focal
    lengths (per camera, or one shared), optionally principal points, distortion, aspect
    and skew (``"auto"``: chosen by the data, :mod:`~mvfactor.calibration.selection`), and
@@ -54,7 +61,7 @@ from mvfactor.calibration.selection import (
     choose_model,
     residual_scale,
 )
-from mvfactor.calibration.start import pinhole_from_affine
+from mvfactor.calibration.start import pinhole_from_affine, pinhole_from_epipolar
 from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import DegenerateDataWarning, FactorizationError
@@ -62,7 +69,9 @@ from mvfactor.io.calibration import CalibratedCamera
 
 __all__ = [
     "AFFINE_LIMIT",
+    "EPIPOLAR_FOCAL_FACTORS",
     "MAX_CALIBRATION_FRAMES",
+    "PROBE_FRAMES",
     "PROBE_ITERATIONS",
     "SelfCalibration",
     "calibration_frames",
@@ -78,11 +87,23 @@ MAX_CALIBRATION_FRAMES = 150
 #: A focal length beyond this many times the image size is the affine limit: the
 #: perspective effects are too weak to measure (or the mirror start was wrong).
 AFFINE_LIMIT = 20.0
-#: Iterations of each mirror hypothesis before the better one is chosen.
+#: Iterations of each start hypothesis before the best one is chosen.
 PROBE_ITERATIONS = 5
 #: At most this many re-adjustments with the principal points' prior weakened to the
 #: residual scale (each while it still halves): exact data need two or three.
 PRIOR_ROUNDS = 3
+#: The hypotheses are scored on at most this many of the calibration frames (time).
+PROBE_FRAMES = 50
+#: Focal guesses of the epipolar starts, in units of the larger image side: a wrong
+#: guess biases the epipolar rotations by degrees and can leave the adjustment in
+#: another minimum, so three guesses a factor of two apart are tried.
+EPIPOLAR_FOCAL_FACTORS = (0.5, 1.0, 2.0)
+#: At most this many starts are refined, in the order of their probe costs: the next
+#: only when the refinement ends beyond the affine limit.
+REFINED_STARTS = 2
+#: A start is scored only if it triangulates this fraction of the observed points that
+#: the best start does.
+MIN_COVERAGE = 0.9
 
 
 def calibration_frames(observed: BoolArray, limit: int = MAX_CALIBRATION_FRAMES) -> IntArray:
@@ -129,9 +150,10 @@ class SelfCalibration:
         The frames (indices into the tracks) the cameras were calibrated on.
     mirror_costs : (2,) array
         The bundle adjustment's cost after :data:`PROBE_ITERATIONS` iterations from the
-        affine start as it is, and from its mirror image.
+        affine start as it is, and from its mirror image (NaN: no affine start).
     mirrored : bool
-        True when the mirror image of the affine start won.
+        True when the mirror image of the affine start was kept, or, when an epipolar
+        start was kept, had the lower cost of the two.
     bundle : BundleResult
         The final bundle adjustment.
     principal_point_estimated : bool
@@ -144,6 +166,12 @@ class SelfCalibration:
     model_steps : tuple of ModelStep
         With ``"auto"``: each step tried, what it gave and whether it was kept
         (:mod:`mvfactor.calibration.selection`).
+    start_costs : tuple of (str, float)
+        Each start hypothesis tried and its cost after :data:`PROBE_ITERATIONS`
+        iterations (inf: it could not be adjusted).
+    start_kept : str
+        The hypothesis the final adjustment started from: the lowest probe cost, unless
+        its refinement ended beyond the affine limit and the next one's did not.
 
     """
 
@@ -156,13 +184,19 @@ class SelfCalibration:
     uncertainty: CameraUncertainty | None = None
     model: Intrinsics = Intrinsics()
     model_steps: tuple[ModelStep, ...] = ()
+    start_costs: tuple[tuple[str, float], ...] = ()
+    start_kept: str = ""
 
     @property
     def mirror_cost_ratio(self) -> float:
-        """Cost of the rejected mirror hypothesis over the kept one's (>= 1; large: clear)."""
-        kept = self.mirror_costs[int(self.mirrored)]
-        other = self.mirror_costs[1 - int(self.mirrored)]
-        return float(other / kept) if kept > 0 else float("inf")
+        """The higher of the two mirror hypotheses' costs over the lower (>= 1; large: clear).
+
+        NaN without an affine start (no mirror test).
+        """
+        low, high = float(np.min(self.mirror_costs)), float(np.max(self.mirror_costs))
+        if not np.isfinite(low):
+            return float("nan")
+        return high / low if low > 0 else float("inf")
 
     def to_dict(self) -> dict[str, object]:
         """Return a JSON-ready description for ``summary.json``."""
@@ -173,14 +207,24 @@ class SelfCalibration:
         return {
             "calibration_frames": len(self.frames),
             "mirror": {
-                "cost_as_factorized": float(self.mirror_costs[0]),
-                "cost_mirrored": float(self.mirror_costs[1]),
+                "cost_as_factorized": _finite(self.mirror_costs[0]),
+                "cost_mirrored": _finite(self.mirror_costs[1]),
                 "kept": "mirrored" if self.mirrored else "as factorized",
-                "cost_ratio": self.mirror_cost_ratio,
+                "cost_ratio": _finite(self.mirror_cost_ratio),
                 "note": "both depth orders of the affine start were adjusted for "
-                f"{PROBE_ITERATIONS} iterations; the one perspective fits better was kept. "
-                "A ratio near 1 means the data barely tell the motion from its mirror "
-                "image.",
+                f"{PROBE_ITERATIONS} iterations (see start); the ratio is the higher cost "
+                "over the lower. A ratio near 1 means the data barely tell the motion from "
+                "its mirror image.",
+            },
+            "start": {
+                "hypotheses": [
+                    {"name": name, "cost": _finite(cost)} for name, cost in self.start_costs
+                ],
+                "kept": self.start_kept,
+                "note": f"each start was adjusted for {PROBE_ITERATIONS} iterations on the "
+                "same observations and scored by the bundle adjustment's robust cost; the "
+                "lowest was refined (the next, if the lowest ended beyond the affine limit "
+                "and the next did not).",
             },
             "bundle_adjustment": {
                 "iterations": bundle.n_iterations,
@@ -217,10 +261,10 @@ class SelfCalibration:
 def self_calibrate(
     xy: FloatArray,
     confidence: FloatArray | None,
-    affine_rotations: FloatArray,
-    affine_scales: FloatArray,
-    affine_offsets: FloatArray,
-    affine_points: FloatArray,
+    affine_rotations: FloatArray | None,
+    affine_scales: FloatArray | None,
+    affine_offsets: FloatArray | None,
+    affine_points: FloatArray | None,
     *,
     views: tuple[str, ...],
     image_sizes: list[tuple[int, int]] | None = None,
@@ -241,8 +285,9 @@ def self_calibrate(
     confidence : (F, n_frames, n_points) array or None
         Their weights (NaN or None count as 1).
     affine_rotations, affine_scales, affine_offsets : arrays (F, 3, 3), (F,), (F, 2)
-        The metric weak-perspective cameras of the factorization.
-    affine_points : (n_frames, n_points, 3) array
+        The metric weak-perspective cameras of the factorization; all None when it
+        failed (then only the epipolar starts are tried).
+    affine_points : (n_frames, n_points, 3) array or None
         The factorization's points (NaN where none).
     views : tuple of str
         Camera names.
@@ -271,7 +316,8 @@ def self_calibrate(
     Raises
     ------
     FactorizationError
-        When no frame has points seen by two views.
+        When no frame has points seen by two views, or no start hypothesis could be
+        adjusted.
 
     """
     intrinsics = Intrinsics() if intrinsics is None else intrinsics
@@ -307,7 +353,6 @@ def self_calibrate(
     principal_prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))
     sub_xy = xy[:, frames]
     sub_weights = weights[:, frames]
-    start_points = affine_points[frames]
     reflect = np.array([1.0, 1.0, -1.0])
 
     model, steps = automatic_base(model)  # "auto": start simple, grow below
@@ -315,19 +360,20 @@ def self_calibrate(
     def adjust(
         start: PinholeParameters,
         points: FloatArray,
+        observations: tuple[FloatArray, FloatArray] | None = None,
         model: Intrinsics = model,
         sigma_px: float = huber_px,
         **options: Any,
     ) -> BundleResult:
+        # on the probe frames (``observations``): no keypoint offsets, a costly refinement
         return bundle_adjust(
             start,
             points,
-            sub_xy,
-            sub_weights,
+            *((sub_xy, sub_weights) if observations is None else observations),
             model,
             bones=bones,
             bone_weight=bone_weight,
-            bias_px=model.keypoint_offsets_px,
+            bias_px=model.keypoint_offsets_px if observations is None else None,
             # a prior against data of scale sigma: it weakens as they fit better
             principal_prior_px=principal_prior * huber_px / min(max(sigma_px, 1e-6), huber_px),
             principal_centre=principal,
@@ -335,40 +381,119 @@ def self_calibrate(
             **options,
         )
 
-    probes = []
-    for mirrored in (False, True):
-        flip = reflect if mirrored else np.ones(3)
-        rotations = nearest_rotation(
-            np.stack(
-                [
-                    affine_rotations[:, 0] * flip,
-                    affine_rotations[:, 1] * flip,
-                    np.cross(affine_rotations[:, 0] * flip, affine_rotations[:, 1] * flip),
-                ],
-                axis=1,
+    # the hypotheses are scored on the same observations of a few frames, so that their
+    # costs compare and the probing stays cheap
+    probe_frames = calibration_frames(sub_weights > 0, PROBE_FRAMES)
+    probe_xy = sub_xy[:, probe_frames]
+    hypotheses = []
+    if (
+        affine_rotations is not None
+        and affine_scales is not None
+        and affine_offsets is not None
+        and affine_points is not None
+    ):
+        for mirrored in (False, True):
+            flip = reflect if mirrored else np.ones(3)
+            rotations = nearest_rotation(
+                np.stack(
+                    [
+                        affine_rotations[:, 0] * flip,
+                        affine_rotations[:, 1] * flip,
+                        np.cross(affine_rotations[:, 0] * flip, affine_rotations[:, 1] * flip),
+                    ],
+                    axis=1,
+                )
             )
-        )
-        start = pinhole_from_affine(
-            rotations, affine_scales, affine_offsets, principal, focal_guess
-        )
-        probes.append(
-            adjust(
-                start,
-                start_points * flip,
-                max_iterations=PROBE_ITERATIONS,
-                description="mirror test, " + ("mirrored" if mirrored else "as factorized"),
+            start = pinhole_from_affine(
+                rotations, affine_scales, affine_offsets, principal, focal_guess
             )
+            name = "affine mirrored" if mirrored else "affine as factorized"
+            hypotheses.append((name, start, affine_points[frames][probe_frames] * flip))
+    # known focal lengths need no guesses
+    for factor in EPIPOLAR_FOCAL_FACTORS if known_intrinsics is None else (1.0,):
+        try:
+            epipolar = pinhole_from_epipolar(
+                probe_xy, sub_weights[:, probe_frames] > 0, principal, factor * focal_guess
+            )
+        except FactorizationError:
+            continue  # not enough common observations: the affine hypotheses remain
+        hypotheses.append((f"epipolar f0 x {factor:g}", epipolar.cameras, epipolar.points))
+    if not hypotheses:
+        raise FactorizationError(
+            "No start for the self-calibration: the weak-perspective factorization failed "
+            "and no two cameras share enough observations for their epipolar geometry."
         )
-    costs = np.array([probe.cost for probe in probes])
+    # a start that leaves many points behind its cameras (NaN) is not scored: it would
+    # shrink the observations every start is scored on
+    finite = [np.isfinite(points[..., 0]) for _, _, points in hypotheses]
+    coverage = np.array([np.count_nonzero(f) for f in finite])
+    scored = coverage >= MIN_COVERAGE * coverage.max()
+    common = np.all([f for f, ok in zip(finite, scored, strict=True) if ok], axis=0)
+    probe_weights = np.where(common[None], sub_weights[:, probe_frames], 0.0)
+    probes: list[BundleResult | None] = []
+    for (name, start, points), ok in zip(hypotheses, scored, strict=True):
+        if not ok:
+            probes.append(None)
+            continue
+        try:
+            probes.append(
+                adjust(
+                    start,
+                    np.where(common[..., None], points, np.nan),
+                    (probe_xy, probe_weights),
+                    max_iterations=PROBE_ITERATIONS,
+                    description=f"start: {name}",
+                )
+            )
+        except FactorizationError:  # a start with points behind a camera
+            probes.append(None)
+    all_costs = np.array([np.inf if p is None else p.cost for p in probes])
+    affine_names = [name for name, _, _ in hypotheses if name.startswith("affine")]
+    costs = all_costs[:2] if affine_names else np.full(2, np.nan)
     mirrored = bool(costs[1] < costs[0])
-    probe = probes[int(mirrored)]
-    bundle = adjust(probe.cameras, probe.points, max_iterations=max_iterations)
+    ranked = [int(i) for i in np.argsort(all_costs, kind="stable") if np.isfinite(all_costs[i])]
+    if not ranked:
+        raise FactorizationError("No start hypothesis could be adjusted.")
+    limit = AFFINE_LIMIT * float(np.max(sizes))
+    # a refinement that ends at the affine limit is the sign of a wrong start when the
+    # next start ends within it (a few gross errors can make the affine limit cheaper);
+    # when every start ends there, perspective is too weak to measure
+    for attempt, best in enumerate(ranked[:REFINED_STARTS]):
+        winner = probes[best]
+        assert winner is not None
+        if probe_frames.size < frames.size:  # on the few frames first: a third of the time
+            winner = adjust(
+                winner.cameras,
+                winner.points,
+                (probe_xy, probe_weights),
+                max_iterations=max_iterations,
+                description=f"start: {hypotheses[best][0]}, refined",
+            )
+        # the frames and points the probe left out, seen through its cameras
+        points = _triangulate(winner.cameras, sub_xy, sub_weights, views, sizes)
+        probed = points[probe_frames]
+        points[probe_frames] = np.where(np.isfinite(winner.points), winner.points, probed)
+        refined = adjust(winner.cameras, points, max_iterations=max_iterations)
+        if attempt == 0:
+            bundle, kept = refined, best
+        if np.all(refined.cameras.focal <= limit):
+            bundle, kept = refined, best
+            break
+    if kept != ranked[0]:
+        warnings.warn(
+            f"The start that fitted best after {PROBE_ITERATIONS} iterations "
+            f"({hypotheses[ranked[0]][0]}) ended beyond the affine limit; the next one "
+            f"({hypotheses[kept][0]}) was kept. The detections may hold gross errors (a "
+            "camera following another person); check the calibration.",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
 
     def readjust(result: BundleResult, candidate: Intrinsics, iterations: int = 0) -> BundleResult:
         return adjust(
             result.cameras,
             result.points,
-            candidate,
+            model=candidate,
             sigma_px=_residual_scale(result, sub_xy, sub_weights),
             max_iterations=iterations or max_iterations,
         )
@@ -385,7 +510,6 @@ def self_calibrate(
         scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
         if not scale < 0.5 * previous:
             break
-    limit = AFFINE_LIMIT * float(np.max(sizes))
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
             "The focal lengths came out beyond "
@@ -410,12 +534,16 @@ def self_calibrate(
         cameras=cameras,
         frames=frames,
         mirror_costs=costs,
-        mirrored=mirrored,
+        mirrored=kept == 1 if kept < len(affine_names) else mirrored,
         bundle=bundle,
         principal_point_estimated=bool(model.principal_point),
         uncertainty=uncertainty,
         model=model,
         model_steps=tuple(chosen),
+        start_costs=tuple(
+            (name, float(cost)) for (name, _, _), cost in zip(hypotheses, all_costs, strict=True)
+        ),
+        start_kept=hypotheses[kept][0],
     )
 
 
@@ -425,3 +553,22 @@ def _residual_scale(result: BundleResult, xy: FloatArray, weights: FloatArray) -
     view, frame, point = np.nonzero(seen)
     image = result.cameras.project(result.points[frame, point], view) - xy[view, frame, point]
     return residual_scale(image)
+
+
+def _finite(value: float) -> float | None:
+    """Return the value for JSON: None for NaN or infinity (not tried, or failed)."""
+    return float(value) if np.isfinite(value) else None
+
+
+def _triangulate(
+    cameras: PinholeParameters,
+    xy: FloatArray,
+    weights: FloatArray,
+    views: tuple[str, ...],
+    sizes: FloatArray,
+) -> FloatArray:
+    """Triangulate every observation through the given cameras: (n_frames, n_points, 3)."""
+    from mvfactor.triangulation import triangulate
+
+    size_list = [(int(w), int(h)) for w, h in np.round(sizes)]
+    return triangulate(xy, cameras.to_cameras(views, size_list), confidence=weights)
