@@ -187,80 +187,101 @@ GOOD = ["reconstruct", "good.csv", "-o", "out"]
 #: case -> (setup, arguments, phrases the one-line message must contain)
 CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
     # generic CSV
-    "csv-empty": (text("bad.csv", ""), ["reconstruct", "bad.csv", "-o", "out"], ["bad.csv"]),
+    "csv-empty": (
+        text("bad.csv", ""),
+        ["reconstruct", "bad.csv", "-o", "out"],
+        ["bad.csv", "empty"],
+    ),
     "csv-header-only": (
         text("bad.csv", "view,frame,point,x,y\n"),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv"],
+        ["bad.csv", "no data rows"],
     ),
     "csv-missing-column": (
         text("bad.csv", "view,frame,point,x\ncam1,0,a,1.0\n"),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv", "y"],
+        ["bad.csv", "y", "missing column"],
     ),
     "csv-non-numeric": (
         edited_csv(lambda ls: ls[:3] + [ls[3].replace(ls[3].split(",")[3], "abc")] + ls[4:]),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv", "line 4"],
+        ["bad.csv", "line 4", "column `x`", "'abc'"],
     ),
     "csv-non-finite": (
         edited_csv(lambda ls: ls[:5] + [ls[5].replace(ls[5].split(",")[4], "inf")] + ls[6:]),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv", "line 6"],
+        ["bad.csv", "line 6", "finite", "'inf'"],
     ),
     "csv-ragged-row": (
         edited_csv(lambda ls: ls[:7] + [ls[7].rsplit(",", 2)[0]] + ls[8:]),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv", "line 8"],
+        ["bad.csv", "line 8", "expected 6", "got 4"],
     ),
     "csv-conflicting-duplicate": (
         edited_csv(lambda ls: ls + [ls[1].replace(ls[1].split(",")[3], "999.0")]),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv"],
+        ["bad.csv", "conflicting duplicate", "line 2"],
     ),
     "csv-binary-garbage": (
         text("bad.csv", bytes(range(256)) * 4),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv"],
+        ["bad.csv", "binary"],
     ),
     "csv-frame-not-integer": (
         edited_csv(lambda ls: ls[:2] + [ls[2].replace(",0,", ",0.5,", 1)] + ls[3:]),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv", "line 3"],
+        ["bad.csv", "line 3", "integer frame"],
     ),
     "csv-confidence-out-of-range": (
         edited_csv(lambda ls: ls[:2] + [ls[2].rsplit(",", 1)[0] + ",1.7"] + ls[3:]),
         ["reconstruct", "bad.csv", "-o", "out"],
-        ["bad.csv"],
+        ["bad.csv", "[0, 1]", "1.7"],
     ),
-    "csv-does-not-exist": (nothing, ["reconstruct", "missing.csv", "-o", "out"], ["missing.csv"]),
+    "csv-does-not-exist": (
+        nothing,
+        ["reconstruct", "missing.csv", "-o", "out"],
+        ["missing.csv", "no such file"],
+    ),
     "csv-is-a-directory": (
         directory_as_file("folder.csv"),
         ["reconstruct", "folder.csv", "-o", "out"],
-        ["folder.csv"],
+        ["folder.csv", "folder"],
     ),
-    "csv-unreadable": (unreadable, ["reconstruct", "bad.csv", "-o", "out"], ["bad.csv"]),
+    "csv-unreadable": (
+        unreadable,
+        ["reconstruct", "bad.csv", "-o", "out"],
+        ["bad.csv", "permission denied"],
+    ),
     "csv-single-view": (
         edited_csv(lambda ls: [line for line in ls if not line.startswith(("cam2", "cam3"))]),
         ["reconstruct", "bad.csv", "-o", "out"],
         ["bad.csv", "2 views"],
     ),
-    "csv-too-few-points": (few_points, ["reconstruct", "bad.csv", "-o", "out"], ["bad.csv"]),
+    "csv-too-few-points": (
+        few_points,
+        ["reconstruct", "bad.csv", "-o", "out"],
+        ["bad.csv", "at least 4 points"],
+    ),
     "csv-all-below-min-confidence": (
         low_confidence,
         ["reconstruct", "bad.csv", "--min-confidence", "0.5", "-o", "out"],
-        ["bad.csv"],
+        ["bad.csv", "--min-confidence", "0.5"],
+    ),
+    "csv-misspelled-confidence": (
+        edited_csv(lambda ls: [ls[0].replace("confidence", "Confidance")] + ls[1:]),
+        ["reconstruct", "bad.csv", "--min-confidence", "0.3", "-o", "out"],
+        ["bad.csv", "`confidance`", "did you mean `confidence`"],
     ),
     # OpenPose
     "openpose-truncated-json": (
         truncated_json,
         ["reconstruct", "op", "-o", "out"],
-        ["cam1_000000000002_keypoints.json"],
+        ["cam1_000000000002_keypoints.json", "not valid JSON"],
     ),
     "openpose-wrong-schema": (
         text("op/cam1_json/cam1_000000000000_keypoints.json", '{"persons": 3}'),
         ["reconstruct", "op", "-o", "out"],
-        ["cam1_000000000000_keypoints.json"],
+        ["cam1_000000000000_keypoints.json", "`people`"],
     ),
     "openpose-values-not-triples": (
         with_openpose(values=[1.0, 2.0, 0.5, 3.0]),
@@ -270,18 +291,22 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
     "openpose-unknown-keypoint-count": (
         with_openpose(values=[1.0, 2.0, 0.5] * 7),
         ["reconstruct", "op", "-o", "out"],
-        ["7"],
+        ["7", "keypoints per person"],
     ),
-    "openpose-folders-with-no-frames": (empty_cameras, ["reconstruct", "op", "-o", "out"], ["op"]),
+    "openpose-folders-with-no-frames": (
+        empty_cameras,
+        ["reconstruct", "op", "-o", "out"],
+        ["op", "no .json file"],
+    ),
     "openpose-camera-without-detections": (
         no_detections_in_one_camera,
         ["reconstruct", "op", "-o", "out"],
-        ["cam2"],
+        ["cam2", "no detections"],
     ),
     "openpose-single-view": (
         with_openpose(views=1),
         ["reconstruct", "op", "-o", "out"],
-        ["op"],
+        ["op", "at least 2 views"],
     ),
     "openpose-unknown-keypoint-set": (
         with_openpose(),
@@ -297,31 +322,39 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
     "npz-wrong-shape": (
         npz(tracks=np.zeros((3, 4, 2))),
         ["reconstruct", "bad.npz", "-o", "out"],
-        ["bad.npz"],
+        ["bad.npz", "shape", "(3, 4, 2)"],
     ),
     "npz-corrupt": (
         text("bad.npz", b"PK\x03\x04 not really a zip"),
         ["reconstruct", "bad.npz", "-o", "out"],
-        ["bad.npz"],
+        ["bad.npz", "cannot read the archive"],
     ),
     # other tools' files
     "deeplabcut-header-only": (
         text("cam1.csv", "scorer,s,s,s\nbodyparts,a,a,a\ncoords,x,y,likelihood\n"),
         ["reconstruct", "cam1.csv", "-o", "out"],
-        ["cam1.csv"],
+        ["cam1.csv", "no data rows"],
     ),
     "sleap-not-hdf5": (
         text("cam1.h5", "not hdf5"),
         ["reconstruct", "cam1.h5", "-o", "out"],
-        ["cam1.h5"],
+        ["cam1.h5", "not an HDF5 file"],
     ),
     "trc-truncated": (
         text("p.trc", "PathFileType\t4\t(X/Y/Z)\tp.trc\nDataRate\n"),
         ["convert", "p.trc", "q.csv"],
         ["p.trc", "cut short"],
     ),
-    "c3d-garbage": (text("p.c3d", b"\x00" * 600), ["convert", "p.c3d", "q.csv"], ["p.c3d"]),
-    "convert-unknown-suffix": (nothing, ["convert", "good.csv", "out.xyz"], ["out.xyz"]),
+    "c3d-garbage": (
+        text("p.c3d", b"\x00" * 600),
+        ["convert", "p.c3d", "q.csv"],
+        ["p.c3d", "not a C3D file"],
+    ),
+    "convert-unknown-suffix": (
+        nothing,
+        ["convert", "good.csv", "out.xyz"],
+        ["out.xyz", "csv or npz"],
+    ),
     # calibration files
     "calibration-not-toml": (
         bad_calibration("[cam_1\nname = 1"),
@@ -341,25 +374,29 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
     "calibration-is-a-directory": (
         directory_as_file("calib.toml"),
         ["reconstruct", "good.csv", "--calibration", "calib.toml", "-o", "out"],
-        ["calib.toml"],
+        ["calib.toml", "directory"],
     ),
     # options
     "unknown-camera-model": (
         nothing,
         ["reconstruct", "good.csv", "--camera", "fisheye", "-o", "out"],
-        ["--camera", "fisheye"],
+        ["--camera", "fisheye", "weak-perspective"],
     ),
     "unknown-format": (
         nothing,
         ["reconstruct", "good.csv", "--format", "xls", "-o", "out"],
-        ["--format", "xls"],
+        ["--format", "xls", "openpose"],
     ),
     "min-confidence-above-one": (
         nothing,
         ["reconstruct", "good.csv", "--min-confidence", "1.5", "-o", "out"],
-        ["--min-confidence", "1.5"],
+        ["--min-confidence", "1.5", "range"],
     ),
-    "negative-fps": (nothing, ["reconstruct", "good.csv", "--fps", "-3", "-o", "out"], ["--fps"]),
+    "negative-fps": (
+        nothing,
+        ["reconstruct", "good.csv", "--fps", "-3", "-o", "out"],
+        ["--fps", "-3", "range"],
+    ),
     "zero-image-size": (
         nothing,
         [
@@ -373,7 +410,7 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
             "-o",
             "out",
         ],
-        ["--image-size"],
+        ["--image-size", "range"],
     ),
     "negative-known-length": (
         nothing,
@@ -393,27 +430,27 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
     "cutoff-without-filter": (
         nothing,
         ["reconstruct", "good.csv", "--cutoff", "6", "-o", "out"],
-        ["--cutoff"],
+        ["--cutoff", "butterworth"],
     ),
     "butterworth-without-cutoff": (
         nothing,
         ["reconstruct", "good.csv", "--filter", "butterworth", "-o", "out"],
-        ["--cutoff"],
+        ["--cutoff", "needs --cutoff"],
     ),
     "output-is-a-file": (
         text("out", "a file"),
         ["reconstruct", "good.csv", "-o", "out"],
-        ["out"],
+        ["out", "is a file"],
     ),
     "evaluate-without-calibration": (
         valid_output_folder,
         ["evaluate", "result", "--reference-calibration", "good.toml"],
-        ["calibration.toml"],
+        ["calibration.toml", "not found"],
     ),
     "evaluate-missing-reference": (
         calibrated_output_folder,
         ["evaluate", "result", "--reference-calibration", "missing.toml"],
-        ["missing.toml"],
+        ["missing.toml", "no such file"],
     ),
 }
 

@@ -195,6 +195,15 @@ def test_reconstruct_hand_made_csv(tmp_path):
     np.testing.assert_allclose(np.array(scales) / scales[0], [1, 1, np.sqrt(2)], rtol=1e-9)
 
 
+def test_min_confidence_without_confidence_in_the_input_warns(tmp_path):
+    write_files(tmp_path, GOOD)  # no confidence column
+    process = run(tmp_path, "reconstruct", "good.csv", "--min-confidence", "0.3", "-o", "out")
+    assert process.returncode == 0, process.stderr
+    warning = [line for line in process.stderr.splitlines() if "min_confidence" in line]
+    assert len(warning) == 1 and warning[0].startswith("mvfactor: warning:"), process.stderr
+    assert "no confidence values" in warning[0]
+
+
 def test_reconstruct_npz_input(tmp_path):
     sim = simulate("sit-stand", n_views=3)
     np.savez(

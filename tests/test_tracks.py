@@ -1,11 +1,13 @@
 """The `Tracks` container and `as_tracks`: validation at the boundary, defaults, confidence."""
 
 import re
+import warnings
 
 import numpy as np
 import pytest
 
 from mvfactor import InputError, Tracks, as_tracks
+from mvfactor.errors import InputWarning
 
 
 def xy_of(n_views=3, n_frames=4, n_points=5):
@@ -246,9 +248,14 @@ def test_with_min_confidence_keeps_labels_frames_and_fps():
     assert kept.fps == 10.0
 
 
-def test_with_min_confidence_without_confidence_removes_nothing():
+def test_with_min_confidence_without_confidence_removes_nothing_and_says_so():
     tracks = Tracks(xy_of())
-    np.testing.assert_array_equal(tracks.with_min_confidence(1.0).xy, xy_of())
+    with pytest.warns(InputWarning, match="no confidence values"):
+        kept = tracks.with_min_confidence(1.0)
+    np.testing.assert_array_equal(kept.xy, xy_of())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a threshold of 0 asks for nothing: no word
+        tracks.with_min_confidence(0.0)
 
 
 @pytest.mark.parametrize("threshold", [-0.01, 1.01, np.nan])

@@ -382,7 +382,12 @@ def reconstruct(
         seen = np.any(observed, axis=(1, 2)).tolist()
         for view, any_seen in zip(tracks.views, seen, strict=True):
             if not any_seen:
-                raise InputError(f"View {view!r} has no detections; expected at least one.")
+                below = (
+                    f" with a confidence of at least {min_confidence} (--min-confidence)"
+                    if min_confidence > 0.0
+                    else ""
+                )
+                raise InputError(f"View {view!r} has no detections{below}; expected at least one.")
     xy = tracks.xy
     if robust is None:
         informative = tracks.confidence is not None and bool(

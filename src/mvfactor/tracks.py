@@ -13,6 +13,7 @@ Conventions (used everywhere in mvfactor):
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, cast
@@ -20,7 +21,7 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvfactor.errors import InputError
+from mvfactor.errors import InputError, InputWarning
 
 __all__ = ["Tracks", "as_tracks"]
 
@@ -164,10 +165,18 @@ class Tracks:
     def with_min_confidence(self, min_confidence: float) -> Tracks:
         """Return tracks where detections below ``min_confidence`` count as not seen.
 
-        Without confidence values, nothing is removed.
+        Without confidence values, nothing is removed, and a threshold above 0 warns
+        (:class:`~mvfactor.errors.InputWarning`): it does nothing then.
         """
         if not 0.0 <= min_confidence <= 1.0:
             raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
+        if self.confidence is None and min_confidence > 0.0:
+            warnings.warn(
+                f"min_confidence {min_confidence} does nothing: the input has no confidence "
+                "values (a misspelled or missing confidence column?).",
+                InputWarning,
+                stacklevel=2,
+            )
         if self.confidence is None or min_confidence == 0.0:
             return self
         low = self.confidence < min_confidence  # NaN (unknown) confidence keeps the point

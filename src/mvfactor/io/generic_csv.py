@@ -10,7 +10,8 @@ The simplest way to bring 2-D tracks from any tracker into mvfactor. A file look
 
 - The first row is the header. The columns ``view``, ``frame``, ``point``, ``x`` and ``y``
   are required, ``confidence`` is optional; they may come in any order, other columns are
-  ignored, and the names are matched ignoring case and surrounding spaces.
+  ignored, and the names are matched ignoring case and surrounding spaces. A column whose
+  name is close to an expected one that is absent (``confidance``) is refused, not ignored.
 - ``view`` and ``point`` are labels (any text; surrounding spaces are removed). Views and
   points are numbered in the order in which they first appear in the file.
 - ``frame`` is an integer frame number (``3`` or ``3.0``, not ``3.5``). The frames of the
@@ -248,6 +249,8 @@ def _open_table(
             )
         if positions:
             columns[column] = positions[0]
+    absent = [c for c in (*required, *optional) if c not in columns]
+    _refuse_near_misses(name, names, absent, header_hint)
     missing = [c for c in required if c not in columns]
     if missing:
         listed = ", ".join(f"`{c}`" for c in missing)
@@ -259,6 +262,23 @@ def _open_table(
                     break
         raise InputError(message)
     return name, columns, _data_rows(name, reader, len(header))
+
+
+def _refuse_near_misses(name: str, names: Sequence[str], absent: Sequence[str], hint: str) -> None:
+    """Refuse a column whose name is a misspelling of an expected one that is absent.
+
+    Other columns are ignored, so a ``confidance`` column would otherwise be dropped
+    without a word (and ``--min-confidence`` do nothing).
+    """
+    import difflib
+
+    for field in names:
+        close = difflib.get_close_matches(field, absent, n=1, cutoff=0.8)
+        if close:
+            raise InputError(
+                f"{name}: unknown column `{field}` in the header: did you mean "
+                f"`{close[0]}`? Rename it (a column to ignore needs a name unlike {hint})."
+            )
 
 
 def _data_rows(name: str, reader: CsvReader, n_fields: int) -> Iterator[tuple[int, list[str]]]:

@@ -178,7 +178,8 @@ def _input_tracks(
                 frame_offsets=parse_frame_offsets(recorded.get("frame_offsets") or ()),
                 fps=recorded.get("fps"),
             )
-        tracks = tracks.with_min_confidence(float(summary.get("min_confidence") or 0.0))
+        if tracks.confidence is not None:  # without any, the run warned already
+            tracks = tracks.with_min_confidence(float(summary.get("min_confidence") or 0.0))
     except (MvfactorError, OSError, TypeError, ValueError) as exc:
         return None, f"the input detections could not be re-read ({exc})"
     if tracks.views != views or tracks.points != points:
