@@ -208,6 +208,8 @@ def _draw_animation(result: ResultFolder, frames: NDArray[np.intp], sink: Any, d
             when = f"  t = {frame / result.fps:.2f} s" if result.fps else ""
             caption.set_text(f"frame {frame}{when}")
             canvas.draw()
+            # the layout of the first frame holds for all: laying out each costs most
+            fig.set_layout_engine("none")
             sink(np.asarray(canvas.buffer_rgba())[..., :3].copy())
             bar.advance()
 

@@ -293,8 +293,10 @@ def reconstruct(
         calibrated from the tracks (best for cameras within a few metres).
     confidence : (n_views, n_frames, n_points) array_like, optional
         Detection confidence in [0, 1]; replaces that of ``tracks``.
-    min_confidence : float
-        Detections with a lower confidence count as not seen.
+    min_confidence : float, default 0
+        Detections with a lower confidence count as not seen. The default keeps every
+        detection, however unsure; OpenPose-like detectors usually want about 0.3 (the
+        command line's ``--min-confidence`` is the same and has the same default).
     robust : bool, optional
         Algorithm S only: fit the model to every observation (not only the points every
         view sees), weighted by confidence, with gross errors rejected
