@@ -174,6 +174,8 @@ def test_zarr_cli_round_trip_equals_numpy(tmp_path):
         tmp_path, "reconstruct", store, "--backend", "dask", "--chunk-frames", 40, "-o", "out"
     )
     assert process.returncode == 0, process.stderr
+    # the folder written, not the hidden temporary one it was staged in
+    assert process.stdout.splitlines()[-1].endswith(" to out/."), process.stdout
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
         "cameras.json",
         "points3d.zarr",

@@ -86,6 +86,14 @@ def test_reconstruct_report_writes_a_self_contained_page(simulated):
     assert text.count("<script") == len(page.scripts) == 4  # state, plotly, data, report
 
 
+def test_the_header_names_the_output_folder_not_its_temporary_name(simulated):
+    out, _ = simulated
+    header = re.search(r"<div class='sub'>(.*?)</div>", (out / "report.html").read_text())
+    assert header is not None
+    assert header.group(1).startswith("out ·"), header.group(1)
+    assert "partial" not in header.group(1)
+
+
 def test_the_data_are_the_result_rounded(simulated):
     out, simulation = simulated
     data = page_data((out / "report.html").read_text(encoding="utf-8"))

@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from mvfactor import __version__
 from mvfactor.cameras import AffineCamera
 from mvfactor.errors import InputError
-from mvfactor.io.atomic import PathLike, to_jsonable, write_text_atomic
+from mvfactor.io.atomic import PathLike, final_folder, to_jsonable, write_text_atomic
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.result_folder import ResultFolder, read_result_folder
 from mvfactor.skeletons import skeleton_for
@@ -725,7 +725,7 @@ def build_report(
     data = report_data(result, max_frames)
     cards, table = _overview(result, data)
     inputs = result.summary.get("inputs") or [str(result.folder)]
-    title = f"mvfactor report: {Path(str(inputs[0])).name or result.folder.name}"
+    title = f"mvfactor report: {Path(str(inputs[0])).name or final_folder(result.folder).name}"
     notes = list(result.notes)
     _, why_not_ep = recovery_error(result, result.reproject())
     detections = data["obs"] is not None
@@ -833,7 +833,8 @@ def build_report(
         f"<script>{_EARLY_SCRIPT}</script>",
         f"<script>{_inline_script(plotly)}</script>",
         "</head><body>",
-        f"<header><h1>{_e(title)}</h1><div class='sub'>{_e(result.folder)} · mvfactor "
+        f"<header><h1>{_e(title)}</h1><div class='sub'>{_e(final_folder(result.folder))} "
+        "· mvfactor "
         f"{_e(__version__)}</div></header>",
         "<main>",
         *sections,

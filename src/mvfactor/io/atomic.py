@@ -135,6 +135,20 @@ _STAGING = ".{name}.partial-{pid}"
 _RETIRED = ".{name}.old-{pid}"
 
 
+def final_folder(folder: PathLike) -> Path:
+    """Return the name a folder being written by :func:`staged_folder` will have.
+
+    The hidden ``.<name>.partial-<pid>`` is an internal detail: what is shown to the
+    user (a report's header, "Wrote ... to") is the folder it becomes. Any other
+    folder is returned as it is.
+    """
+    import re
+
+    path = Path(folder)
+    staged = re.fullmatch(r"\.(.+)\.partial-\d+", path.name)
+    return path.with_name(staged.group(1)) if staged else path
+
+
 def check_output_folder(folder: PathLike, overwrite: bool = False) -> None:
     """Refuse, before any work, an output folder that exists (unless ``overwrite``).
 

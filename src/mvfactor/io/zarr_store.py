@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
+from mvfactor.io.atomic import final_folder
 
 __all__ = ["is_zarr_path", "read_tracks_zarr", "write_points3d_zarr", "write_tracks_zarr"]
 
@@ -460,7 +461,7 @@ def reconstruct_to_zarr(
         f"{result.camera_model} ({result.algorithm}, dask): {int(n_reconstructed)} of "
         f"{n_frames * n_points} points reconstructed; reprojection RMS px: {rms}."
     )
-    echo(f"Wrote {', '.join(p.name for p in paths)} to {out}/.")
+    echo(f"Wrote {', '.join(p.name for p in paths)} to {final_folder(out)}/.")
     return paths
 
 
