@@ -1,9 +1,14 @@
-"""Helpers shared by the command-line tests."""
+"""Helpers shared by the tests: running the command line, the simulator's true cameras."""
 
 import os
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from mvfactor import CalibratedCamera
 
 
 def run(cwd, *args):
@@ -37,3 +42,27 @@ def assert_user_error(process, *phrases):
     for phrase in phrases:
         assert phrase in line, (phrase, line)
     return line
+
+
+def true_cameras(simulation):
+    """The simulator's cameras as OpenCV cameras: x_cam = R (X - C) = R X - R C."""
+    cameras = []
+    for camera in simulation.cameras:
+        matrix = np.array(
+            [
+                [camera.focal, 0.0, camera.principal_point[0]],
+                [0.0, camera.focal, camera.principal_point[1]],
+                [0.0, 0.0, 1.0],
+            ]
+        )
+        cameras.append(
+            CalibratedCamera(
+                name=camera.name,
+                size=camera.image_size,
+                matrix=matrix,
+                distortions=np.zeros(4),
+                rotation=Rotation.from_matrix(camera.rotation).as_rotvec(),
+                translation=-camera.rotation @ camera.position,
+            )
+        )
+    return tuple(cameras)

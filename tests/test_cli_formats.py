@@ -75,13 +75,26 @@ def test_openpose_folder_to_trc_and_exports(tmp_path, walk):
     assert csv.points == names[:15]  # the CSV has rows for reconstructed points only
     assert trc.fps == 10.0 and trc.xyz.shape == (40, 25, 3)
     assert np.isnan(trc.xyz[:, 15:]).all()
+    npz = read_points3d(tmp_path / "out" / "points3d.npz")
+    assert npz.points == names and npz.fps == 10.0
+    np.testing.assert_array_equal(npz.xyz, trc.xyz)  # TRC and NPZ: full precision, same frame
+    xr = pytest.importorskip("xarray")
+    with xr.open_dataset(tmp_path / "out" / "points3d.nc") as nc:
+        assert list(nc["keypoint"].values) == list(names)
+        assert nc.attrs["fps"] == 10.0
+        np.testing.assert_allclose(nc["time"].values, np.arange(40) / 10.0)
+        position = nc["position"].transpose("time", "keypoint", "space", "individual").values
+    np.testing.assert_array_equal(position[..., 0], trc.xyz)
     # the exports are the CSV turned level: the same shape as the truth (exact data)
     for exported in (trc, c3d, csv):
         error = point_error(exported.xyz[:, :15], walk.points3d, allow_reflection=True)
         assert error.relative < 1e-5  # C3D stores float32
     # --up-axis z: the simulator's world is Z up, so the exported vertical is its vertical
+    # (up, not down: +1, not -1; a mirror in depth keeps the vertical)
     transform = point_error(trc.xyz[:, :15], walk.points3d, allow_reflection=True).transform
-    np.testing.assert_allclose(np.abs(transform.rotation[2, 2]), 1.0, atol=1e-6)
+    np.testing.assert_allclose(transform.rotation[2, 2], 1.0, atol=1e-6)
+    head, ankle = names.index("Nose"), names.index("LAnkle")  # the head, a foot
+    assert (trc.xyz[:, head, 2] > trc.xyz[:, ankle, 2]).all()  # the head above the feet
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["world"]["up_axis"] == "z"
 

@@ -542,11 +542,11 @@ def test_points_to_dict_and_table():
     )
 
     lines = result.format_table().splitlines()
-    assert lines[0].split() == ["points", "pairs", "mean", "median", "rms", "p95"]
-    assert lines[1].split()[:3] == ["all", "18", f"{0.06 / 18:.4f}"]
-    assert [line.split()[0] for line in lines[2:6]] == ["a", "b", "c", "d"]
-    assert lines[4].split()[1:3] == ["6", "0.0100"]
-    assert lines[-1] == "aligned by the given transform"
+    assert lines[0] == "aligned by the given transform"  # the caption above its table
+    assert lines[1].split() == ["points", "pairs", "mean", "median", "rms", "p95"]
+    assert lines[2].split()[:3] == ["all", "18", f"{0.06 / 18:.4f}"]
+    assert [line.split()[0] for line in lines[3:7]] == ["a", "b", "c", "d"]
+    assert lines[5].split()[1:3] == ["6", "0.0100"]
     assert str(result) == result.format_table()
     assert len(compare_points(estimate, truth).format_table().splitlines()) == 3
 

@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from helpers import run
+from helpers import run, true_cameras
 from mvfactor import (
-    CalibratedCamera,
     point_error,
     read_calibration,
     reconstruct,
@@ -29,31 +28,7 @@ from mvfactor.calibration import (
 from mvfactor.calibration.pinhole import observation_jacobian
 from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.evaluate import compare_calibrations
-from mvfactor.io import write_tracks
-
-
-def true_cameras(simulation):
-    """The simulator's cameras as OpenCV cameras: x_cam = R (X - C) = R X - R C."""
-    cameras = []
-    for camera in simulation.cameras:
-        matrix = np.array(
-            [
-                [camera.focal, 0.0, camera.principal_point[0]],
-                [0.0, camera.focal, camera.principal_point[1]],
-                [0.0, 0.0, 1.0],
-            ]
-        )
-        cameras.append(
-            CalibratedCamera(
-                name=camera.name,
-                size=camera.image_size,
-                matrix=matrix,
-                distortions=np.zeros(4),
-                rotation=Rotation.from_matrix(camera.rotation).as_rotvec(),
-                translation=-camera.rotation @ camera.position,
-            )
-        )
-    return tuple(cameras)
+from mvfactor.io import read_points3d, write_tracks
 
 
 @pytest.fixture(scope="module")
@@ -226,7 +201,10 @@ def test_affine_reconstructions_move_to_the_world_too(lab):
     world = to_world(result, up_axis="z")
     np.testing.assert_allclose(world.reproject(), result.reproject(), atol=1e-6)
     error = point_error(world.points3d, affine.points3d, allow_reflection=True)
-    np.testing.assert_allclose(np.abs(error.transform.rotation[2, 2]), 1.0, atol=1e-3)
+    # Z up, not down (a mirror in depth would keep the vertical: +1 either way)
+    np.testing.assert_allclose(error.transform.rotation[2, 2], 1.0, atol=1e-3)
+    head, ankle = affine.tracks.points.index("head"), affine.tracks.points.index("left_ankle")
+    assert (world.points3d[:, head, 2] > world.points3d[:, ankle, 2]).all()
 
 
 def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
@@ -253,7 +231,9 @@ def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
     assert all(c.size == (640, 480) for c in cameras)
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["camera_model"] == "perspective"
-    assert summary["calibration"]["mirror"]["kept"] in ("mirrored", "as factorized")
+    # which of the two affine mirror images was kept is the code's to find; that it was the
+    # right one shows in the orientations against the truth below; here: clearly
+    assert summary["calibration"]["mirror"]["cost_ratio"] > 1.5
     assert len(summary["calibration"]["intrinsics"]) == 5
     assert summary["world"]["scale"]["known_length"] == ["right_hip", "right_knee", 0.43]
     # evaluate against the truth written as a reference calibration
@@ -262,13 +242,26 @@ def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
     assert process.returncode == 0, process.stderr
     evaluation = json.loads((tmp_path / "out" / "evaluation.json").read_text())
     assert evaluation["cameras"]["summary"]["max_abs_focal_error_percent"] < 1e-4
+    assert evaluation["cameras"]["summary"]["max_orientation_error_deg"] < 1e-4
+    assert evaluation["cameras"]["transform"]["mirrored"] is False
     assert evaluation["points_after_own_similarity"]["mean"] < 1e-6
-    # and the calibration it wrote triangulates the same tracks again
+    # each table's caption above it
+    lines = process.stdout.splitlines()
+    for caption in ("Aligned by the cameras' transform:", "Aligned by the points' own simil"):
+        at = next(n for n, line in enumerate(lines) if line.startswith(caption))
+        assert lines[at + 1].split()[:2] == ["points", "pairs"], process.stdout
+    assert lines[0].startswith("Cameras against truth.toml") and "focal" in lines[1]
+    # and the calibration it wrote triangulates the same tracks again: the same points,
+    # in the same world (the file's), which is the truth's shape at 0.43 m hip-knee
     process = run(
         tmp_path, "reconstruct", "tracks.csv", "--calibration", "out/calibration.toml", "-o", "k"
     )
     assert process.returncode == 0, process.stderr
-    assert (tmp_path / "k" / "calibration.toml").is_file()
+    again = read_points3d(tmp_path / "k" / "points3d.csv")
+    first = read_points3d(tmp_path / "out" / "points3d.csv")
+    assert again.points == first.points and again.xyz.shape == lab.points3d.shape
+    np.testing.assert_allclose(again.xyz, first.xyz, atol=1e-6)  # metres, exact data
+    assert point_error(again.xyz, lab.points3d).relative < 1e-6
 
 
 @pytest.mark.parametrize(

@@ -1,5 +1,6 @@
 """mvfactor report: one self-contained HTML page, checked as text and in a real browser."""
 
+import html
 import json
 import math
 import re
@@ -184,6 +185,13 @@ def test_the_evaluation_is_reported_when_there_is_one(simulated, tmp_path):
                 }
             ],
         },
+        "points_after_camera_transform": {
+            "n_pairs": 600,
+            "mean": 0.0968,
+            "median": 0.0991,
+            "rms": 0.1004,
+            "p95": 0.1403,
+        },
         "points_after_own_similarity": {
             "n_pairs": 600,
             "mean": 0.0213,
@@ -198,6 +206,16 @@ def test_the_evaluation_is_reported_when_there_is_one(simulated, tmp_path):
     text = (copy / "report.html").read_text(encoding="utf-8")
     for value in ("3.25", "0.0875", "0.625", "0.0213", "0.0455", "wand.toml"):
         assert value in text, value
+    # the headline shows both 3-D errors, each saying how it was aligned (the flattering
+    # one alone would hide that the cameras place the points 97 mm off)
+    cards = re.findall(
+        r'<div class="card[^"]*"><div class="value">(.*?)</div><div class="label">(.*?)</div>',
+        text,
+    )
+    labelled = [html.unescape(" ".join(c)) for c in cards if "against the reference" in c[1]]
+    assert len(labelled) == 2, cards
+    assert "0.0968" in labelled[0] and "after the cameras' transform" in labelled[0]
+    assert "0.0213" in labelled[1] and "after the points' own similarity" in labelled[1]
     assert '<td class="num">1700</td><td class="num">1650</td>' in text  # focal, reference
 
 

@@ -35,3 +35,26 @@ def test_unknown_up_axis():
     result = reconstruct(simulate().tracks)
     with pytest.raises(InputError, match="`up`"):
         level_rotation(result.cameras, up="x")
+
+
+@pytest.mark.parametrize("camera", ["weak-perspective", "calibrated"])
+def test_the_ambiguities_say_what_the_world_frame_is(camera):
+    """summary.json and the report's "what the result cannot know" describe the world given."""
+    from helpers import true_cameras
+    from mvfactor import to_world
+
+    model = "perspective" if camera == "calibrated" else "weak-perspective"
+    sim = simulate("walk", n_views=3, camera=model)
+    calibration = true_cameras(sim) if camera == "calibrated" else None
+    result = reconstruct(sim.tracks, calibration=calibration)
+    levelled = to_world(result, up="auto", up_axis="z", known_length=("head", "neck", 0.25))
+    text = " ".join(levelled.ambiguities)
+    assert "levelled, Z up" in text and "on the floor" in text
+    assert "world axes are those of camera" not in text and "the file's" not in text
+    assert "from the mean distance head-neck set to 0.25 m" in text
+    assert "arbitrary" not in text
+    kept = " ".join(to_world(result, up="none").ambiguities)  # nothing done, nothing claimed
+    if camera == "calibrated":
+        assert "the calibration file's world" in kept and "file's unit" in kept
+    else:
+        assert "world axes are those of camera 'cam1'" in kept and "arbitrary" in kept

@@ -655,11 +655,16 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
 
     with_cameras = compare_points(pick(ours), pick(theirs), transform=cameras, names=names)
     own = compare_points(pick(ours), pick(theirs), names=names)
+    click.echo(
+        f"Cameras against {reference_calibration}, after one similarity of the world fitted "
+        "to their centres and orientations:"
+    )
     click.echo(cameras.format_table())
     click.echo(f"3-D against {source} ({len(names)} points, per point in evaluation.json):")
     for comparison in (with_cameras, own):
         overall = compare_points(pick(ours), pick(theirs), transform=comparison.transform)
-        click.echo(overall.format_table().replace("given transform", _aligned_by(comparison)))
+        _, table = overall.format_table().split("\n", 1)  # our own caption instead
+        click.echo(f"Aligned by {_aligned_by(comparison)}:\n{table}")
     write_json_atomic(
         outdir / "evaluation.json",
         to_jsonable(
@@ -675,7 +680,7 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
 
 
 def _aligned_by(comparison: Any) -> str:
-    return "cameras' transform" if not comparison.fitted else "points' own similarity"
+    return "the cameras' transform" if not comparison.fitted else "the points' own similarity"
 
 
 def _postprocess(

@@ -448,7 +448,7 @@ class PointComparison:
         Returns
         -------
         str
-            The lines, joined with ``\n``.
+            The caption (how the points were aligned), then the lines, joined with ``\n``.
 
         """
         header = ("points", "pairs", "mean", "median", "rms", "p95")
@@ -460,7 +460,7 @@ class PointComparison:
             ):
                 rows.append((name, str(int(count)), f"{mean:.4f} {unit}", "", "", ""))
         how = "best similarity of the points" if self.fitted else "the given transform"
-        return "\n".join([*_table(header, rows), f"aligned by {how}"])
+        return "\n".join([f"aligned by {how}", *_table(header, rows)])  # caption above
 
     def __str__(self) -> str:
         return self.format_table()

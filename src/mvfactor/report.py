@@ -436,14 +436,15 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
             )
         )
     evaluation = result.evaluation or {}
-    own = evaluation.get("points_after_own_similarity") or {}
-    if isinstance(own.get("mean"), int | float):
-        cards.append(
-            _card(
-                f"{1000 * own['mean']:.1f} mm" if _is_metric(result) else _fmt(own["mean"]),
-                "3-D error against the reference (mean)",
+    for key, how in _ALIGNMENTS:
+        error = (evaluation.get(key) or {}).get("mean")
+        if isinstance(error, int | float):
+            cards.append(
+                _card(
+                    f"{1000 * error:.1f} mm" if _is_metric(result) else _fmt(error),
+                    f"3-D error against the reference (mean), {how}",
+                )
             )
-        )
     set_name, bones = skeleton_for(result.points, (s.get("input") or {}).get("keypoints"))
     inputs = s.get("inputs") or (s.get("input") or {}).get("paths") or []
     world = s.get("world") or {}
@@ -563,6 +564,14 @@ def _world_text(world: dict[str, Any]) -> str:
     return text
 
 
+#: The two 3-D errors of ``mvfactor evaluate``: the cameras' transform says how well the
+#: calibration places the points; the points' own similarity only how well their shape fits.
+_ALIGNMENTS = (
+    ("points_after_camera_transform", "after the cameras' transform"),
+    ("points_after_own_similarity", "after the points' own similarity"),
+)
+
+
 def _evaluation_text(evaluation: dict[str, Any], metric: bool) -> str:
     summary = (evaluation.get("cameras") or {}).get("summary") or {}
     parts = []
@@ -573,9 +582,12 @@ def _evaluation_text(evaluation: dict[str, Any], metric: bool) -> str:
             f"{' m' if metric else ''}, orientation within "
             f"{_fmt(summary.get('max_orientation_error_deg'))}°"
         )
-    own = evaluation.get("points_after_own_similarity") or {}
-    if own:
-        parts.append(f"3-D mean error {_fmt(own.get('mean'))}{' m' if metric else ''}")
+    for key, how in _ALIGNMENTS:
+        points = evaluation.get(key) or {}
+        if points:
+            parts.append(
+                f"3-D mean error {_fmt(points.get('mean'))}{' m' if metric else ''} {how}"
+            )
     return "; ".join(parts) + f" ({evaluation.get('reference_calibration', 'reference')})"
 
 
@@ -663,10 +675,7 @@ def _calibration_html(result: ResultFolder) -> str:
             )
         )
         point_rows = []
-        for key, label in (
-            ("points_after_camera_transform", "after the cameras' transform"),
-            ("points_after_own_similarity", "after the points' own similarity"),
-        ):
+        for key, label in _ALIGNMENTS:
             item = evaluation.get(key) or {}
             if item:
                 point_rows.append(

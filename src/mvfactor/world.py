@@ -274,4 +274,43 @@ def to_world(
         cameras=cameras,  # type: ignore[arg-type]
         units=units,
         world=info,
+        ambiguities=_world_ambiguities(result, info),
     )
+
+
+def _world_ambiguities(result: Reconstruction, info: dict[str, Any]) -> tuple[str, ...]:
+    """Return the reconstruction's ambiguities as this world fixed them (not camera 1's)."""
+    first = result.views[0] if result.views else "1"
+    levelled = (
+        "rotation: levelled, "
+        f"{str(info.get('up_axis', 'y')).upper()} up: the vertical from the cameras' image "
+        "axes, assuming level cameras (no roll); the horizontal heading is camera "
+        f"{first}'s image x axis by convention",
+        f"translation: the origin {info.get('origin')}",
+    )
+    scale = info.get("scale")
+    metric = f"scale: {_scale_text(scale)}" if isinstance(scale, dict) else None
+    notes: list[str] = []
+    for note in result.ambiguities:
+        if note.startswith("none beyond"):  # a given calibration
+            if info["up"] == "auto":
+                notes.extend(levelled)
+            else:
+                notes.append("rotation and translation: the calibration file's world")
+            notes.append(metric or "scale: the calibration file's unit")
+        elif info["up"] == "auto" and note.startswith(("rotation", "translation")):
+            notes.extend(n for n in levelled if n not in notes)
+        elif note.startswith("scale") and metric is not None:
+            notes.append(metric)
+        else:
+            notes.append(note)
+    return tuple(notes)
+
+
+def _scale_text(scale: dict[str, Any]) -> str:
+    if "known_length" in scale:
+        a, b, metres = scale["known_length"]
+        return f"metres, from the mean distance {a}-{b} set to {metres} m"
+    if "subject_height" in scale:
+        return f"metres, from the subject's height set to {scale['subject_height']} m"
+    return str(scale.get("note", scale))
