@@ -328,3 +328,26 @@ def test_bone_lengths_and_keypoint_offsets_keep_exact_data_exact(lab):
     assert point_error(offsets.points3d, lab.points3d).relative < 1e-6
     with pytest.raises(InputError, match="Unknown point 'tail'"):
         reconstruct(lab.tracks, camera="perspective", bones=[("tail", "head")])
+
+
+def test_a_given_calibration_keeps_its_world_unless_up_is_asked_for(tmp_path, lab):
+    """--calibration: the points in the file's (the lab's) world, as other tools give them."""
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    write_calibration(tmp_path / "lab.toml", true_cameras(lab))
+    process = run(tmp_path, "reconstruct", "tracks.csv", "--calibration", "lab.toml", "-o", "a")
+    assert process.returncode == 0, process.stderr
+    kept = read_points3d(tmp_path / "a" / "points3d.csv")
+    np.testing.assert_allclose(kept.xyz, lab.points3d, atol=1e-6)  # the truth, as it is
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["world"]["up"] == "none"
+    process = run(
+        tmp_path, "reconstruct", "tracks.csv", "--calibration", "lab.toml", "--up", "auto",
+        "--up-axis", "z", "-o", "b",
+    )  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    levelled = read_points3d(tmp_path / "b" / "points3d.csv").xyz
+    # asked for: levelled, the origin on the floor, no longer the lab's origin
+    heights = levelled[..., 2]
+    assert np.nanpercentile(heights, 0.5) == pytest.approx(0.0, abs=1e-9)
+    assert np.abs(levelled - lab.points3d).max() > 0.1
+    assert point_error(levelled, lab.points3d).relative < 1e-6  # the same shape

@@ -311,7 +311,8 @@ def _read_inputs(
     default="auto",
     show_default=True,
     help="auto: level the world from the cameras (assumed level), origin on the floor below "
-    "the subject at the first frame; none: camera 1's axes.",
+    "the subject at the first frame; none: keep the reconstruction's frame (camera 1's axes, "
+    "or with --calibration the file's world, which is kept unless --up is given).",
 )
 @click.option(
     "--up-axis",
@@ -455,6 +456,8 @@ def reconstruct(
         if value is not None and not value > 0:
             raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
     cameras = read_calibration(calibration) if calibration is not None else None
+    if cameras is not None and not _given("up"):
+        up = "none"  # known cameras: their world is the lab's (e.g. Pose2Sim's TRC's)
     if backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs):
         from mvfactor.io.zarr_store import reconstruct_to_zarr
 
@@ -677,6 +680,12 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
             }
         ),
     )
+
+
+def _given(name: str) -> bool:
+    """Whether the option ``name`` was given on the command line (not its default)."""
+    source = click.get_current_context().get_parameter_source(name)
+    return source is click.core.ParameterSource.COMMANDLINE
 
 
 def _aligned_by(comparison: Any) -> str:
