@@ -77,6 +77,8 @@ def read(*args: Any, **kwargs: Any):
     """read_openpose, turning every warning into an error unless the test expects one."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # who was followed among several people: checked in test_the_subject_followed_is_named
+        warnings.filterwarnings("ignore", "(?s).*several people are detected", InputWarning)
         return read_openpose(*args, **kwargs)
 
 
@@ -422,6 +424,14 @@ def test_folders_without_json_files_are_refused(tmp_path):
         read_openpose(tmp_path / "pose")
     with pytest.raises(InputError, match=r"pose: holds no \.json file.*pass the folder itself"):
         read_openpose([tmp_path / "pose"])
+    # a Pose2Sim trial folder given instead of its pose/ or pose-associated/
+    trial = tmp_path / "trial"
+    for name in ("pose", "pose-associated"):
+        write_camera(trial / name / "cam01_json", [[entry(body(500, 900))]])
+    with pytest.raises(InputError, match=r"trial: holds no \.json.*It holds pose/ and pose-asso"):
+        read_openpose(trial)
+    with pytest.raises(InputError, match=r"trial: holds no \.json file; .*It holds pose/ and "):
+        read_openpose([trial])
 
 
 def test_missing_paths_files_and_empty_lists_are_refused(tmp_path):
@@ -673,6 +683,26 @@ def test_person_index_chooses_the_subject_in_the_first_frame(tmp_path):
     np.testing.assert_allclose(tracks.xy[0], np.stack([subject_at(t) for t in range(20)]))
     with pytest.raises(InputError, match=r"cam\.0000\.json: has 2 people; expected at least 3"):
         read_openpose(tmp_path / "cam01_json", keypoints="BODY_25", person=2)
+
+
+def test_the_subject_followed_is_named(tmp_path):
+    frames = []
+    for t in range(20):
+        people = [entry(body(150 + t, 500, 300)), entry(subject_at(t))]  # subject second
+        frames.append([] if t == 7 else people)  # nobody detected in frame 7
+    write_camera(tmp_path / "pose" / "cam01_json", frames)
+    write_camera(tmp_path / "pose" / "cam02_json", [[entry(subject_at(t))] for t in range(20)])
+    with pytest.warns(InputWarning, match="several people") as caught:
+        read_openpose(tmp_path / "pose", keypoints="BODY_25")
+    (note,) = [str(w.message) for w in caught if "several people" in str(w.message)]
+    assert "cam01: person 1 of 2 in its first file, found in 19 of 20 frames" in note
+    assert "cam02" not in note  # one person there: nothing to choose
+    assert "--person N" in note
+    with pytest.warns(InputWarning, match=r"\(asked for\): cam01: person 0 of 2"):
+        read_openpose(tmp_path / "pose", keypoints="BODY_25", person=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one person everywhere: no word
+        read_openpose(tmp_path / "pose" / "cam02_json", keypoints="BODY_25")
 
 
 def test_person_index_must_be_a_detected_person(tmp_path):

@@ -223,7 +223,18 @@ def read_openpose(
         names = _detected_keypoints(count.n_values // 3, count.first_file or "", config, notes)
     if fps is None:
         fps = config.frame_rate
-    views = [_follow_subject(camera, names, person, tolerance) for camera in cameras]
+    followed = [_follow_subject(camera, names, person, tolerance) for camera in cameras]
+    views = [view for view, _ in followed]
+    chosen = [who for _, who in followed if who is not None]
+    if chosen:  # several people: say who was followed, so that a wrong choice shows
+        how = "asked for" if person is not None else "chosen as the subject"
+        parents = {folder.parent for folder in folders}
+        where = _display(folders[0].parent) if len(folders) > 1 and len(parents) == 1 else ""
+        notes.append(
+            f"{where or ', '.join(map(_display, folders))}: several people are detected; followed "
+            f"({how}): {'; '.join(chosen)}. Pass person=N (--person N) to follow the N-th "
+            "person of the first file instead (from 0)."
+        )
     for note in notes:
         warnings.warn(note, InputWarning, stacklevel=2)
     return stack_views(views, frame_offsets=frame_offsets, fps=fps)
@@ -293,10 +304,12 @@ def _camera_folders(paths: PathLike | Sequence[PathLike]) -> list[Path]:
         if not cameras:
             cameras = [f for f in subfolders if _json_names(f)]
         if not cameras:
+            below = [f"{sub.name}/" for sub in _pose_folders_below(root)]
+            hint = f" It holds {' and '.join(below)}: give one of those." if below else ""
             raise InputError(
                 f"{_display(root)}: holds no .json file and no sub-folder of .json files; "
                 "expected one camera's OpenPose JSON files (one per frame), or one folder of "
-                "them per camera (e.g. cam01_json/, cam02_json/)."
+                f"them per camera (e.g. cam01_json/, cam02_json/).{hint}"
             )
         return cameras
     folders = [Path(p) for p in paths]
@@ -305,6 +318,11 @@ def _camera_folders(paths: PathLike | Sequence[PathLike]) -> list[Path]:
     for folder in folders:
         _check_folder(folder)
     return folders
+
+
+def _pose_folders_below(folder: Path) -> list[Path]:
+    """Pose2Sim's ``pose/`` and ``pose-associated/`` when they are in ``folder`` (a trial)."""
+    return [folder / name for name in ("pose", "pose-associated") if (folder / name).is_dir()]
 
 
 def _view_name(folder: Path) -> str:
@@ -324,6 +342,9 @@ def _frame_files(folder: Path) -> tuple[NDArray[np.int64], list[str]]:
                 " It has sub-folders of them: to read one camera per sub-folder, pass the "
                 "folder itself rather than a list."
             )
+        below = [sub.name for sub in _pose_folders_below(folder)]
+        if below and not hint:
+            hint = f" It holds {' and '.join(f'{b}/' for b in below)}: give that instead."
         raise InputError(
             f"{_display(folder)}: holds no .json file; expected one OpenPose JSON file per "
             f"frame.{hint}"
@@ -876,8 +897,12 @@ def _extend(subject: int, tracks: list[_Track], tolerance: float, min_common: in
 
 def _follow_subject(
     camera: _Camera, names: tuple[str, ...], person: int | None, tolerance: float
-) -> ViewTracks:
-    """Return the camera's tracks of its subject (see read_openpose's Notes)."""
+) -> tuple[ViewTracks, str | None]:
+    """Return the camera's tracks of its subject (see read_openpose's Notes).
+
+    Also return, when some frame holds several people, who was followed: which person
+    of the first file, in how many frames.
+    """
     n_frames, n_keypoints = len(camera.frames), len(names)
     for t, people in enumerate(camera.people):
         if people.shape[1] != n_keypoints:  # only when no person was read: empty rows
@@ -903,10 +928,12 @@ def _follow_subject(
         chains = [_extend(i, tracks, tolerance, min_common) for i in best]
         chain = max(chains, key=lambda c: sum(tracks[i].score for i in c))
     values = np.full((n_frames, n_keypoints, 3), np.nan)
+    found: dict[int, tuple[int, ...]] = {}
     for index in chain:
         for t, rows in tracks[index].members:
             values[t] = _merge(camera.people[t], rows)
-    return ViewTracks(
+            found[t] = rows
+    view = ViewTracks(
         name=camera.name,
         xy=values[..., :2],
         confidence=values[..., 2],
@@ -914,3 +941,12 @@ def _follow_subject(
         points=names,
         source=camera.source,
     )
+    if not any(len(people) > 1 for people in camera.people):
+        return view, None
+    if 0 in found:
+        first = f"person {found[0][0]} of {len(camera.people[0])} in its first file"
+    elif found:
+        first = f"not in its first file, first found in frame {int(camera.frames[min(found)])}"
+    else:
+        first = "nobody"
+    return view, f"{camera.name}: {first}, found in {len(found)} of {n_frames} frames"
