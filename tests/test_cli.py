@@ -293,6 +293,20 @@ USER_ERRORS = {
         ["at least 3 views, got 2"],
     ),
     # unknown option values, on a good input
+    "image-size-three-numbers": (
+        GOOD,
+        [
+            "reconstruct",
+            "good.csv",
+            "--camera",
+            "perspective",
+            "--image-size",
+            "1088",
+            "1920",
+            "1088",
+        ],
+        ["1088", "--image-size takes two numbers", "repeat it"],
+    ),  # fmt: skip
     "algorithm-Q": (
         GOOD,
         ["reconstruct", "good.csv", "--algorithm", "Q"],
@@ -379,8 +393,22 @@ def test_warnings_are_one_line_each_on_stderr(tmp_path):
 # ----------------------------------------------------------------------------- demo
 
 
+def test_every_command_names_its_output_the_same_way(tmp_path):
+    """-o, --out FOLDER wherever a folder is written; report writes one file: -o, --output."""
+    for command in ("demo", "reconstruct", "simulate", "plot"):
+        process = run(tmp_path, command, "--help")
+        assert "-o, --out DIRECTORY" in process.stdout, (command, process.stdout)
+    assert "-o, --output FILE" in run(tmp_path, "report", "--help").stdout
+    # the algorithms as the paper and the docs name them, in either case on input
+    assert "--algorithm S|R" in run(tmp_path, "reconstruct", "--help").stdout
+    write_files(tmp_path, GOOD)
+    process = run(tmp_path, "reconstruct", "good.csv", "--algorithm", "r", "-o", "out")
+    assert process.returncode == 0, process.stderr
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["algorithm"] == "R"
+
+
 def test_demo(tmp_path):
-    process = run(tmp_path, "demo", "--out", "d", "--repeats", 1)
+    process = run(tmp_path, "demo", "-o", "d", "--repeats", 1)
     assert process.returncode == 0, process.stderr
     for text in ("Algorithm S", "Algorithm R", "6.150", "0.800"):  # the paper's Table 1
         assert text in process.stdout

@@ -129,6 +129,7 @@ def cli() -> None:
 
 @cli.command()
 @click.option(
+    "-o",
     "--out",
     "out",
     type=click.Path(file_okay=False, path_type=Path),
@@ -242,7 +243,8 @@ def _read_inputs(
     type=click.Choice(["S", "R"], case_sensitive=False),
     default="S",
     show_default=True,
-    help="S: one factorization of all frames; R: one per frame, then aligned.",
+    metavar="S|R",  # click would show the choices lower-case; either case is accepted
+    help="S: one factorization of all frames; R: one per frame, then aligned (either case).",
 )
 @click.option(
     "--camera",
@@ -278,8 +280,9 @@ def _read_inputs(
     type=(click.IntRange(min=1), click.IntRange(min=1)),
     multiple=True,
     metavar="W H",
-    help="Perspective: image width and height in pixels; once for all cameras, or once per "
-    "camera in order. Without it the principal points are estimated (poorly).",
+    help="Perspective: image width and height in pixels; once for all cameras, or repeated "
+    "once per camera in order (--image-size 1088 1920 --image-size 1920 1080 ...). Without "
+    "it the principal points are estimated (poorly).",
 )
 @click.option(
     "--distortion",
@@ -444,6 +447,7 @@ def reconstruct(
         raise click.UsageError("--filter butterworth needs --cutoff HZ.")
     if filter_name == "none" and cutoff is not None:
         raise click.UsageError("--cutoff applies to --filter butterworth only.")
+    _refuse_stray_numbers(inputs, bool(image_sizes))
     label = inputs[0] if len(inputs) == 1 else Path(os.path.commonpath(inputs))
     if image_sizes and camera != "perspective":
         raise click.UsageError("--image-size applies to --camera perspective only.")
@@ -680,6 +684,22 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
             }
         ),
     )
+
+
+def _refuse_stray_numbers(inputs: tuple[Path, ...], image_size: bool) -> None:
+    """Refuse an INPUT that is a number and no file: an option given one value too many."""
+    for path in inputs:
+        if not path.exists() and path.name.replace(".", "", 1).isdigit():
+            if image_size:
+                raise click.UsageError(
+                    f"{path}: a number where an INPUT file or folder was expected: "
+                    "--image-size takes two numbers, W H; for several cameras repeat it, "
+                    "--image-size W1 H1 --image-size W2 H2 ..."
+                )
+            raise click.UsageError(
+                f"{path}: a number where an INPUT file or folder was expected (an option "
+                "given one value too many?)."
+            )
 
 
 def _given(name: str) -> bool:
