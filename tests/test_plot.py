@@ -1,7 +1,10 @@
 """mvfactor plot: the demo's figures and an animated stick figure for any result."""
 
+import json
 import math
+import os
 import shutil
+import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -105,3 +108,110 @@ def test_mp4_without_ffmpeg_says_so_before_writing_anything(result, tmp_path):
     process = run(tmp_path, "plot", out, "-o", tmp_path / "fig", "--animation", "mp4")
     assert_user_error(process, "ffmpeg", "--animation gif")
     assert not (tmp_path / "fig").exists()
+
+
+def test_the_error_map_tells_missing_from_zero():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mvfactor.plots import plot_error_map
+
+    errors = np.array([[0.0, np.nan], [5.0, 10.0]])  # (frames, points)
+    fig = Figure(figsize=(3, 2), dpi=100)
+    canvas = FigureCanvasAgg(fig)
+    _, ax = plot_error_map(errors, ["p", "q"], [0, 1], vmax=10.0, ax=fig.add_subplot())
+    canvas.draw()
+    rgb = np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+
+    def colour(frame, point):
+        x, y = ax.transData.transform((frame, point))
+        return rgb[int(round(rgb.shape[0] - y)), int(round(x))]
+
+    zero, missing, largest = colour(0, 0), colour(0, 1), colour(1, 1)
+    assert np.linalg.norm(zero - missing) > 70  # grey, not the near-white of 0 px
+    assert np.linalg.norm(zero - largest) > 100  # and the scale still runs from 0
+
+
+def test_the_motion_sequence_fills_its_figure_and_labels_sit_below_the_feet(result, tmp_path):
+    from matplotlib.figure import Figure
+
+    from mvfactor.plots import plot_stick_figures
+    from mvfactor.simulate import SKELETON_EDGES
+
+    _, simulation = result
+    frames = [0, 10, 20, 30]
+    _, ax = plot_stick_figures(simulation.points3d, SKELETON_EDGES, frames, axes=(0, 2),
+                               flip_vertical=False, ax=Figure().add_subplot())  # fmt: skip
+    lowest = np.nanmin(simulation.points3d[frames][..., 2])
+    labels = [text for text in ax.texts if text.get_text().startswith("t=")]
+    assert [t.get_text() for t in labels] == [f"t={t}" for t in frames]
+    assert all(t.get_position()[1] < lowest and t.get_va() == "top" for t in labels)
+    assert ax.get_ylim()[0] < min(t.get_position()[1] for t in labels)  # inside the axes
+    # the written figure: mostly drawing, not empty bands above and below it
+    out, _ = result
+    assert run(tmp_path, "plot", out, "-o", tmp_path, "--animation", "none").returncode == 0
+    image = np.asarray(Image.open(tmp_path / "fig2_sequence.png").convert("L"))
+    inked = (image < 250).any(axis=1)
+    rows = np.flatnonzero(inked)
+    assert (rows[-1] - rows[0]) > 0.9 * image.shape[0]
+
+
+def test_the_demo_labels_its_panels_and_makes_every_figure_it_promises(tmp_path, monkeypatch):
+    from mvfactor import demo
+
+    titles = {}
+
+    def record(fig, path):
+        titles[path.name] = [ax.get_title() for ax in fig.axes if ax.get_title()]
+
+    monkeypatch.setattr(demo, "_save", record)
+    demo.run_demo(tmp_path, repeats=1, echo=lambda *_: None)
+    # the paper's figures: 2 and 3 for standing up, 5 and 6 for walking
+    assert sorted(titles) == [
+        "fig2_sit-stand_recovered.png",
+        "fig3_sit-stand_errors.png",
+        "fig5_walk_recovered.png",
+        "fig6_walk_errors.png",
+    ]
+    panels = [title.split(")")[0] + ")" for title in titles["fig5_walk_recovered.png"]]
+    assert panels == ["(a)", "(b)", "(c)", "(d)"]  # three cameras, then the sequence
+    assert [t[:3] for t in titles["fig6_walk_errors.png"]] == ["(a)", "(b)"]
+
+
+def fake_ffmpeg(folder):
+    """An ``ffmpeg`` that records its arguments and writes the raw frames it is sent."""
+    script = folder / "ffmpeg"
+    script.write_text(
+        f"#!{sys.executable}\n"
+        "import json, sys\n"
+        "args = sys.argv[1:]\n"
+        "data = sys.stdin.buffer.read()\n"
+        "open(args[-1], 'wb').write(data)\n"
+        "open(args[-1] + '.args.json', 'w').write(json.dumps(args))\n"
+    )
+    script.chmod(0o755)
+    return script
+
+
+def test_mp4_sends_every_frame_to_ffmpeg_at_the_recordings_rate(result, tmp_path, monkeypatch):
+    out, simulation = result
+    real = shutil.which("ffmpeg") is not None
+    if not real:  # the contract with ffmpeg, without ffmpeg: a stand-in that records it
+        (tmp_path / "bin").mkdir()
+        fake_ffmpeg(tmp_path / "bin")
+        monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}{os.pathsep}{os.environ['PATH']}")
+    process = run(tmp_path, "plot", out, "-o", tmp_path / "fig", "--animation", "mp4",
+                  "--format", "png")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    movie = tmp_path / "fig" / "motion.mp4"
+    assert movie.is_file() and "motion.mp4" in process.stdout
+    if real:
+        assert movie.read_bytes()[4:8] == b"ftyp"  # an MP4 container
+        return
+    (recorded,) = (tmp_path / "fig").glob("*.args.json")
+    args = json.loads(recorded.read_text())
+    width, height = map(int, args[args.index("-s") + 1].split("x"))
+    assert args[args.index("-pix_fmt") + 1] == "rgb24" and "libx264" in args
+    assert args[args.index("-r") + 1] == "10"  # the recording's 10 Hz
+    # every frame (40, under --max-frames), whole
+    assert movie.stat().st_size == simulation.tracks.n_frames * width * height * 3

@@ -152,8 +152,8 @@ def demo(out: Path, repeats: int, noise: float, seed: int) -> None:
     Simulates a person standing up from and sitting down on a chair (6.5 s at
     10 Hz) and walking (4.0 s at 10 Hz), recovers both motions with Algorithm S
     and Algorithm R, prints the computation times next to the paper's Tables 1-2
-    and the errors, and writes figures in the spirit of the paper's Fig. 2, 3 and
-    6 with a summary.json into OUT.
+    and the errors, and writes figures in the spirit of the paper's Fig. 2 and 3
+    (standing up) and 5 and 6 (walking) with a summary.json into OUT.
     """
     from mvfactor.demo import run_demo
 

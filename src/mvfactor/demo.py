@@ -80,6 +80,10 @@ def _evaluate(result: Reconstruction, simulation: Simulation) -> dict[str, Any]:
     }
 
 
+#: The paper's figure numbers per motion: (recovered motion, recovery errors).
+_PAPER_FIGURES = {"sit-stand": (2, 3), "walk": (5, 6)}
+
+
 def _figures(
     out: Path,
     motion: str,
@@ -93,7 +97,9 @@ def _figures(
 
     written = []
     s_result = results["S"]
-    # Fig. 2: (a) all recovered points at each camera, (b) part of the motion sequence.
+    recovered, errors = _PAPER_FIGURES[motion]
+    # Fig. 2 (5 for walking): all recovered points at each camera, one panel each, and
+    # part of the motion sequence below them.
     fig = Figure(figsize=(4 * DEMO_VIEWS, 7), layout="constrained")
     grid = fig.add_gridspec(2, DEMO_VIEWS)
     reprojected = s_result.reproject()
@@ -103,7 +109,7 @@ def _figures(
             simulation.tracks.xy[f],
             ax=fig.add_subplot(grid[0, f]),
             image_size=simulation.cameras[f].image_size,
-            title=f"(a) {s_result.views[f]}: all recovered points",
+            title=f"({'abcdefgh'[f]}) {s_result.views[f]}: all recovered points",
         )
     n_frames = s_result.points3d.shape[0]
     frames = np.linspace(0, n_frames - 1, 8).round().astype(int).tolist()
@@ -112,12 +118,13 @@ def _figures(
         SKELETON_EDGES,
         frames,
         ax=fig.add_subplot(grid[1, :]),
-        title="(b) part of the motion sequence (Algorithm S, camera 1's view)",
+        title=f"({'abcdefgh'[DEMO_VIEWS]}) part of the motion sequence (Algorithm S, "
+        "camera 1's view)",
     )
-    fig.suptitle(f"{motion}: motion recovered by Algorithm S (cf. the paper's Fig. 2/5)")
-    written.append(out / f"fig2_{motion}_recovered.png")
+    fig.suptitle(f"{motion}: motion recovered by Algorithm S (cf. the paper's Fig. {recovered})")
+    written.append(out / f"fig{recovered}_{motion}_recovered.png")
     _save(fig, written[-1])
-    # Fig. 3/6: e_p(t) of all PT points, S beside R on one scale.
+    # Fig. 3 (6 for walking): e_p(t) of all PT points, S beside R on one scale.
     fig = Figure(figsize=(10, 3.6), layout="constrained")
     top = max(float(np.nanmax(evaluations[a]["e_p"])) for a in ("S", "R"))
     for slot, algorithm in enumerate(("S", "R")):
@@ -128,9 +135,10 @@ def _figures(
             title=f"({'ab'[slot]}) Algorithm {algorithm}",
         )
     fig.suptitle(
-        f"{motion}: errors of all PT = {n_frames * 15} recovered points (cf. the paper's Fig. 3/6)"
+        f"{motion}: errors of all PT = {n_frames * 15} recovered points (cf. the paper's "
+        f"Fig. {errors})"
     )
-    written.append(out / f"fig3_{motion}_errors.png")
+    written.append(out / f"fig{errors}_{motion}_errors.png")
     _save(fig, written[-1])
     return written
 

@@ -8,7 +8,7 @@ matplotlib's Agg backend (no display needed), the demo's figures for that result
 - ``fig2_sequence``: the stick figure at eight frames spread over the recording, seen from
   the front of the world frame (Fig. 2b);
 - ``fig3_recovery_error``: the paper's relative recovery error e_p(t) of all PT points in
-  camera 1 (Fig. 3/6), for affine cameras;
+  camera 1 (as the paper's Fig. 3 and 6), for affine cameras;
 - ``reprojection_error``: the reprojection error per keypoint and frame, one panel per
   camera;
 - ``singular_values``: the singular values of W;
@@ -103,7 +103,7 @@ def _figures(result: ResultFolder) -> tuple[list[tuple[str, Any]], list[str]]:
     n_frames = len(result.frames)
     picks = np.linspace(0, n_frames - 1, min(8, n_frames)).round().astype(int).tolist()
     fig = Figure(figsize=(10, 3.8), layout="constrained")
-    plot_stick_figures(
+    _, ax = plot_stick_figures(
         result.points3d,
         bones,
         picks,
@@ -113,6 +113,9 @@ def _figures(result: ResultFolder) -> tuple[list[tuple[str, Any]], list[str]]:
         title="Part of the motion sequence (cf. the paper's Fig. 2b)"
         + ("" if bones else ": no known skeleton, points only"),
     )
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    # as tall as the figures drawn at equal scale (plus the title), not a fixed height
+    fig.set_size_inches(10, min(8.0, 10 * abs(y1 - y0) / max(abs(x1 - x0), 1e-12) + 0.5))
     figures.append(("fig2_sequence", fig))
 
     ep, why = recovery_error(result, reprojected)

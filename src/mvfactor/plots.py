@@ -15,6 +15,9 @@ from numpy.typing import ArrayLike
 
 __all__ = ["plot_recovered_points", "plot_relative_error", "plot_stick_figures"]
 
+#: The colour of a cell with no value in the error maps (not seen, not reconstructed).
+MISSING_GREY = "0.75"
+
 
 def _axes(ax: Any, **subplot: Any) -> tuple[Any, Any]:
     if ax is not None:
@@ -111,6 +114,11 @@ def plot_stick_figures(
         widths = np.nanmax(xyz[..., h], axis=1) - np.nanmin(xyz[..., h], axis=1)
         spacing = 1.2 * float(np.nanmax(widths)) if np.isfinite(widths).any() else 1.0
     sign = -1.0 if flip_vertical else 1.0
+    drawn = np.concatenate([sign * xyz[t][:, v] for t in frames]) if len(frames) else []
+    drawn = np.asarray(drawn, dtype=np.float64)
+    drawn = drawn[np.isfinite(drawn)]
+    low, high = (float(drawn.min()), float(drawn.max())) if drawn.size else (0.0, 1.0)
+    height = (high - low) or 1.0
     for slot, t in enumerate(frames):
         pose = xyz[t]
         dx = slot * spacing - np.nanmean(pose[:, h])
@@ -122,14 +130,9 @@ def plot_stick_figures(
                 lw=kwargs.get("lw", 1.5),
             )
         ax.plot(pose[:, h] + dx, sign * pose[:, v], "o", ms=2.5, color="C3")
-        ax.text(
-            slot * spacing,
-            sign * np.nanmin(sign * pose[:, v]) if sign > 0 else np.nanmax(sign * pose[:, v]),
-            f"t={t}",
-            ha="center",
-            va="bottom",
-            fontsize=7,
-        )
+        # below every figure's feet, not on them
+        ax.text(slot * spacing, low - 0.04 * height, f"t={t}", ha="center", va="top", fontsize=7)
+    ax.set_ylim(low - 0.16 * height, high + 0.04 * height)
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
@@ -185,7 +188,8 @@ def plot_error_map(
     Parameters
     ----------
     errors : (n_frames, n_points) array_like
-        Pixels; NaN (drawn blank) where not observed or not reconstructed.
+        Pixels; NaN (drawn grey, :data:`MISSING_GREY`, unlike any error) where not
+        observed or not reconstructed.
     points : sequence of str
         The keypoint names, for the rows.
     frames : (n_frames,) array_like
@@ -202,6 +206,8 @@ def plot_error_map(
     if vmax is None:
         finite = values[np.isfinite(values)]
         vmax = float(np.percentile(finite, 99)) if finite.size else 1.0
+    # missing cells show the grey background: the colour map's 0 px is a pale yellow
+    ax.set_facecolor(MISSING_GREY)
     image = ax.imshow(
         np.ma.masked_invalid(values),
         aspect="auto",
@@ -214,7 +220,7 @@ def plot_error_map(
     ax.set_yticks(range(len(points)), labels=list(points), fontsize=6)
     ax.set_xlabel("frame")
     ax.set_title(title)
-    fig.colorbar(image, ax=ax, label="reprojection error (px)")
+    fig.colorbar(image, ax=ax, label="reprojection error (px); grey: no error (not seen)")
     return fig, ax
 
 

@@ -780,7 +780,7 @@ def build_report(
             '<div id="series2d" class="plot"></div>',
             "<h3>Reprojection error per keypoint and frame</h3>",
             '<p class="help">Distance between each detection and its reprojection, pixels; '
-            "blank: not detected or not reconstructed. Every detection counts here, also "
+            "grey: not detected or not reconstructed. Every detection counts here, also "
             "those the fit rejected (the summary's RMS counts the used ones only). Click a "
             "cell to see that keypoint and frame.</p>",
             '<div id="heatmaps" class="plot"></div>',

@@ -184,6 +184,7 @@
     var traces = [], all = [];
     var layout = { grid: { rows: V, columns: 1, pattern: "independent" },
                    height: V * Math.max(140, 9 * P + 40) + 50, margin: { l: 90, r: 10, t: 10, b: 40 },
+                   plot_bgcolor: "#bfbfbf",  // missing cells grey: the scale's 0 px is pale yellow
                    coloraxis: { colorscale: "YlOrRd", reversescale: true, cmin: 0, cmax: D.heat_max,
                                 colorbar: { title: { text: "px" } } } };
     for (var v = 0; v < V; v++) {
