@@ -204,6 +204,26 @@ def test_min_confidence_without_confidence_in_the_input_warns(tmp_path):
     assert "no confidence values" in warning[0]
 
 
+def test_no_trc_or_c3d_in_arbitrary_units(tmp_path):
+    """Points of no known body and no known length: no file a tool would read as metres."""
+    write_files(tmp_path, GOOD)  # six points a-f: no known keypoint set
+    process = run(tmp_path, "reconstruct", "good.csv", "--fps", "10", "-o", "out")
+    assert process.returncode == 0, process.stderr
+    assert not (tmp_path / "out" / "points3d.trc").exists()
+    assert "Note: no points3d.trc: the scale is arbitrary: give --known-length" in process.stdout
+    process = run(tmp_path, "reconstruct", "good.csv", "--fps", "10", "--output-format", "c3d",
+                  "--output-format", "npz", "-o", "asked")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    assert "points3d.trc, points3d.c3d not written" in process.stderr  # asked for: a warning
+    assert sorted(p.name for p in (tmp_path / "asked").iterdir()) == [
+        "cameras.json", "points3d.csv", "points3d.npz", "summary.json"
+    ]  # fmt: skip
+    process = run(tmp_path, "reconstruct", "good.csv", "--fps", "10", "--known-length", "a",
+                  "b", "0.3", "--output-format", "c3d", "-o", "metric")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    assert {"points3d.trc", "points3d.c3d"} <= {p.name for p in (tmp_path / "metric").iterdir()}
+
+
 def test_reconstruct_npz_input(tmp_path):
     sim = simulate("sit-stand", n_views=3)
     np.savez(

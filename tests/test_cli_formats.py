@@ -97,6 +97,12 @@ def test_openpose_folder_to_trc_and_exports(tmp_path, walk):
     assert (trc.xyz[:, head, 2] > trc.xyz[:, ankle, 2]).all()  # the head above the feet
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["world"]["up_axis"] == "z"
+    # BODY_25 without a known length: metres from average adult proportions, said so; the
+    # simulator's body is a 1.70 m adult of those proportions, in metres
+    assert summary["world"]["scale"].startswith("assumed from average adult proportions")
+    assert "Scale: assumed from average adult proportions, about ±10%" in process.stdout
+    assert summary["exports"]["metric"] is True
+    assert transform.scale == pytest.approx(1.0, rel=1e-5)
 
 
 def test_per_camera_files_with_a_frame_offset(tmp_path, walk):

@@ -96,6 +96,17 @@ def test_cli_writes_a_trc_with_every_frame_and_keypoint(trial, tmp_path):
     assert trc.points[:3] == ("Nose", "LEye", "REye") and "RHeel" in trc.points
     summary = json.loads((out / "summary.json").read_text())
     assert summary["counts"]["points_reconstructed"] == int(np.isfinite(trc.xyz[..., 0]).sum())
+    # metres from average adult proportions (no known length given): against Pose2Sim's
+    # triangulation with the wand calibration (a 1.72 m subject) within the stated +-10 %
+    # (measured: 5 % too large; the same rule on Pose2Sim's own TRC: 0.2 %)
+    assert summary["world"]["scale"].startswith("assumed from average adult proportions")
+    reference = read_points3d(trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc")
+    index = [trc.points.index(name) for name in reference.points]
+    alignment = point_error(trc.xyz[:, index], reference.xyz, allow_reflection=True)
+    assert 1 / alignment.transform.scale == pytest.approx(1.0, abs=0.10)
+    from mvfactor.world import proportion_scale
+
+    assert proportion_scale(reference.xyz, reference.points) == pytest.approx(1.0, abs=0.02)
 
 
 def test_shape_agrees_with_pose2sims_calibrated_triangulation(trial):

@@ -58,3 +58,49 @@ def test_the_ambiguities_say_what_the_world_frame_is(camera):
         assert "the calibration file's world" in kept and "file's unit" in kept
     else:
         assert "world axes are those of camera 'cam1'" in kept and "arbitrary" in kept
+
+
+def body_25_walk(**kwargs):
+    """The simulated walk with its 15 points named as the first 15 BODY_25 keypoints."""
+    from dataclasses import replace
+
+    from mvfactor.io.keypoints import KEYPOINT_SETS
+
+    sim = simulate("walk", n_views=4, **kwargs)
+    return sim, replace(sim.tracks, points=KEYPOINT_SETS["BODY_25"][:15])
+
+
+@pytest.mark.parametrize("camera", ["weak-perspective", "perspective"])
+def test_a_known_human_body_is_scaled_to_average_adult_proportions(camera):
+    from mvfactor import to_world
+
+    sim, tracks = body_25_walk(
+        camera="perspective" if camera == "perspective" else "weak-perspective"
+    )
+    size = (640, 480) if camera == "perspective" else None
+    world = to_world(reconstruct(tracks, camera=camera, image_size=size))
+    # the simulator's body is a 1.70 m adult of the table's proportions, in metres
+    scale = point_error(world.points3d, sim.points3d, allow_reflection=True).transform.scale
+    assert scale == pytest.approx(1.0, rel=1e-6)
+    assert world.units == "m (assumed from average adult proportions, about ±10%)"
+    assert world.world["scale"].startswith("assumed from average adult proportions, about ±10%")
+    assert "scale: metres, assumed" in " ".join(world.ambiguities)
+    # a known length wins; without one, and without a known body, the scale stays arbitrary
+    exact = to_world(reconstruct(tracks, camera=camera, image_size=size),
+                     known_length=("RHip", "RKnee", 0.5))  # fmt: skip
+    assert exact.world["scale"]["known_length"] == ["RHip", "RKnee", 0.5]
+    plain = to_world(reconstruct(sim.tracks, camera=camera, image_size=size))
+    assert plain.world["scale"].startswith("arbitrary") and not plain.units.startswith("m (")
+    off = to_world(reconstruct(tracks, camera=camera, image_size=size), assume_proportions=False)
+    assert off.world["scale"].startswith("arbitrary")
+
+
+def test_proportion_scale_needs_four_limbs():
+    from mvfactor.world import proportion_scale
+
+    sim, tracks = body_25_walk()
+    names = list(tracks.points)
+    assert proportion_scale(sim.points3d, names) == pytest.approx(1.0, rel=1e-9)
+    for name in ("RElbow", "LElbow", "RKnee"):  # 8 limbs -> 5 -> 3
+        names[names.index(name)] = name.lower()
+    assert proportion_scale(sim.points3d, names) is None

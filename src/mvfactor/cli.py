@@ -367,7 +367,8 @@ def _read_inputs(
     type=click.Choice(["m", "mm"]),
     default="m",
     show_default=True,
-    help="Unit label of the TRC/C3D exports (nominal until a known length sets the scale).",
+    help="Unit of the TRC/C3D/NetCDF exports, which need a metric scale (a known length, "
+    "the subject's height, or a known human keypoint set's average proportions).",
 )
 @click.option(
     "--backend",
@@ -522,9 +523,7 @@ def reconstruct(
     except MvfactorError as exc:  # the data's fault: say which input
         raise type(exc)(f"{label}: {exc}") from None
     result, postprocessing = _postprocess(result, fill_gaps, filter_name, cutoff)
-    exports = list(dict.fromkeys(output_formats))
-    if result.fps is not None and "trc" not in exports:
-        exports.insert(0, "trc")
+    exports = _exports(result, output_formats)
     with staged_folder(out, overwrite) as staging:
         written = write_reconstruction(
             staging,
@@ -684,6 +683,33 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
             }
         ),
     )
+
+
+def _exports(result: Any, asked: tuple[str, ...]) -> list[str]:
+    """Return the export formats to write; say how the scale was set, or why no TRC/C3D.
+
+    TRC and C3D hold real lengths for OpenSim and mocap tools: they are written only for
+    metric points, TRC by default whenever the frame rate is known.
+    """
+    from mvfactor.io.results import METRIC_HINT
+
+    exports = list(dict.fromkeys(asked))
+    if result.fps is not None and "trc" not in exports:
+        exports.insert(0, "trc")
+    scale = (result.world or {}).get("scale")
+    if isinstance(scale, str) and scale.startswith("assumed"):
+        click.echo(f"Scale: {scale}.")
+    metric = result.units.startswith("m (") or result.camera_model == "calibrated"
+    if metric or result.fps is None:  # without the frame rate: that error first
+        return exports
+    dropped = [name for name in exports if name in ("trc", "c3d")]
+    if dropped:
+        files = ", ".join(f"points3d.{name}" for name in dropped)
+        if any(name in asked for name in dropped):
+            warnings.warn(f"{files} not written: {METRIC_HINT}.", stacklevel=2)
+        else:
+            click.echo(f"Note: no {files}: {METRIC_HINT}.")
+    return [name for name in exports if name not in dropped]
 
 
 def _refuse_stray_numbers(inputs: tuple[Path, ...], image_size: bool) -> None:

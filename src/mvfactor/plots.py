@@ -114,8 +114,7 @@ def plot_stick_figures(
         widths = np.nanmax(xyz[..., h], axis=1) - np.nanmin(xyz[..., h], axis=1)
         spacing = 1.2 * float(np.nanmax(widths)) if np.isfinite(widths).any() else 1.0
     sign = -1.0 if flip_vertical else 1.0
-    drawn = np.concatenate([sign * xyz[t][:, v] for t in frames]) if len(frames) else []
-    drawn = np.asarray(drawn, dtype=np.float64)
+    drawn = np.asarray([sign * xyz[t][:, v] for t in frames], dtype=np.float64).ravel()
     drawn = drawn[np.isfinite(drawn)]
     low, high = (float(drawn.min()), float(drawn.max())) if drawn.size else (0.0, 1.0)
     height = (high - low) or 1.0

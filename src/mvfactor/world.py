@@ -35,10 +35,14 @@ if TYPE_CHECKING:
     from mvfactor.reconstruct import Reconstruction
 
 __all__ = [
+    "ASSUMED_SCALE_PERCENT",
+    "ASSUMED_STATURE",
+    "SEGMENT_FRACTIONS",
     "UP_AXES",
     "UP_MODES",
     "down_from_cameras",
     "level_rotation",
+    "proportion_scale",
     "to_world",
     "transform_camera",
 ]
@@ -147,6 +151,71 @@ def transform_camera(camera: Camera, transform: SimilarityTransform) -> Camera:
     return replace(camera, i=i, j=j, offset=offset)
 
 
+#: Long-bone lengths of the average adult as fractions of stature H: Winter, D. A. (2009),
+#: *Biomechanics and Motor Control of Human Movement*, 4th ed., Wiley, Fig. 4.1, after
+#: Drillis, R. & Contini, R. (1966), *Body segment parameters*, Report 1166-03, New York
+#: University. Upper arm (shoulder-elbow) 0.186 H, forearm (elbow-wrist) 0.146 H, thigh
+#: (hip-knee) 0.245 H, leg (knee-ankle) 0.246 H. The keypoints of BODY_25, BODY_25B,
+#: COCO_17 and HALPE_26 share these names. Widths (shoulders, hips) are left out: a
+#: detector's shoulder and hip keypoints are not the table's bony landmarks.
+SEGMENT_FRACTIONS: dict[tuple[str, str], float] = {
+    ("LShoulder", "LElbow"): 0.186,
+    ("RShoulder", "RElbow"): 0.186,
+    ("LElbow", "LWrist"): 0.146,
+    ("RElbow", "RWrist"): 0.146,
+    ("LHip", "LKnee"): 0.245,
+    ("RHip", "RKnee"): 0.245,
+    ("LKnee", "LAnkle"): 0.246,
+    ("RKnee", "RAnkle"): 0.246,
+}
+#: The stature assumed: about the mean of adult men and women pooled (men about 1.75 m,
+#: women about 1.62 m in Europe and North America; NCD-RisC, eLife 2016;5:e13410).
+ASSUMED_STATURE = 1.70
+#: How far the assumed scale may be off for one adult, percent: the spread of adult
+#: stature (about +-6 % for men and women pooled) and of the segments' proportions; on
+#: the Pose2Sim demo (a 1.72 m subject) the scale came out 0.2 % off on Pose2Sim's own
+#: calibrated TRC, 5 % too large on the weak-perspective reconstruction and 8 % on the
+#: perspective one (their limbs come out short against the whole body), against the TRC
+#: (tests/test_pose2sim_demo.py measures them).
+ASSUMED_SCALE_PERCENT = 10
+#: The keypoint sets whose names :data:`SEGMENT_FRACTIONS` uses.
+HUMAN_KEYPOINT_SETS = ("BODY_25", "BODY_25B", "COCO_17", "HALPE_26")
+
+
+def proportion_scale(points3d: FloatArray, points: Sequence[str]) -> float | None:
+    """Return the factor that makes a human body average-adult sized, in metres.
+
+    Parameters
+    ----------
+    points3d : (n_frames, n_points, 3) array
+        A reconstruction, any unit.
+    points : sequence of str
+        Its point names; the segments of :data:`SEGMENT_FRACTIONS` found among them are
+        used.
+
+    Returns
+    -------
+    float or None
+        ``ASSUMED_STATURE`` divided by the stature the body's segments imply (the median,
+        over the segments, of each segment's median length over the frames divided by its
+        fraction of stature). None when fewer than 4 of the segments are reconstructed:
+        the points are then not a known human body. For one adult the result is within
+        about :data:`ASSUMED_SCALE_PERCENT` percent of the true scale; a child, or a very
+        short or tall adult, is off by more.
+    """
+    index = {name: n for n, name in enumerate(points)}
+    statures = []
+    for (a, b), fraction in SEGMENT_FRACTIONS.items():
+        if a in index and b in index:
+            length = np.linalg.norm(points3d[:, index[a]] - points3d[:, index[b]], axis=-1)
+            length = length[np.isfinite(length)]
+            if length.size:
+                statures.append(float(np.median(length)) / fraction)
+    if len(statures) < 4 or not np.median(statures) > 0:
+        return None
+    return ASSUMED_STATURE / float(np.median(statures))
+
+
 def _mean_distance(points3d: FloatArray, a: int, b: int) -> float:
     distance = np.linalg.norm(points3d[:, a] - points3d[:, b], axis=-1)
     distance = distance[np.isfinite(distance)]
@@ -162,6 +231,7 @@ def to_world(
     *,
     known_length: tuple[str, str, float] | None = None,
     subject_height: float | None = None,
+    assume_proportions: bool = True,
 ) -> Reconstruction:
     """Return the reconstruction in a world a user recognises.
 
@@ -186,6 +256,12 @@ def to_world(
         percentile over the frames of the points' vertical extent (keypoints stop short
         of the top of the head and the soles, so this is rougher than a known length).
         Needs ``up="auto"``.
+    assume_proportions : bool, default True
+        Without a known length or height, and for a human body of a known keypoint set
+        (:data:`HUMAN_KEYPOINT_SETS`; :func:`proportion_scale`): scale it to average adult
+        proportions, in metres, about :data:`ASSUMED_SCALE_PERCENT` percent off for one
+        adult (``units`` and ``world["scale"]`` say so). False leaves the scale arbitrary.
+        Never applied to a given calibration, whose unit is the file's.
 
     Returns
     -------
@@ -257,8 +333,26 @@ def to_world(
             f"set to the subject's height, {subject_height} m)"
         )
         info["scale"] = {"subject_height": subject_height, "factor": scale}
+    elif result.camera_model == "calibrated":
+        info["scale"] = "the calibration file's unit"
     else:
+        assumed = proportion_scale(points, result.points) if assume_proportions else None
         info["scale"] = "arbitrary: give a known length or the subject's height for metres"
+        if assumed is not None:
+            scale = assumed
+            said = f"assumed from average adult proportions, about ±{ASSUMED_SCALE_PERCENT}%"
+            units = f"m ({said})"
+            info["scale"] = (
+                f"{said}: the limbs' lengths set to those of a {ASSUMED_STATURE} m adult "
+                "(Winter 2009, after Drillis & Contini 1966); give a known length or the "
+                "subject's height for an exact scale"
+            )
+            info["scale_assumed"] = {
+                "stature_m": ASSUMED_STATURE,
+                "factor": scale,
+                "uncertainty_percent": ASSUMED_SCALE_PERCENT,
+                "segments": [f"{a}-{b}" for a, b in SEGMENT_FRACTIONS],
+            }
     transform = SimilarityTransform(scale, rotation, scale * shift)
     info["transform"] = {
         "note": "X_world = scale * rotation @ X + translation, X in the reconstruction's "
@@ -290,6 +384,8 @@ def _world_ambiguities(result: Reconstruction, info: dict[str, Any]) -> tuple[st
     )
     scale = info.get("scale")
     metric = f"scale: {_scale_text(scale)}" if isinstance(scale, dict) else None
+    if isinstance(scale, str) and scale.startswith("assumed"):
+        metric = f"scale: metres, {scale}"
     notes: list[str] = []
     for note in result.ambiguities:
         if note.startswith("none beyond"):  # a given calibration

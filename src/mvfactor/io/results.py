@@ -50,6 +50,13 @@ def cameras_document(result: Reconstruction) -> dict[str, Any]:
     }
 
 
+#: How to get metric points, for the messages that need them.
+METRIC_HINT = (
+    "the scale is arbitrary: give --known-length A B METRES or --subject-height METRES "
+    "(known_length= or subject_height= of mvfactor.to_world)"
+)
+
+
 def write_reconstruction(
     folder: str | Path,
     result: Reconstruction,
@@ -69,7 +76,9 @@ def write_reconstruction(
         Added to ``summary.json`` (e.g. the input file and options).
     exports : sequence of str
         Also write ``points3d.<format>`` for these of :data:`EXPORT_FORMATS`. TRC and
-        C3D need the frame rate.
+        C3D need the frame rate and metric points (a known length, the subject's height,
+        the proportions of a known keypoint set, or a calibration: see
+        :func:`mvfactor.to_world`).
     units : {"m", "mm"}
         The unit the TRC / C3D / NetCDF exports are labelled with, and their coordinates
         converted to when the reconstruction is metric (see ``result.units``); nominal
@@ -97,6 +106,9 @@ def write_reconstruction(
     if extra_summary:
         summary.update(extra_summary)
     metric = result.units.startswith("m (") or result.camera_model == "calibrated"
+    if not metric and any(name in ("trc", "c3d") for name in exports):
+        # OpenSim and C3D readers take the numbers as real lengths
+        raise InputError(f"TRC and C3D exports need metric points; {METRIC_HINT}")
     factor = 1000.0 if (metric and units == "mm") else 1.0
     exported = Points3D(
         xyz=result.points3d * factor,
