@@ -15,11 +15,18 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mvfactor import MvfactorError, read_calibration, reconstruct, simulate, write_calibration
+from mvfactor import (
+    MvfactorError,
+    point_error,
+    read_calibration,
+    reconstruct,
+    simulate,
+    write_calibration,
+)
 from mvfactor.io import read_points3d, read_tracks, write_tracks
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.trc import write_trc
@@ -90,6 +97,16 @@ def mutated(draw, text: str) -> str:
     return text
 
 
+@contextlib.contextmanager
+def numpy_warnings_are_errors():
+    """mvfactor's own warnings (about the data) pass; a NumPy RuntimeWarning is a bug."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        warnings.simplefilter("error", RuntimeWarning)
+        with np.errstate(divide="raise", over="raise", invalid="raise"):  # (underflow is fine)
+            yield
+
+
 def _only_documented_errors(read, content: str | bytes, name: str) -> None:
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / name
@@ -97,10 +114,8 @@ def _only_documented_errors(read, content: str | bytes, name: str) -> None:
             path.write_bytes(content)
         else:
             path.write_text(content, encoding="utf-8", errors="surrogatepass")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            with contextlib.suppress(MvfactorError):
-                read(path)
+        with numpy_warnings_are_errors(), contextlib.suppress(MvfactorError):
+            read(path)
 
 
 @FUZZ
@@ -151,10 +166,8 @@ def test_random_openpose_json(document, keypoints):
         weird = {"people": [{"pose_keypoints_2d": keypoints}]}
         (root / "cam1_json" / "f_000000000000_keypoints.json").write_text(json.dumps(document))
         (root / "cam2_json" / "f_000000000001_keypoints.json").write_text(json.dumps(weird))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            with contextlib.suppress(MvfactorError):
-                read_tracks(root, format="openpose")
+        with numpy_warnings_are_errors(), contextlib.suppress(MvfactorError):
+            read_tracks(root, format="openpose")
 
 
 @FUZZ
@@ -172,11 +185,59 @@ def test_random_openpose_json(document, keypoints):
     st.sampled_from(["weak-perspective", "orthographic"]),
 )
 def test_random_arrays_to_reconstruct(xy, algorithm, camera):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    """Arbitrary arrays: nearly always refused, never a crash, a NumPy warning or inf."""
+    with numpy_warnings_are_errors():
         try:
             result = reconstruct(xy, algorithm=algorithm, camera=camera)
         except MvfactorError:
+            event("refused")
             return
+    event("reconstructed")
     assert not np.isinf(result.points3d).any()
     assert result.points3d.shape == (xy.shape[1], xy.shape[2], 3)
+
+
+@st.composite
+def projected(draw):
+    """Random 3-D points seen by random affine cameras: tracks that are valid by design."""
+    n_views, n_frames, n_points = (
+        draw(st.integers(3, 5)),
+        draw(st.integers(1, 6)),
+        draw(st.integers(5, 9)),
+    )
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    camera = draw(st.sampled_from(["weak-perspective", "orthographic"]))
+    points = rng.normal(size=(n_frames, n_points, 3))
+    xy = np.empty((n_views, n_frames, n_points, 2))
+    for v in range(n_views):
+        rotation, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        scale = 100.0 if camera == "orthographic" else rng.uniform(50, 200)
+        xy[v] = points @ (scale * rotation[:2]).T + rng.uniform(0, 1000, size=2)
+    missing = draw(st.floats(0.0, 0.3))
+    gaps = rng.random(xy.shape[:3]) < missing
+    gaps[:, 0, :4] = False  # at least four complete columns to start from
+    xy[gaps] = np.nan
+    return xy, points, camera, not gaps.any()
+
+
+@FUZZ
+@given(projected(), st.sampled_from(["S", "R"]))
+def test_projected_arrays_reconstruct_or_are_refused_cleanly(data, algorithm):
+    """Valid tracks: exact ones always give the truth; with gaps, a result or a clear error."""
+    xy, truth, camera, complete = data
+    with numpy_warnings_are_errors():
+        try:
+            result = reconstruct(xy, algorithm=algorithm, camera=camera)
+        except MvfactorError:
+            assert not (complete and algorithm == "S")  # exact and complete: no excuse
+            event("refused")
+            return
+    event("reconstructed" + (", exact" if complete and algorithm == "S" else ""))
+    assert result.points3d.shape == truth.shape and not np.isinf(result.points3d).any()
+    seen_twice = (~np.isnan(xy[..., 0])).sum(axis=0) >= 2
+    reconstructed = ~np.isnan(result.points3d[..., 0])
+    assert not (reconstructed & ~seen_twice).any()  # never from fewer than two views
+    if complete and algorithm == "S":
+        assert reconstructed.all()
+        error = point_error(result.points3d, truth, allow_reflection=True)
+        assert error.relative < 1e-6
