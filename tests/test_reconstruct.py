@@ -238,13 +238,18 @@ def test_two_views_are_refused_with_advice(camera):
 
 
 def test_heavy_noise_gives_a_warning_or_a_clear_error_never_nan():
+    # 60 px noise on a body about 300 px tall: the rank-3 model hardly fits; the result
+    # must say so (a warning from mvfactor) or be refused, and never hold NaN silently
     sim = simulate("sit-stand", n_views=3, noise_px=60.0, seed=11)
-    with warnings.catch_warnings(record=True):
+    with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             result = reconstruct(sim.tracks)
-        except FactorizationError:
+        except FactorizationError as exc:
+            assert "rank" in str(exc) or "metric" in str(exc)
             return
+    ours = (DegenerateDataWarning, MetricUpgradeWarning)
+    assert any(issubclass(w.category, ours) for w in caught), [str(w.message) for w in caught]
     assert np.isfinite(result.points3d).all()
     assert np.isfinite(result.reprojection_rms).all()
 
@@ -289,22 +294,34 @@ def test_tracks_container_accepted_with_labels():
 
 
 def test_forced_metric_upgrade_warns():
-    # Three cameras at nearly the same direction: the metric constraints are weak and
-    # noisy; whatever comes out is either warned about or refused, never silent NaN.
+    # Three cameras at nearly the same direction (1 degree apart) with 3 px noise: the
+    # metric constraints admit no positive definite L, so it has to be forced; that is
+    # said (MetricUpgradeWarning) and counted, and the points stay finite.
     points = simulate("sit-stand").points3d
     cams = place_cameras(3, "weak-perspective", points=points)
     rot = [Rotation.from_euler("z", a, degrees=True).as_matrix() for a in (0, 1, 2)]
     xy = np.stack([cams[0].project(points @ r.T) for r in rot])
-    xy += np.random.default_rng(0).normal(scale=3.0, size=xy.shape)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            result = reconstruct(xy)
-        except FactorizationError as exc:
-            assert "views" in str(exc) or "rank" in str(exc)
-            return
+    xy += np.random.default_rng(2).normal(scale=3.0, size=xy.shape)
+    with pytest.warns(MetricUpgradeWarning, match="not positive definite"):
+        result = reconstruct(xy)
+    assert result.metric_forced == 1
+    assert result.summary()["metric_upgrade_forced"] == 1
     assert np.isfinite(result.points3d).all()
-    assert any(issubclass(w.category, (MetricUpgradeWarning, UserWarning)) for w in caught)
+    # well-spread cameras on the same motion: no forcing, no such warning
+    sim = simulate("sit-stand", n_views=3, noise_px=3.0, seed=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MetricUpgradeWarning)
+        assert reconstruct(sim.tracks).metric_forced == 0
+
+
+def test_algorithm_r_says_which_frames_it_could_not_factor():
+    sim = simulate("sit-stand", n_views=3, noise_px=0.5, seed=1)
+    xy = sim.tracks.xy.copy()
+    xy[1, 10, 3:] = np.nan  # frame 10: 3 points seen by every view, too few for rank 3
+    with pytest.warns(DegenerateDataWarning, match="could not factor 1 of 65 frames"):
+        result = reconstruct(xy, algorithm="R")
+    assert np.isnan(result.points3d[10]).all()
+    assert np.isfinite(np.delete(result.points3d, 10, axis=0)).all()
 
 
 def test_orthographic_model_on_cameras_at_different_distances_warns():

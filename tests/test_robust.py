@@ -218,30 +218,42 @@ def test_three_views_with_one_wrong_use_the_two_good_ones(motion, noise_px):
 
 
 @pytest.mark.parametrize(
-    ("motion", "t", "p", "unseen", "wrong", "agreeing", "confidence"),
+    ("motion", "t", "p", "unseen", "wrong", "agreeing", "confidence", "expected"),
     [
-        ("walk", 15, 2, 1, 2, 3, 1.0),  # same confidence: cannot be told, withhold
-        ("sit-stand", 30, 1, 1, 0, 3, 0.3),  # the wrong view has the lower confidence
+        # the same confidence: the two hypotheses cannot be told apart: withhold
+        ("walk", 15, 2, 1, 2, 3, 1.0, "withheld"),
+        ("sit-stand", 30, 1, 1, 0, 3, 1.0, "withheld"),
+        # somewhat less confident (0.3, as a detector's threshold): still withheld
+        ("sit-stand", 30, 1, 1, 0, 3, 0.3, "withheld"),
+        # the wrong view far less confident: the good pair places the point
+        ("walk", 15, 2, 1, 2, 3, 0.1, "placed by the good pair"),
+        ("sit-stand", 30, 1, 1, 0, 3, 0.1, "placed by the good pair"),
+        # no conflict (nothing moved): an ordinary point
+        ("walk", 15, 2, 1, 2, 3, None, "placed by the good pair"),
     ],
 )
 def test_ambiguous_three_view_conflict_is_never_returned_wrong(
-    motion, t, p, unseen, wrong, agreeing, confidence
+    motion, t, p, unseen, wrong, agreeing, confidence, expected
 ):
     # The wrong view is moved 100 px along the image of the agreeing view's viewing ray:
     # the pair (wrong, agreeing) fits a point moved along that ray exactly, and so does
     # the good pair the true point. Both "one view wrong" hypotheses fit; the geometry
     # cannot tell them apart, only the confidence can. Expected: the point is withheld,
-    # or placed by the good pair when the wrong view is the less confident -- never the
-    # wrong pair's point.
+    # or placed by the good pair when the wrong view is clearly the less confident --
+    # never the wrong pair's point.
     sim = simulate(motion, n_views=4, noise_px=0.0, seed=0)
     xy = sim.tracks.xy.copy()
     xy[unseen, t, p] = np.nan
-    xy[wrong, t, p] += 100.0 * invisible_direction(sim.cameras, wrong, agreeing)
     weights = np.ones(xy.shape[:3])
-    weights[wrong, t, p] = confidence
+    if confidence is not None:
+        xy[wrong, t, p] += 100.0 * invisible_direction(sim.cameras, wrong, agreeing)
+        weights[wrong, t, p] = confidence
     result = reconstruct(xy, confidence=weights, robust=True)
     assert result.withheld is not None
-    if not result.withheld[t, p]:
+    assert bool(result.withheld[t, p]) == (expected == "withheld")
+    if expected == "withheld":
+        assert np.isnan(result.points3d[t, p]).all()
+    else:
         error = point_error(result.points3d, sim.points3d, allow_reflection=True)
         assert error.per_point[t, p] < 1e-3  # metres; the wrong pair's point is ~1 m off
 
