@@ -20,7 +20,8 @@ zarr = pytest.importorskip("zarr")
 from mvfactor.chunked import as_chunked_tracks  # noqa: E402
 from mvfactor.io.zarr_store import read_tracks_zarr, write_tracks_zarr  # noqa: E402
 
-TOLERANCE = 1e-9
+#: Measured: 0.1-0.9e-14 relative between the blocks and the in-memory path (2 workers).
+TOLERANCE = 1e-13
 #: Blocks that split the frames unevenly (and a block of 3 frames).
 UNEVEN = (17, 3, 40, 25, 33, 2)
 

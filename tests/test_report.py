@@ -3,9 +3,11 @@
 import html
 import json
 import math
+import os
 import re
 import shutil
 import subprocess
+import sys
 from html.parser import HTMLParser
 
 import numpy as np
@@ -253,6 +255,8 @@ BROWSER = next(
     (b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None
 )
 BONE = (31, 95, 191)  # the report's skeleton colour (#1f5fbf)
+#: Set to 1 by .ci/run: a missing Chromium fails the browser test instead of skipping it.
+REQUIRE_BROWSER = "MVFACTOR_REQUIRE_BROWSER"
 
 
 def chromium(url, profile, *options, timeout=240):
@@ -274,6 +278,8 @@ def chromium(url, profile, *options, timeout=240):
 @pytest.fixture(scope="module")
 def pose2sim_report(shared_data, tmp_path_factory):
     if BROWSER is None:
+        if os.environ.get(REQUIRE_BROWSER) == "1":  # CI: the browser test must run there
+            pytest.fail(f"no Chromium on the PATH, and {REQUIRE_BROWSER}=1 (.ci/run sets it)")
         pytest.skip("no Chromium here (.ci/run installs Debian's chromium)")
     folder = tmp_path_factory.mktemp("pose2sim")
     process = run(
@@ -374,3 +380,16 @@ def test_the_pose2sim_report_draws_the_3d_view_and_the_charts(pose2sim_report, p
     view = image[int(top) : int(top + h), int(left) : int(left + width)]
     bones = np.linalg.norm(view - BONE, axis=-1) < 45
     assert bones.sum() > 150  # the skeleton is drawn in the 3-D view
+
+
+@pytest.mark.skipif(BROWSER is not None, reason="Chromium is here: the browser test runs")
+def test_in_ci_a_missing_browser_fails_the_browser_test(shared_data, tmp_path):
+    """.ci/run sets MVFACTOR_REQUIRE_BROWSER=1: there the browser test cannot skip silently."""
+    test = f"{__file__}::test_the_pose2sim_report_is_a_few_mb_and_self_contained"
+    env = {**os.environ, REQUIRE_BROWSER: "1"}
+    process = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert process.returncode == 1, process.stdout
+    assert f"no Chromium on the PATH, and {REQUIRE_BROWSER}=1" in process.stdout
