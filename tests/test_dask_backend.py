@@ -216,3 +216,16 @@ def test_bad_zarr_inputs_exit_2_with_one_line_and_no_output(tmp_path):
         tmp_path, "reconstruct", "wrong.zarr", "--backend", "dask", "--fill-gaps", 3, "-o", "out"
     )
     assert_user_error(process, "--fill-gaps", "not with --backend dask")
+
+
+def test_cli_on_a_running_scheduler(client, tmp_path):
+    """--scheduler ADDRESS: the blocks go to that cluster (here the tests' two workers)."""
+    xy, _ = long_walk(90)
+    store = write_tracks_zarr(tmp_path / "tracks.zarr", xy.shape[:3], xy, chunk_frames=30)
+    address = client.scheduler.address
+    process = run(tmp_path, "reconstruct", store, "--scheduler", address, "-o", "out")
+    assert process.returncode == 0, process.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["backend"]["scheduler"] == address
+    points = zarr.open_group(str(tmp_path / "out" / "points3d.zarr"), mode="r")["points3d"][:]
+    assert relative(points, mvfactor.reconstruct(xy).points3d) < TOLERANCE

@@ -77,7 +77,7 @@ def read_tracks_zarr(path: str | os.PathLike[str], chunk_frames: int | None = No
     from mvfactor.chunked import _dask, as_chunked_tracks
 
     da = _dask().array
-    where = Path(path)
+    where = Path(path).absolute()  # the workers of a running scheduler have another cwd
     if not where.exists():
         raise InputError(f"{path}: not found; expected a zarr store of tracks.")
     try:
@@ -233,7 +233,7 @@ def write_points3d_zarr(
 
     dask = _dask()
     da = dask.array
-    target = Path(path)
+    target = Path(path).absolute()  # written by workers that may have another cwd
     folder = target.parent
     if not folder.is_dir():
         raise InputError(f"{path}: cannot write, the folder {str(folder)!r} does not exist.")
