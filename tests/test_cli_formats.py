@@ -261,3 +261,26 @@ def test_fill_gaps_and_filter_on_the_command_line(tmp_path):
     assert error.mean < 0.03
     process = run(tmp_path, "reconstruct", "tracks.csv", "-o", "out2", "--filter", "butterworth")
     assert_user_error(process, "--cutoff")
+
+
+def test_units_mm_exports_millimetres(tmp_path, walk):
+    from dataclasses import replace
+
+    named = replace(walk.tracks, points=KEYPOINT_SETS["BODY_25"][:15])
+    write_csv(tmp_path / "tracks.csv", named)
+    for name, units in (("m", []), ("mm", ["--units", "mm"])):
+        process = run(tmp_path, "reconstruct", "tracks.csv", "--fps", "10", "--known-length",
+                      "RHip", "RKnee", "0.43", "--output-format", "c3d", *units, "-o", name)  # fmt: skip
+        assert process.returncode == 0, process.stderr
+    metres = read_points3d(tmp_path / "m" / "points3d.trc")
+    millimetres = read_points3d(tmp_path / "mm" / "points3d.trc")
+    assert (metres.units, millimetres.units) == ("m", "mm")
+    np.testing.assert_allclose(millimetres.xyz, 1000.0 * metres.xyz, rtol=1e-12)
+    c3d = read_points3d(tmp_path / "mm" / "points3d.c3d")
+    assert c3d.units == "mm"
+    np.testing.assert_allclose(c3d.xyz, millimetres.xyz, rtol=1e-6, atol=1e-3)  # float32
+    # the CSV stays in metres: the unit of the reconstruction, whatever the exports
+    csv = read_points3d(tmp_path / "mm" / "points3d.csv")
+    np.testing.assert_allclose(csv.xyz, metres.xyz[:, : len(csv.points)], rtol=1e-12)
+    hip_knee = np.linalg.norm(millimetres.xyz[:, 9] - millimetres.xyz[:, 10], axis=-1)
+    assert hip_knee.mean() == pytest.approx(430.0, rel=1e-9)

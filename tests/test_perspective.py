@@ -251,6 +251,18 @@ def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
         at = next(n for n, line in enumerate(lines) if line.startswith(caption))
         assert lines[at + 1].split()[:2] == ["points", "pairs"], process.stdout
     assert lines[0].startswith("Cameras against truth.toml") and "focal" in lines[1]
+    # --reference-points: the true motion itself, in the truth's world (a TRC)
+    from mvfactor.io.trc import write_trc
+
+    write_trc(tmp_path / "truth.trc", lab.points3d, lab.tracks.frames, lab.tracks.points, fps=10.0)
+    process = run(tmp_path, "evaluate", "out", "--reference-calibration", "truth.toml",
+                  "--reference-points", "truth.trc")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    evaluation = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    assert evaluation["reference_points"] == "truth.trc"
+    placed = evaluation["points_after_camera_transform"]
+    assert placed["n_pairs"] == lab.points3d[..., 0].size and placed["mean"] < 1e-6  # metres
+    assert "3-D against truth.trc" in process.stdout
     # and the calibration it wrote triangulates the same tracks again: the same points,
     # in the same world (the file's), which is the truth's shape at 0.43 m hip-knee
     process = run(
@@ -351,3 +363,29 @@ def test_a_given_calibration_keeps_its_world_unless_up_is_asked_for(tmp_path, la
     assert np.nanpercentile(heights, 0.5) == pytest.approx(0.0, abs=1e-9)
     assert np.abs(levelled - lab.points3d).max() > 0.1
     assert point_error(levelled, lab.points3d).relative < 1e-6  # the same shape
+
+
+def test_cli_shared_intrinsics_distortion_and_principal_points(tmp_path, lab):
+    """--shared-intrinsics --distortion k1k2 --refine-principal-point on exact data: the
+    simulator's identical, undistorted cameras come back (one focal, k1 = k2 = 0, their
+    principal points)."""
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    process = run(tmp_path, "reconstruct", "tracks.csv", "--camera", "perspective",
+                  "--image-size", "640", "480", "--shared-intrinsics", "--distortion", "k1k2",
+                  "--refine-principal-point", "-o", "out")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    truth = true_cameras(lab)
+    assert len({c.matrix[0, 0] for c in truth}) == 1  # the simulator's cameras are identical
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["calibration"]["principal_point_estimated"] is True
+    intrinsics = summary["calibration"]["intrinsics"]
+    focal = [item["focal_px"] for item in intrinsics]
+    assert max(focal) == min(focal)  # one focal length for all
+    assert focal[0] == pytest.approx(truth[0].matrix[0, 0], rel=1e-4)
+    for item, camera in zip(intrinsics, truth, strict=True):
+        assert abs(item["k1"]) < 1e-4 and abs(item["k2"]) < 1e-4
+        np.testing.assert_allclose(item["principal_point_px"], camera.matrix[:2, 2], atol=0.05)
+    written = read_calibration(tmp_path / "out" / "calibration.toml")
+    assert all(
+        c.distortions.shape == (4,) and abs(c.distortions[:2]).max() < 1e-4 for c in written
+    )
