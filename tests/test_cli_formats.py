@@ -269,8 +269,9 @@ def test_units_mm_exports_millimetres(tmp_path, walk):
     named = replace(walk.tracks, points=KEYPOINT_SETS["BODY_25"][:15])
     write_csv(tmp_path / "tracks.csv", named)
     for name, units in (("m", []), ("mm", ["--units", "mm"])):
-        process = run(tmp_path, "reconstruct", "tracks.csv", "--fps", "10", "--known-length",
-                      "RHip", "RKnee", "0.43", "--output-format", "c3d", *units, "-o", name)  # fmt: skip
+        options = ["--fps", "10", "--known-length", "RHip", "RKnee", "0.43", *units]
+        process = run(tmp_path, "reconstruct", "tracks.csv", *options, "--output-format", "c3d",
+                      "-o", name)  # fmt: skip
         assert process.returncode == 0, process.stderr
     metres = read_points3d(tmp_path / "m" / "points3d.trc")
     millimetres = read_points3d(tmp_path / "mm" / "points3d.trc")
