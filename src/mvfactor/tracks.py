@@ -85,8 +85,10 @@ class Tracks:
                 "Expected `tracks` to have shape (n_views, n_frames, n_points, 2), "
                 f"got {xy.shape}."
             )
-        # One pass decides the common case: a finite sum means no NaN and no inf.
-        complete = bool(np.isfinite(np.sum(xy)))
+        # One pass decides the common case: a finite sum means no NaN and no inf (a sum
+        # that overflows, of huge values, goes the slow way below).
+        with np.errstate(over="ignore"):
+            complete = bool(np.isfinite(np.sum(xy)))
         if not complete:
             if np.isinf(xy).any():
                 raise InputError("Expected `tracks` to be finite or NaN, got infinite values.")
