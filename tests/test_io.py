@@ -133,6 +133,25 @@ def test_read_csv_missing_rows_and_empty_xy_are_nan(tmp_path: Path) -> None:
     assert np.isnan(tracks.confidence[1, 1, 1])  # empty score of a seen point
 
 
+@pytest.mark.parametrize(
+    ("header", "refused"),
+    [
+        ("view,frame,point,x,y,confidance", "confidance"),  # misspelled: would be dropped
+        ("view,frame,point,x,y,Confidenc", "confidenc"),
+        ("view,frame,point,x,y,likelihood", None),  # another name: ignored
+        ("view,frame,point,x,y,conf", None),
+        ("view,frame,frames,point,x,y", None),  # close to `frame`, which is there
+    ],
+)
+def test_read_csv_refuses_a_near_miss_of_an_absent_column(tmp_path, header, refused):
+    path = put(tmp_path, "t.csv", f"{header}\n" + "cam1,0,a,1,2,0.5\n".replace("0.5", "0"))
+    if refused is None:
+        assert read_csv(path).confidence is None
+        return
+    with pytest.raises(InputError, match=f"unknown column `{refused}`.*did you mean `confidence`"):
+        read_csv(path)
+
+
 def test_read_csv_without_confidence_column_or_values_has_no_confidence(tmp_path: Path) -> None:
     plain = put(tmp_path, "plain.csv", "view,frame,point,x,y\nc,0,p,1,2\n")
     empty = put(tmp_path, "empty.csv", "view,frame,point,x,y,confidence\nc,0,p,1,2,\n")
