@@ -491,7 +491,7 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
         ),
         ("Observations", _e(_observation_text(s))),
         ("Reprojection RMS", _e(", ".join(f"{v} {_fmt(r, 3)} px" for v, r in rms.items()))),
-        ("World frame", _e(_world_text(world))),
+        ("World frame", _e(_world_text(world, s.get("camera_model")))),
         ("Units", _e(s.get("units", "–"))),
     ]
     if "intrinsics" in calibration:
@@ -549,12 +549,20 @@ def _observation_text(s: dict[str, Any]) -> str:
     return text
 
 
-def _world_text(world: dict[str, Any]) -> str:
+def _world_text(world: dict[str, Any], camera_model: Any = None) -> str:
+    """Say what was done about the world frame and scale (as summary.json's ``world``)."""
+    scale = world.get("scale") if world else None
+    if camera_model == "calibrated" and (not world or world.get("up") == "none"):
+        return "the calibration file's world and unit"
     if not world or world.get("up") == "none":
-        return "camera 1's axes (x right, y down, z along its view); up is not known"
-    text = f"levelled, {str(world.get('up_axis', '?')).upper()} up"
-    scale = world.get("scale")
-    if not isinstance(scale, dict):
+        text = "camera 1's axes (x right, y down, z along its view); up is not known"
+    else:
+        text = f"levelled, {str(world.get('up_axis', '?')).upper()} up"
+    if isinstance(scale, str) and scale.startswith("assumed"):
+        text += "; metres " + scale.split(":")[0]
+    elif isinstance(scale, str) and scale.startswith("the calibration"):
+        text += f"; {scale}"
+    elif not isinstance(scale, dict):
         text += "; scale arbitrary"
     elif scale.get("known_length"):
         a, b, length = scale["known_length"]
