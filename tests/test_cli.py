@@ -195,6 +195,35 @@ def test_reconstruct_hand_made_csv(tmp_path):
     np.testing.assert_allclose(np.array(scales) / scales[0], [1, 1, np.sqrt(2)], rtol=1e-9)
 
 
+def test_min_confidence_without_confidence_in_the_input_warns(tmp_path):
+    write_files(tmp_path, GOOD)  # no confidence column
+    process = run(tmp_path, "reconstruct", "good.csv", "--min-confidence", "0.3", "-o", "out")
+    assert process.returncode == 0, process.stderr
+    warning = [line for line in process.stderr.splitlines() if "min_confidence" in line]
+    assert len(warning) == 1 and warning[0].startswith("mvfactor: warning:"), process.stderr
+    assert "no confidence values" in warning[0]
+
+
+def test_no_trc_or_c3d_in_arbitrary_units(tmp_path):
+    """Points of no known body and no known length: no file a tool would read as metres."""
+    write_files(tmp_path, GOOD)  # six points a-f: no known keypoint set
+    process = run(tmp_path, "reconstruct", "good.csv", "--fps", "10", "-o", "out")
+    assert process.returncode == 0, process.stderr
+    assert not (tmp_path / "out" / "points3d.trc").exists()
+    assert "Note: no points3d.trc: the scale is arbitrary: give --known-length" in process.stdout
+    process = run(tmp_path, "reconstruct", "good.csv", "--fps", "10", "--output-format", "c3d",
+                  "--output-format", "npz", "-o", "asked")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    assert "points3d.trc, points3d.c3d not written" in process.stderr  # asked for: a warning
+    assert sorted(p.name for p in (tmp_path / "asked").iterdir()) == [
+        "cameras.json", "points3d.csv", "points3d.npz", "summary.json"
+    ]  # fmt: skip
+    process = run(tmp_path, "reconstruct", "good.csv", "--fps", "10", "--known-length", "a",
+                  "b", "0.3", "--output-format", "c3d", "-o", "metric")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    assert {"points3d.trc", "points3d.c3d"} <= {p.name for p in (tmp_path / "metric").iterdir()}
+
+
 def test_reconstruct_npz_input(tmp_path):
     sim = simulate("sit-stand", n_views=3)
     np.savez(
@@ -284,6 +313,20 @@ USER_ERRORS = {
         ["at least 3 views, got 2"],
     ),
     # unknown option values, on a good input
+    "image-size-three-numbers": (
+        GOOD,
+        [
+            "reconstruct",
+            "good.csv",
+            "--camera",
+            "perspective",
+            "--image-size",
+            "1088",
+            "1920",
+            "1088",
+        ],
+        ["1088", "--image-size takes two numbers", "repeat it"],
+    ),  # fmt: skip
     "algorithm-Q": (
         GOOD,
         ["reconstruct", "good.csv", "--algorithm", "Q"],
@@ -370,8 +413,22 @@ def test_warnings_are_one_line_each_on_stderr(tmp_path):
 # ----------------------------------------------------------------------------- demo
 
 
+def test_every_command_names_its_output_the_same_way(tmp_path):
+    """-o, --out FOLDER wherever a folder is written; report writes one file: -o, --output."""
+    for command in ("demo", "reconstruct", "simulate", "plot"):
+        process = run(tmp_path, command, "--help")
+        assert "-o, --out DIRECTORY" in process.stdout, (command, process.stdout)
+    assert "-o, --output FILE" in run(tmp_path, "report", "--help").stdout
+    # the algorithms as the paper and the docs name them, in either case on input
+    assert "--algorithm S|R" in run(tmp_path, "reconstruct", "--help").stdout
+    write_files(tmp_path, GOOD)
+    process = run(tmp_path, "reconstruct", "good.csv", "--algorithm", "r", "-o", "out")
+    assert process.returncode == 0, process.stderr
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["algorithm"] == "R"
+
+
 def test_demo(tmp_path):
-    process = run(tmp_path, "demo", "--out", "d", "--repeats", 1)
+    process = run(tmp_path, "demo", "-o", "d", "--repeats", 1)
     assert process.returncode == 0, process.stderr
     for text in ("Algorithm S", "Algorithm R", "6.150", "0.800"):  # the paper's Table 1
         assert text in process.stdout

@@ -75,15 +75,34 @@ def test_openpose_folder_to_trc_and_exports(tmp_path, walk):
     assert csv.points == names[:15]  # the CSV has rows for reconstructed points only
     assert trc.fps == 10.0 and trc.xyz.shape == (40, 25, 3)
     assert np.isnan(trc.xyz[:, 15:]).all()
+    npz = read_points3d(tmp_path / "out" / "points3d.npz")
+    assert npz.points == names and npz.fps == 10.0
+    np.testing.assert_array_equal(npz.xyz, trc.xyz)  # TRC and NPZ: full precision, same frame
+    xr = pytest.importorskip("xarray")
+    with xr.open_dataset(tmp_path / "out" / "points3d.nc") as nc:
+        assert list(nc["keypoint"].values) == list(names)
+        assert nc.attrs["fps"] == 10.0
+        np.testing.assert_allclose(nc["time"].values, np.arange(40) / 10.0)
+        position = nc["position"].transpose("time", "keypoint", "space", "individual").values
+    np.testing.assert_array_equal(position[..., 0], trc.xyz)
     # the exports are the CSV turned level: the same shape as the truth (exact data)
     for exported in (trc, c3d, csv):
         error = point_error(exported.xyz[:, :15], walk.points3d, allow_reflection=True)
         assert error.relative < 1e-5  # C3D stores float32
     # --up-axis z: the simulator's world is Z up, so the exported vertical is its vertical
+    # (up, not down: +1, not -1; a mirror in depth keeps the vertical)
     transform = point_error(trc.xyz[:, :15], walk.points3d, allow_reflection=True).transform
-    np.testing.assert_allclose(np.abs(transform.rotation[2, 2]), 1.0, atol=1e-6)
+    np.testing.assert_allclose(transform.rotation[2, 2], 1.0, atol=1e-6)
+    head, ankle = names.index("Nose"), names.index("LAnkle")  # the head, a foot
+    assert (trc.xyz[:, head, 2] > trc.xyz[:, ankle, 2]).all()  # the head above the feet
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["world"]["up_axis"] == "z"
+    # BODY_25 without a known length: metres from average adult proportions, said so; the
+    # simulator's body is a 1.70 m adult of those proportions, in metres
+    assert summary["world"]["scale"].startswith("assumed from average adult proportions")
+    assert "Scale: assumed from average adult proportions, about ±10%" in process.stdout
+    assert summary["exports"]["metric"] is True
+    assert transform.scale == pytest.approx(1.0, rel=1e-5)
 
 
 def test_per_camera_files_with_a_frame_offset(tmp_path, walk):
@@ -242,3 +261,27 @@ def test_fill_gaps_and_filter_on_the_command_line(tmp_path):
     assert error.mean < 0.03
     process = run(tmp_path, "reconstruct", "tracks.csv", "-o", "out2", "--filter", "butterworth")
     assert_user_error(process, "--cutoff")
+
+
+def test_units_mm_exports_millimetres(tmp_path, walk):
+    from dataclasses import replace
+
+    named = replace(walk.tracks, points=KEYPOINT_SETS["BODY_25"][:15])
+    write_csv(tmp_path / "tracks.csv", named)
+    for name, units in (("m", []), ("mm", ["--units", "mm"])):
+        options = ["--fps", "10", "--known-length", "RHip", "RKnee", "0.43", *units]
+        process = run(tmp_path, "reconstruct", "tracks.csv", *options, "--output-format", "c3d",
+                      "-o", name)  # fmt: skip
+        assert process.returncode == 0, process.stderr
+    metres = read_points3d(tmp_path / "m" / "points3d.trc")
+    millimetres = read_points3d(tmp_path / "mm" / "points3d.trc")
+    assert (metres.units, millimetres.units) == ("m", "mm")
+    np.testing.assert_allclose(millimetres.xyz, 1000.0 * metres.xyz, rtol=1e-12)
+    c3d = read_points3d(tmp_path / "mm" / "points3d.c3d")
+    assert c3d.units == "mm"
+    np.testing.assert_allclose(c3d.xyz, millimetres.xyz, rtol=1e-6, atol=1e-3)  # float32
+    # the CSV stays in metres: the unit of the reconstruction, whatever the exports
+    csv = read_points3d(tmp_path / "mm" / "points3d.csv")
+    np.testing.assert_allclose(csv.xyz, metres.xyz[:, : len(csv.points)], rtol=1e-12)
+    hip_knee = np.linalg.norm(millimetres.xyz[:, 9] - millimetres.xyz[:, 10], axis=-1)
+    assert hip_knee.mean() == pytest.approx(430.0, rel=1e-9)

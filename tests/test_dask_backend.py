@@ -20,7 +20,8 @@ zarr = pytest.importorskip("zarr")
 from mvfactor.chunked import as_chunked_tracks  # noqa: E402
 from mvfactor.io.zarr_store import read_tracks_zarr, write_tracks_zarr  # noqa: E402
 
-TOLERANCE = 1e-9
+#: Measured: 0.1-0.9e-14 relative between the blocks and the in-memory path (2 workers).
+TOLERANCE = 1e-13
 #: Blocks that split the frames unevenly (and a block of 3 frames).
 UNEVEN = (17, 3, 40, 25, 33, 2)
 
@@ -174,6 +175,8 @@ def test_zarr_cli_round_trip_equals_numpy(tmp_path):
         tmp_path, "reconstruct", store, "--backend", "dask", "--chunk-frames", 40, "-o", "out"
     )
     assert process.returncode == 0, process.stderr
+    # the folder written, not the hidden temporary one it was staged in
+    assert process.stdout.splitlines()[-1].endswith(" to out/."), process.stdout
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
         "cameras.json",
         "points3d.zarr",
@@ -213,3 +216,16 @@ def test_bad_zarr_inputs_exit_2_with_one_line_and_no_output(tmp_path):
         tmp_path, "reconstruct", "wrong.zarr", "--backend", "dask", "--fill-gaps", 3, "-o", "out"
     )
     assert_user_error(process, "--fill-gaps", "not with --backend dask")
+
+
+def test_cli_on_a_running_scheduler(client, tmp_path):
+    """--scheduler ADDRESS: the blocks go to that cluster (here the tests' two workers)."""
+    xy, _ = long_walk(90)
+    store = write_tracks_zarr(tmp_path / "tracks.zarr", xy.shape[:3], xy, chunk_frames=30)
+    address = client.scheduler.address
+    process = run(tmp_path, "reconstruct", store, "--scheduler", address, "-o", "out")
+    assert process.returncode == 0, process.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["backend"]["scheduler"] == address
+    points = zarr.open_group(str(tmp_path / "out" / "points3d.zarr"), mode="r")["points3d"][:]
+    assert relative(points, mvfactor.reconstruct(xy).points3d) < TOLERANCE

@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from helpers import run
+from helpers import run, true_cameras
 from mvfactor import (
-    CalibratedCamera,
     point_error,
     read_calibration,
     reconstruct,
@@ -29,31 +28,7 @@ from mvfactor.calibration import (
 from mvfactor.calibration.pinhole import observation_jacobian
 from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.evaluate import compare_calibrations
-from mvfactor.io import write_tracks
-
-
-def true_cameras(simulation):
-    """The simulator's cameras as OpenCV cameras: x_cam = R (X - C) = R X - R C."""
-    cameras = []
-    for camera in simulation.cameras:
-        matrix = np.array(
-            [
-                [camera.focal, 0.0, camera.principal_point[0]],
-                [0.0, camera.focal, camera.principal_point[1]],
-                [0.0, 0.0, 1.0],
-            ]
-        )
-        cameras.append(
-            CalibratedCamera(
-                name=camera.name,
-                size=camera.image_size,
-                matrix=matrix,
-                distortions=np.zeros(4),
-                rotation=Rotation.from_matrix(camera.rotation).as_rotvec(),
-                translation=-camera.rotation @ camera.position,
-            )
-        )
-    return tuple(cameras)
+from mvfactor.io import read_points3d, write_tracks
 
 
 @pytest.fixture(scope="module")
@@ -262,7 +237,10 @@ def test_affine_reconstructions_move_to_the_world_too(lab):
     world = to_world(result, up_axis="z")
     np.testing.assert_allclose(world.reproject(), result.reproject(), atol=1e-6)
     error = point_error(world.points3d, affine.points3d, allow_reflection=True)
-    np.testing.assert_allclose(np.abs(error.transform.rotation[2, 2]), 1.0, atol=1e-3)
+    # Z up, not down (a mirror in depth would keep the vertical: +1 either way)
+    np.testing.assert_allclose(error.transform.rotation[2, 2], 1.0, atol=1e-3)
+    head, ankle = affine.tracks.points.index("head"), affine.tracks.points.index("left_ankle")
+    assert (world.points3d[:, head, 2] > world.points3d[:, ankle, 2]).all()
 
 
 def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
@@ -289,7 +267,9 @@ def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
     assert all(c.size == (640, 480) for c in cameras)
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["camera_model"] == "perspective"
-    assert summary["calibration"]["mirror"]["kept"] in ("mirrored", "as factorized")
+    # which of the two affine mirror images was kept is the code's to find; that it was the
+    # right one shows in the orientations against the truth below; here: clearly
+    assert summary["calibration"]["mirror"]["cost_ratio"] > 1.5
     assert len(summary["calibration"]["intrinsics"]) == 5
     assert summary["world"]["scale"]["known_length"] == ["right_hip", "right_knee", 0.43]
     # evaluate against the truth written as a reference calibration
@@ -298,13 +278,38 @@ def test_cli_perspective_writes_a_calibration_other_tools_read(tmp_path, lab):
     assert process.returncode == 0, process.stderr
     evaluation = json.loads((tmp_path / "out" / "evaluation.json").read_text())
     assert evaluation["cameras"]["summary"]["max_abs_focal_error_percent"] < 1e-4
+    assert evaluation["cameras"]["summary"]["max_orientation_error_deg"] < 1e-4
+    assert evaluation["cameras"]["transform"]["mirrored"] is False
     assert evaluation["points_after_own_similarity"]["mean"] < 1e-6
-    # and the calibration it wrote triangulates the same tracks again
+    # each table's caption above it
+    lines = process.stdout.splitlines()
+    for caption in ("Aligned by the cameras' transform:", "Aligned by the points' own simil"):
+        at = next(n for n, line in enumerate(lines) if line.startswith(caption))
+        assert lines[at + 1].split()[:2] == ["points", "pairs"], process.stdout
+    assert lines[0].startswith("Cameras against truth.toml") and "focal" in lines[1]
+    # --reference-points: the true motion itself, in the truth's world (a TRC)
+    from mvfactor.io.trc import write_trc
+
+    write_trc(tmp_path / "truth.trc", lab.points3d, lab.tracks.frames, lab.tracks.points, fps=10.0)
+    process = run(tmp_path, "evaluate", "out", "--reference-calibration", "truth.toml",
+                  "--reference-points", "truth.trc")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    evaluation = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    assert evaluation["reference_points"] == "truth.trc"
+    placed = evaluation["points_after_camera_transform"]
+    assert placed["n_pairs"] == lab.points3d[..., 0].size and placed["mean"] < 1e-6  # metres
+    assert "3-D against truth.trc" in process.stdout
+    # and the calibration it wrote triangulates the same tracks again: the same points,
+    # in the same world (the file's), which is the truth's shape at 0.43 m hip-knee
     process = run(
         tmp_path, "reconstruct", "tracks.csv", "--calibration", "out/calibration.toml", "-o", "k"
     )
     assert process.returncode == 0, process.stderr
-    assert (tmp_path / "k" / "calibration.toml").is_file()
+    again = read_points3d(tmp_path / "k" / "points3d.csv")
+    first = read_points3d(tmp_path / "out" / "points3d.csv")
+    assert again.points == first.points and again.xyz.shape == lab.points3d.shape
+    np.testing.assert_allclose(again.xyz, first.xyz, atol=1e-6)  # metres, exact data
+    assert point_error(again.xyz, lab.points3d).relative < 1e-6
 
 
 @pytest.mark.parametrize(
@@ -377,3 +382,52 @@ def test_bone_lengths_and_keypoint_offsets_keep_exact_data_exact(lab):
     assert point_error(offsets.points3d, lab.points3d).relative < 1e-6
     with pytest.raises(InputError, match="Unknown point 'tail'"):
         reconstruct(lab.tracks, camera="perspective", bones=[("tail", "head")])
+
+
+def test_a_given_calibration_keeps_its_world_unless_up_is_asked_for(tmp_path, lab):
+    """--calibration: the points in the file's (the lab's) world, as other tools give them."""
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    write_calibration(tmp_path / "lab.toml", true_cameras(lab))
+    process = run(tmp_path, "reconstruct", "tracks.csv", "--calibration", "lab.toml", "-o", "a")
+    assert process.returncode == 0, process.stderr
+    kept = read_points3d(tmp_path / "a" / "points3d.csv")
+    np.testing.assert_allclose(kept.xyz, lab.points3d, atol=1e-6)  # the truth, as it is
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["world"]["up"] == "none"
+    process = run(
+        tmp_path, "reconstruct", "tracks.csv", "--calibration", "lab.toml", "--up", "auto",
+        "--up-axis", "z", "-o", "b",
+    )  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    levelled = read_points3d(tmp_path / "b" / "points3d.csv").xyz
+    # asked for: levelled, the origin on the floor, no longer the lab's origin
+    heights = levelled[..., 2]
+    assert np.nanpercentile(heights, 0.5) == pytest.approx(0.0, abs=1e-9)
+    assert np.abs(levelled - lab.points3d).max() > 0.1
+    assert point_error(levelled, lab.points3d).relative < 1e-6  # the same shape
+
+
+def test_cli_shared_intrinsics_distortion_and_principal_points(tmp_path, lab):
+    """--shared-intrinsics --distortion k1k2 --refine-principal-point on exact data: the
+    simulator's identical, undistorted cameras come back (one focal, k1 = k2 = 0, their
+    principal points)."""
+    write_tracks(tmp_path / "tracks.csv", lab.tracks)
+    process = run(tmp_path, "reconstruct", "tracks.csv", "--camera", "perspective",
+                  "--image-size", "640", "480", "--shared-intrinsics", "--distortion", "k1k2",
+                  "--refine-principal-point", "-o", "out")  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    truth = true_cameras(lab)
+    assert len({c.matrix[0, 0] for c in truth}) == 1  # the simulator's cameras are identical
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["calibration"]["principal_point_estimated"] is True
+    intrinsics = summary["calibration"]["intrinsics"]
+    focal = [item["focal_px"] for item in intrinsics]
+    assert max(focal) == min(focal)  # one focal length for all
+    assert focal[0] == pytest.approx(truth[0].matrix[0, 0], rel=1e-4)
+    for item, camera in zip(intrinsics, truth, strict=True):
+        assert abs(item["k1"]) < 1e-4 and abs(item["k2"]) < 1e-4
+        np.testing.assert_allclose(item["principal_point_px"], camera.matrix[:2, 2], atol=0.05)
+    written = read_calibration(tmp_path / "out" / "calibration.toml")
+    assert all(
+        c.distortions.shape == (4,) and abs(c.distortions[:2]).max() < 1e-4 for c in written
+    )

@@ -1,10 +1,13 @@
 """mvfactor report: one self-contained HTML page, checked as text and in a real browser."""
 
+import html
 import json
 import math
+import os
 import re
 import shutil
 import subprocess
+import sys
 from html.parser import HTMLParser
 
 import numpy as np
@@ -84,6 +87,14 @@ def test_reconstruct_report_writes_a_self_contained_page(simulated):
     page = assert_self_contained(text)
     assert "Plotly" in page.scripts[1]  # plotly.js inlined, not linked
     assert text.count("<script") == len(page.scripts) == 4  # state, plotly, data, report
+
+
+def test_the_header_names_the_output_folder_not_its_temporary_name(simulated):
+    out, _ = simulated
+    header = re.search(r"<div class='sub'>(.*?)</div>", (out / "report.html").read_text())
+    assert header is not None
+    assert header.group(1).startswith("out ·"), header.group(1)
+    assert "partial" not in header.group(1)
 
 
 def test_the_data_are_the_result_rounded(simulated):
@@ -176,6 +187,13 @@ def test_the_evaluation_is_reported_when_there_is_one(simulated, tmp_path):
                 }
             ],
         },
+        "points_after_camera_transform": {
+            "n_pairs": 600,
+            "mean": 0.0968,
+            "median": 0.0991,
+            "rms": 0.1004,
+            "p95": 0.1403,
+        },
         "points_after_own_similarity": {
             "n_pairs": 600,
             "mean": 0.0213,
@@ -190,6 +208,16 @@ def test_the_evaluation_is_reported_when_there_is_one(simulated, tmp_path):
     text = (copy / "report.html").read_text(encoding="utf-8")
     for value in ("3.25", "0.0875", "0.625", "0.0213", "0.0455", "wand.toml"):
         assert value in text, value
+    # the headline shows both 3-D errors, each saying how it was aligned (the flattering
+    # one alone would hide that the cameras place the points 97 mm off)
+    cards = re.findall(
+        r'<div class="card[^"]*"><div class="value">(.*?)</div><div class="label">(.*?)</div>',
+        text,
+    )
+    labelled = [html.unescape(" ".join(c)) for c in cards if "against the reference" in c[1]]
+    assert len(labelled) == 2, cards
+    assert "0.0968" in labelled[0] and "after the cameras' transform" in labelled[0]
+    assert "0.0213" in labelled[1] and "after the points' own similarity" in labelled[1]
     assert '<td class="num">1700</td><td class="num">1650</td>' in text  # focal, reference
 
 
@@ -227,6 +255,8 @@ BROWSER = next(
     (b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None
 )
 BONE = (31, 95, 191)  # the report's skeleton colour (#1f5fbf)
+#: Set to 1 by .ci/run: a missing Chromium fails the browser test instead of skipping it.
+REQUIRE_BROWSER = "MVFACTOR_REQUIRE_BROWSER"
 
 
 def chromium(url, profile, *options, timeout=240):
@@ -248,6 +278,8 @@ def chromium(url, profile, *options, timeout=240):
 @pytest.fixture(scope="module")
 def pose2sim_report(shared_data, tmp_path_factory):
     if BROWSER is None:
+        if os.environ.get(REQUIRE_BROWSER) == "1":  # CI: the browser test must run there
+            pytest.fail(f"no Chromium on the PATH, and {REQUIRE_BROWSER}=1 (.ci/run sets it)")
         pytest.skip("no Chromium here (.ci/run installs Debian's chromium)")
     folder = tmp_path_factory.mktemp("pose2sim")
     process = run(
@@ -348,3 +380,31 @@ def test_the_pose2sim_report_draws_the_3d_view_and_the_charts(pose2sim_report, p
     view = image[int(top) : int(top + h), int(left) : int(left + width)]
     bones = np.linalg.norm(view - BONE, axis=-1) < 45
     assert bones.sum() > 150  # the skeleton is drawn in the 3-D view
+
+
+@pytest.mark.skipif(BROWSER is not None, reason="Chromium is here: the browser test runs")
+def test_in_ci_a_missing_browser_fails_the_browser_test(shared_data, tmp_path):
+    """.ci/run sets MVFACTOR_REQUIRE_BROWSER=1: there the browser test cannot skip silently."""
+    test = f"{__file__}::test_the_pose2sim_report_is_a_few_mb_and_self_contained"
+    env = {**os.environ, REQUIRE_BROWSER: "1"}
+    process = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert process.returncode == 1, process.stdout
+    assert f"no Chromium on the PATH, and {REQUIRE_BROWSER}=1" in process.stdout
+
+
+def test_the_world_row_says_what_was_done():
+    from mvfactor.report import _world_text
+
+    said = "assumed from average adult proportions, about ±10%"
+    assumed = {"up": "auto", "up_axis": "y", "scale": f"{said}: the limbs' lengths set to ..."}
+    assert _world_text(assumed) == (
+        "levelled, Y up; metres assumed from average adult proportions, about ±10%"
+    )
+    kept = {"up": "none", "scale": "the calibration file's unit"}
+    assert _world_text(kept, "calibrated") == "the calibration file's world and unit"
+    plain = {"up": "none", "scale": "arbitrary: give a known length"}
+    assert _world_text(plain, "weak-perspective").startswith("camera 1's axes")
+    assert _world_text(plain, "weak-perspective").endswith("; scale arbitrary")

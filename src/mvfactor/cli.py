@@ -133,6 +133,7 @@ def cli() -> None:
 
 @cli.command()
 @click.option(
+    "-o",
     "--out",
     "out",
     type=click.Path(file_okay=False, path_type=Path),
@@ -155,8 +156,8 @@ def demo(out: Path, repeats: int, noise: float, seed: int) -> None:
     Simulates a person standing up from and sitting down on a chair (6.5 s at
     10 Hz) and walking (4.0 s at 10 Hz), recovers both motions with Algorithm S
     and Algorithm R, prints the computation times next to the paper's Tables 1-2
-    and the errors, and writes figures in the spirit of the paper's Fig. 2, 3 and
-    6 with a summary.json into OUT.
+    and the errors, and writes figures in the spirit of the paper's Fig. 2 and 3
+    (standing up) and 5 and 6 (walking) with a summary.json into OUT.
     """
     from mvfactor.demo import run_demo
 
@@ -256,7 +257,8 @@ def _read_inputs(
     type=click.Choice(["S", "R"], case_sensitive=False),
     default="S",
     show_default=True,
-    help="S: one factorization of all frames; R: one per frame, then aligned.",
+    metavar="S|R",  # click would show the choices lower-case; either case is accepted
+    help="S: one factorization of all frames; R: one per frame, then aligned (either case).",
 )
 @click.option(
     "--camera",
@@ -292,8 +294,9 @@ def _read_inputs(
     type=(click.IntRange(min=1), click.IntRange(min=1)),
     multiple=True,
     metavar="W H",
-    help="Perspective: image width and height in pixels; once for all cameras, or once per "
-    "camera in order. Without it the principal points are estimated (poorly).",
+    help="Perspective: image width and height in pixels; once for all cameras, or repeated "
+    "once per camera in order (--image-size 1088 1920 --image-size 1920 1080 ...). Without "
+    "it the principal points are estimated (poorly).",
 )
 @click.option(
     "--distortion",
@@ -347,7 +350,8 @@ def _read_inputs(
     default="auto",
     show_default=True,
     help="auto: level the world from the cameras (assumed level), origin on the floor below "
-    "the subject at the first frame; none: camera 1's axes.",
+    "the subject at the first frame; none: keep the reconstruction's frame (camera 1's axes, "
+    "or with --calibration the file's world, which is kept unless --up is given).",
 )
 @click.option(
     "--up-axis",
@@ -399,7 +403,8 @@ def _read_inputs(
     type=click.Choice(["m", "mm"]),
     default="m",
     show_default=True,
-    help="Unit label of the TRC/C3D exports (nominal until a known length sets the scale).",
+    help="Unit of the TRC/C3D/NetCDF exports, which need a metric scale (a known length, "
+    "the subject's height, or a known human keypoint set's average proportions).",
 )
 @click.option(
     "--backend",
@@ -483,6 +488,7 @@ def reconstruct(
         raise click.UsageError("--filter butterworth needs --cutoff HZ.")
     if filter_name == "none" and cutoff is not None:
         raise click.UsageError("--cutoff applies to --filter butterworth only.")
+    _refuse_stray_numbers(inputs, bool(image_sizes))
     label = inputs[0] if len(inputs) == 1 else Path(os.path.commonpath(inputs))
     if image_sizes and camera != "perspective":
         raise click.UsageError("--image-size applies to --camera perspective only.")
@@ -495,6 +501,8 @@ def reconstruct(
         if value is not None and not value > 0:
             raise click.UsageError(f"{name} must be a length above 0 metres, got {value}.")
     cameras = read_calibration(calibration) if calibration is not None else None
+    if cameras is not None and not _given("up"):
+        up = "none"  # known cameras: their world is the lab's (e.g. Pose2Sim's TRC's)
     dask = backend == "dask" or any(p.suffix.lower() == ".zarr" for p in inputs)
     known = _read_intrinsics(intrinsics, camera, calibration, dask)
     if dask:
@@ -565,9 +573,7 @@ def reconstruct(
     except MvfactorError as exc:  # the data's fault: say which input
         raise type(exc)(f"{label}: {exc}") from None
     result, postprocessing = _postprocess(result, fill_gaps, filter_name, cutoff)
-    exports = list(dict.fromkeys(output_formats))
-    if result.fps is not None and "trc" not in exports:
-        exports.insert(0, "trc")
+    exports = _exports(result, output_formats)
     with staged_folder(out, overwrite) as staging:
         written = write_reconstruction(
             staging,
@@ -926,11 +932,16 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
 
     with_cameras = compare_points(pick(ours), pick(theirs), transform=cameras, names=names)
     own = compare_points(pick(ours), pick(theirs), names=names)
+    click.echo(
+        f"Cameras against {reference_calibration}, after one similarity of the world fitted "
+        "to their centres and orientations:"
+    )
     click.echo(cameras.format_table())
     click.echo(f"3-D against {source} ({len(names)} points, per point in evaluation.json):")
     for comparison in (with_cameras, own):
         overall = compare_points(pick(ours), pick(theirs), transform=comparison.transform)
-        click.echo(overall.format_table().replace("given transform", _aligned_by(comparison)))
+        _, table = overall.format_table().split("\n", 1)  # our own caption instead
+        click.echo(f"Aligned by {_aligned_by(comparison)}:\n{table}")
     write_json_atomic(
         outdir / "evaluation.json",
         to_jsonable(
@@ -945,8 +956,57 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
     )
 
 
+def _exports(result: Any, asked: tuple[str, ...]) -> list[str]:
+    """Return the export formats to write; say how the scale was set, or why no TRC/C3D.
+
+    TRC and C3D hold real lengths for OpenSim and mocap tools: they are written only for
+    metric points, TRC by default whenever the frame rate is known.
+    """
+    from mvfactor.io.results import METRIC_HINT
+
+    exports = list(dict.fromkeys(asked))
+    if result.fps is not None and "trc" not in exports:
+        exports.insert(0, "trc")
+    scale = (result.world or {}).get("scale")
+    if isinstance(scale, str) and scale.startswith("assumed"):
+        click.echo(f"Scale: {scale}.")
+    metric = result.units.startswith("m (") or result.camera_model == "calibrated"
+    if metric or result.fps is None:  # without the frame rate: that error first
+        return exports
+    dropped = [name for name in exports if name in ("trc", "c3d")]
+    if dropped:
+        files = ", ".join(f"points3d.{name}" for name in dropped)
+        if any(name in asked for name in dropped):
+            warnings.warn(f"{files} not written: {METRIC_HINT}.", stacklevel=2)
+        else:
+            click.echo(f"Note: no {files}: {METRIC_HINT}.")
+    return [name for name in exports if name not in dropped]
+
+
+def _refuse_stray_numbers(inputs: tuple[Path, ...], image_size: bool) -> None:
+    """Refuse an INPUT that is a number and no file: an option given one value too many."""
+    for path in inputs:
+        if not path.exists() and path.name.replace(".", "", 1).isdigit():
+            if image_size:
+                raise click.UsageError(
+                    f"{path}: a number where an INPUT file or folder was expected: "
+                    "--image-size takes two numbers, W H; for several cameras repeat it, "
+                    "--image-size W1 H1 --image-size W2 H2 ..."
+                )
+            raise click.UsageError(
+                f"{path}: a number where an INPUT file or folder was expected (an option "
+                "given one value too many?)."
+            )
+
+
+def _given(name: str) -> bool:
+    """Whether the option ``name`` was given on the command line (not its default)."""
+    source = click.get_current_context().get_parameter_source(name)
+    return source is click.core.ParameterSource.COMMANDLINE
+
+
 def _aligned_by(comparison: Any) -> str:
-    return "cameras' transform" if not comparison.fitted else "points' own similarity"
+    return "the cameras' transform" if not comparison.fitted else "the points' own similarity"
 
 
 def _postprocess(

@@ -297,8 +297,10 @@ def reconstruct(
         calibrated from the tracks (best for cameras within a few metres).
     confidence : (n_views, n_frames, n_points) array_like, optional
         Detection confidence in [0, 1]; replaces that of ``tracks``.
-    min_confidence : float
-        Detections with a lower confidence count as not seen.
+    min_confidence : float, default 0
+        Detections with a lower confidence count as not seen. The default keeps every
+        detection, however unsure; OpenPose-like detectors usually want about 0.3 (the
+        command line's ``--min-confidence`` is the same and has the same default).
     robust : bool, optional
         Algorithm S only: fit the model to every observation (not only the points every
         view sees), weighted by confidence, with gross errors rejected
@@ -423,7 +425,12 @@ def reconstruct(
         seen = np.any(observed, axis=(1, 2)).tolist()
         for view, any_seen in zip(tracks.views, seen, strict=True):
             if not any_seen:
-                raise InputError(f"View {view!r} has no detections; expected at least one.")
+                below = (
+                    f" with a confidence of at least {min_confidence} (--min-confidence)"
+                    if min_confidence > 0.0
+                    else ""
+                )
+                raise InputError(f"View {view!r} has no detections{below}; expected at least one.")
     xy = tracks.xy
     if robust is None:
         informative = tracks.confidence is not None and bool(

@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from mvfactor import __version__
 from mvfactor.cameras import AffineCamera
 from mvfactor.errors import InputError
-from mvfactor.io.atomic import PathLike, to_jsonable, write_text_atomic
+from mvfactor.io.atomic import PathLike, final_folder, to_jsonable, write_text_atomic
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.result_folder import ResultFolder, read_result_folder
 from mvfactor.skeletons import skeleton_for
@@ -436,14 +436,15 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
             )
         )
     evaluation = result.evaluation or {}
-    own = evaluation.get("points_after_own_similarity") or {}
-    if isinstance(own.get("mean"), int | float):
-        cards.append(
-            _card(
-                f"{1000 * own['mean']:.1f} mm" if _is_metric(result) else _fmt(own["mean"]),
-                "3-D error against the reference (mean)",
+    for key, how in _ALIGNMENTS:
+        error = (evaluation.get(key) or {}).get("mean")
+        if isinstance(error, int | float):
+            cards.append(
+                _card(
+                    f"{1000 * error:.1f} mm" if _is_metric(result) else _fmt(error),
+                    f"3-D error against the reference (mean), {how}",
+                )
             )
-        )
     set_name, bones = skeleton_for(result.points, (s.get("input") or {}).get("keypoints"))
     inputs = s.get("inputs") or (s.get("input") or {}).get("paths") or []
     world = s.get("world") or {}
@@ -490,7 +491,7 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
         ),
         ("Observations", _e(_observation_text(s))),
         ("Reprojection RMS", _e(", ".join(f"{v} {_fmt(r, 3)} px" for v, r in rms.items()))),
-        ("World frame", _e(_world_text(world))),
+        ("World frame", _e(_world_text(world, s.get("camera_model")))),
         ("Units", _e(s.get("units", "–"))),
     ]
     if "intrinsics" in calibration:
@@ -571,12 +572,20 @@ def _observation_text(s: dict[str, Any]) -> str:
     return text
 
 
-def _world_text(world: dict[str, Any]) -> str:
+def _world_text(world: dict[str, Any], camera_model: Any = None) -> str:
+    """Say what was done about the world frame and scale (as summary.json's ``world``)."""
+    scale = world.get("scale") if world else None
+    if camera_model == "calibrated" and (not world or world.get("up") == "none"):
+        return "the calibration file's world and unit"
     if not world or world.get("up") == "none":
-        return "camera 1's axes (x right, y down, z along its view); up is not known"
-    text = f"levelled, {str(world.get('up_axis', '?')).upper()} up"
-    scale = world.get("scale")
-    if not isinstance(scale, dict):
+        text = "camera 1's axes (x right, y down, z along its view); up is not known"
+    else:
+        text = f"levelled, {str(world.get('up_axis', '?')).upper()} up"
+    if isinstance(scale, str) and scale.startswith("assumed"):
+        text += "; metres " + scale.split(":")[0]
+    elif isinstance(scale, str) and scale.startswith("the calibration"):
+        text += f"; {scale}"
+    elif not isinstance(scale, dict):
         text += "; scale arbitrary"
     elif scale.get("known_length"):
         a, b, length = scale["known_length"]
@@ -584,6 +593,14 @@ def _world_text(world: dict[str, Any]) -> str:
     elif scale.get("subject_height"):
         text += f"; scale from the subject's height {scale['subject_height']} m"
     return text
+
+
+#: The two 3-D errors of ``mvfactor evaluate``: the cameras' transform says how well the
+#: calibration places the points; the points' own similarity only how well their shape fits.
+_ALIGNMENTS = (
+    ("points_after_camera_transform", "after the cameras' transform"),
+    ("points_after_own_similarity", "after the points' own similarity"),
+)
 
 
 def _evaluation_text(evaluation: dict[str, Any], metric: bool) -> str:
@@ -596,9 +613,12 @@ def _evaluation_text(evaluation: dict[str, Any], metric: bool) -> str:
             f"{' m' if metric else ''}, orientation within "
             f"{_fmt(summary.get('max_orientation_error_deg'))}°"
         )
-    own = evaluation.get("points_after_own_similarity") or {}
-    if own:
-        parts.append(f"3-D mean error {_fmt(own.get('mean'))}{' m' if metric else ''}")
+    for key, how in _ALIGNMENTS:
+        points = evaluation.get(key) or {}
+        if points:
+            parts.append(
+                f"3-D mean error {_fmt(points.get('mean'))}{' m' if metric else ''} {how}"
+            )
     return "; ".join(parts) + f" ({evaluation.get('reference_calibration', 'reference')})"
 
 
@@ -686,10 +706,7 @@ def _calibration_html(result: ResultFolder) -> str:
             )
         )
         point_rows = []
-        for key, label in (
-            ("points_after_camera_transform", "after the cameras' transform"),
-            ("points_after_own_similarity", "after the points' own similarity"),
-        ):
+        for key, label in _ALIGNMENTS:
             item = evaluation.get(key) or {}
             if item:
                 point_rows.append(
@@ -748,7 +765,7 @@ def build_report(
     data = report_data(result, max_frames)
     cards, table = _overview(result, data)
     inputs = result.summary.get("inputs") or [str(result.folder)]
-    title = f"mvfactor report: {Path(str(inputs[0])).name or result.folder.name}"
+    title = f"mvfactor report: {Path(str(inputs[0])).name or final_folder(result.folder).name}"
     notes = list(result.notes)
     _, why_not_ep = recovery_error(result, result.reproject())
     detections = data["obs"] is not None
@@ -794,7 +811,7 @@ def build_report(
             '<div id="series2d" class="plot"></div>',
             "<h3>Reprojection error per keypoint and frame</h3>",
             '<p class="help">Distance between each detection and its reprojection, pixels; '
-            "blank: not detected or not reconstructed. Every detection counts here, also "
+            "grey: not detected or not reconstructed. Every detection counts here, also "
             "those the fit rejected (the summary's RMS counts the used ones only). Click a "
             "cell to see that keypoint and frame.</p>",
             '<div id="heatmaps" class="plot"></div>',
@@ -856,7 +873,8 @@ def build_report(
         f"<script>{_EARLY_SCRIPT}</script>",
         f"<script>{_inline_script(plotly)}</script>",
         "</head><body>",
-        f"<header><h1>{_e(title)}</h1><div class='sub'>{_e(result.folder)} · mvfactor "
+        f"<header><h1>{_e(title)}</h1><div class='sub'>{_e(final_folder(result.folder))} "
+        "· mvfactor "
         f"{_e(__version__)}</div></header>",
         "<main>",
         *sections,

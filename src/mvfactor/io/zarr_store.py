@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
+from mvfactor.io.atomic import final_folder
 
 __all__ = ["is_zarr_path", "read_tracks_zarr", "write_points3d_zarr", "write_tracks_zarr"]
 
@@ -76,7 +77,7 @@ def read_tracks_zarr(path: str | os.PathLike[str], chunk_frames: int | None = No
     from mvfactor.chunked import _dask, as_chunked_tracks
 
     da = _dask().array
-    where = Path(path)
+    where = Path(path).absolute()  # the workers of a running scheduler have another cwd
     if not where.exists():
         raise InputError(f"{path}: not found; expected a zarr store of tracks.")
     try:
@@ -232,7 +233,7 @@ def write_points3d_zarr(
 
     dask = _dask()
     da = dask.array
-    target = Path(path)
+    target = Path(path).absolute()  # written by workers that may have another cwd
     folder = target.parent
     if not folder.is_dir():
         raise InputError(f"{path}: cannot write, the folder {str(folder)!r} does not exist.")
@@ -460,7 +461,7 @@ def reconstruct_to_zarr(
         f"{result.camera_model} ({result.algorithm}, dask): {int(n_reconstructed)} of "
         f"{n_frames * n_points} points reconstructed; reprojection RMS px: {rms}."
     )
-    echo(f"Wrote {', '.join(p.name for p in paths)} to {out}/.")
+    echo(f"Wrote {', '.join(p.name for p in paths)} to {final_folder(out)}/.")
     return paths
 
 
