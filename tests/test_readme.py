@@ -81,6 +81,9 @@ def lay_out_inputs(folder: Path) -> bool:
         return False
     for name in ("pose", "pose-associated"):
         (folder / name).symlink_to(TRIAL / name, target_is_directory=True)
+    for trial in TRIAL.parent.iterdir():  # the calibrate example's trials
+        if trial.is_dir():
+            (folder / trial.name).symlink_to(trial, target_is_directory=True)
     (folder / "Calib_qualisys.toml").symlink_to(CALIBRATION)
     return True
 
