@@ -128,34 +128,19 @@ def test_shape_agrees_with_pose2sims_calibrated_triangulation(trial):
 CALIBRATION = "pose2sim-demo/S00_Calibration/Calib_qualisys.toml"
 
 
-@pytest.fixture(scope="module")
-def self_calibrated(shared_data, tmp_path_factory):
-    """The issue's run: --camera perspective --image-size 1088 1920 --min-confidence 0.3."""
-    out = tmp_path_factory.mktemp("perspective") / "out"
+def _self_calibrate(shared_data, out, *options):
+    """--camera perspective --image-size 1088 1920 --min-confidence 0.3 [options], evaluated."""
     command = [sys.executable, "-m", "mvfactor", "reconstruct"]
-    process = subprocess.run(
-        [
-            *command,
-            str(shared_data / TRIAL / "pose-associated"),
-            "--format",
-            "openpose",
-            "--camera",
-            "perspective",
-            "--image-size",
-            "1088",
-            "1920",
-            "--min-confidence",
-            str(MIN_CONFIDENCE),
-            "--fps",
-            "60",
-            "-o",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-    )
-    assert process.returncode == 0, process.stderr
-    process = subprocess.run(
+    arguments = [
+        *command,
+        str(shared_data / TRIAL / "pose-associated"),
+        "--format", "openpose", "--camera", "perspective", "--image-size", "1088", "1920",
+        "--min-confidence", str(MIN_CONFIDENCE), "--fps", "60", "-o", str(out), *options,
+    ]  # fmt: skip
+    process = subprocess.run(arguments, capture_output=True, text=True)
+    if process.returncode != 0:
+        return process
+    evaluated = subprocess.run(
         [
             sys.executable,
             "-m",
@@ -164,12 +149,66 @@ def self_calibrated(shared_data, tmp_path_factory):
             str(out),
             "--reference-calibration",
             str(shared_data / CALIBRATION),
-        ],
+        ],  # fmt: skip
         capture_output=True,
         text=True,
     )
+    assert evaluated.returncode == 0, evaluated.stderr
+    return process
+
+
+@pytest.fixture(scope="module")
+def refused(shared_data, tmp_path_factory):
+    """The issue's run with its default per-camera focal lengths: the gate refuses it."""
+    out = tmp_path_factory.mktemp("perspective") / "out"
+    return out, _self_calibrate(shared_data, out)
+
+
+@pytest.fixture(scope="module")
+def self_calibrated(shared_data, tmp_path_factory):
+    """The same run kept with --accept-poor-calibration, for its numbers."""
+    out = tmp_path_factory.mktemp("perspective") / "out"
+    process = _self_calibrate(shared_data, out, "--accept-poor-calibration")
     assert process.returncode == 0, process.stderr
     return out
+
+
+@pytest.fixture(scope="module")
+def shared_focal(shared_data, tmp_path_factory):
+    """The four identical Qualisys cameras as such: --shared-intrinsics."""
+    out = tmp_path_factory.mktemp("perspective") / "out"
+    process = _self_calibrate(shared_data, out, "--shared-intrinsics")
+    assert process.returncode == 0, process.stderr
+    return out
+
+
+def test_per_camera_focal_lengths_are_refused_as_undetermined(refused):
+    """A subject balancing in place: one focal comes out 12% off while fitting well.
+
+    The gate cannot see the error, but it sees the focal lengths' uncertainty (2.3-4.4%
+    one sigma): exit 3, one line naming the camera and what to try, nothing written.
+    """
+    out, process = refused
+    assert process.returncode == 3, process.stderr
+    lines = process.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mvfactor: error:"), lines
+    assert "do not determine cam0" in lines[0] and "focal length" in lines[0]
+    assert "--shared-intrinsics" in lines[0]
+    assert not out.exists()
+
+
+def test_shared_focal_is_good_and_not_wrong(shared_focal):
+    """One focal length for the identical cameras: good, and within the 'wrong' limits."""
+    evaluation = json.loads((shared_focal / "evaluation.json").read_text())
+    summary = evaluation["cameras"]["summary"]
+    assert evaluation["cameras"]["transform"]["mirrored"] is False
+    # measured: focal +4.8 to +5.3%, orientation 1.28 deg, centres 3.3 cm
+    assert summary["max_abs_focal_error_percent"] < 8.0
+    assert summary["max_orientation_error_deg"] < 2.0
+    assert summary["max_centre_error"] < 0.10  # metres
+    quality = json.loads((shared_focal / "summary.json").read_text())["calibration"]["quality"]
+    assert quality["status"] == "good" and quality["reasons"] == []
+    assert [c["name"] for c in quality["cameras"]] == ["cam01", "cam02", "cam03", "cam04"]
 
 
 def test_self_calibration_against_the_qualisys_wand_calibration(self_calibrated):
@@ -189,10 +228,8 @@ def test_self_calibration_against_the_qualisys_wand_calibration(self_calibrated)
     assert run_summary["calibration"]["mirror"]["cost_ratio"] > 1.5
     focal = [item["focal_px"] for item in run_summary["calibration"]["intrinsics"]]
     assert all(1400 < f < 2100 for f in focal)  # the wand gives 1674-1682 px
-    # the quality gate passes it (else the run above would have exited 3)
     quality = run_summary["calibration"]["quality"]
-    assert quality["status"] == "good" and quality["reasons"] == []
-    assert [c["name"] for c in quality["cameras"]] == ["cam01", "cam02", "cam03", "cam04"]
+    assert quality["status"] == "poor"
 
 
 def test_the_uncertainty_is_of_the_size_of_the_errors_against_the_wand(self_calibrated):

@@ -68,8 +68,12 @@ WORSE_FACTOR = 3.0
 WORSE_FLOOR_PX = 4.0
 #: Plausible focal lengths, as multiples of the larger image side.
 FOCAL_RANGE = (0.3, 20.0)
-#: Largest standard deviations a determined camera has.
-MAX_FOCAL_SIGMA_PERCENT = 10.0
+#: Largest standard deviations a determined camera has. The focal one is set by the
+#: Pose2Sim demo (per-camera focal lengths, a subject balancing in place): its cameras'
+#: focal sigmas are 2.3-4.4%, and one of them comes out 12% off (2.7 sigma) while
+#: reprojecting well; at 3% such a calibration is "poor" (one focal length for identical
+#: cameras, --shared-intrinsics, gives 1.5% and 5% errors there).
+MAX_FOCAL_SIGMA_PERCENT = 3.0
 MAX_ORIENTATION_SIGMA_DEG = 2.5
 #: Of the centre, as a fraction of the camera's distance from the points' centroid.
 MAX_CENTRE_SIGMA = 0.10
@@ -265,7 +269,12 @@ def assess(
                 per_camera[f].append(
                     f"the data do not determine {name} ({', '.join(undetermined)}, one "
                     "standard deviation): record more motion over more of its image, try "
-                    "another trial, or give --intrinsics"
+                    "another trial (mvfactor calibrate), give --intrinsics"
+                    + (
+                        ", or --shared-intrinsics if the cameras are identical"
+                        if calibration.model.shared is False and len(names) > 1
+                        else ""
+                    )
                 )
     reasons = [reason for camera_reasons in per_camera for reason in camera_reasons]
     ratio_mirror = calibration.mirror_cost_ratio
