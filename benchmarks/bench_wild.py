@@ -26,8 +26,9 @@ The recordings (``../shared/data``, read in place; see its README):
   Also with ``--intrinsics`` (the Qualisys intrinsics, extrinsics estimated).
 - *sleap mouse*: SLEAP predictions, 4 close wide-angle cameras 1280 x 1024 px (k1 about
   -0.3); reference the anipose ChArUco calibration (millimetres).
-- *dannce mouse*: Label3D labels, exact reprojections through a 6-camera checkerboard
-  calibration (1152 x 1024 px, skew, k1-k3, p1, p2), both mice; the richest camera model.
+- *dannce mouse*: Label3D labels of mouse 1, exact reprojections through a 6-camera
+  checkerboard calibration (1152 x 1024 px, aspect, skew, k1-k3, p1, p2): the default
+  model, the calibration's own model, and ``--distortion auto``.
 - *simulated lab*: :func:`mvfactor.simulate_lab.simulate_lab` (1,400 frames x 47 points x
   6 cameras, 2 px noise, 10% missing, 2% outliers) written as a generic CSV; its truth is
   the reference. This is also the issue's time case.
@@ -52,7 +53,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine_description, replace_section  # noqa: E402
-from mvfactor import CalibratedCamera, Tracks, align_similarity, triangulate  # noqa: E402
+from mvfactor import CalibratedCamera, align_similarity, triangulate  # noqa: E402
 from mvfactor.evaluate import compare_calibrations  # noqa: E402
 from mvfactor.io import read_tracks  # noqa: E402
 from mvfactor.io.calibration import read_calibration  # noqa: E402
@@ -97,53 +98,6 @@ class Row:
     sigma_centre: float | None
 
 
-def dannce_recording(folder: Path) -> tuple[Tracks, tuple[CalibratedCamera, ...]]:
-    """Both Label3D mice as one recording (their cameras are the same), with the calibration.
-
-    Label3D (MATLAB conventions): ``K`` is transposed, ``x_cam = X r + t`` with row
-    vectors (so OpenCV's R is ``r.T``), pixels are 1-based, ``RDistort`` is k1, k2, k3 and
-    ``TDistort`` p1, p2. The labels are reprojections of ``data_3d``.
-    """
-    import scipy.io
-    from scipy.spatial.transform import Rotation
-
-    files = sorted(folder.glob("mouse*_label3d_dannce.mat"))
-    blocks = []
-    cameras: tuple[CalibratedCamera, ...] = ()
-    for path in files:
-        mat = scipy.io.loadmat(path, simplify_cells=True)
-        names = [str(n) for n in mat["camnames"]]
-        xy = np.stack(
-            [np.asarray(d["data_2d"], float).reshape(-1, 22, 2) for d in mat["labelData"]]
-        )
-        blocks.append(xy - 1.0)  # 1-based -> OpenCV's 0-based pixel centres
-        cams = []
-        for name, p in zip(names, mat["params"], strict=True):
-            matrix = np.asarray(p["K"], float).T.copy()
-            matrix[:2, 2] -= 1.0
-            radial = np.asarray(p["RDistort"], float)
-            tangential = np.asarray(p["TDistort"], float)
-            rotation = np.asarray(p["r"], float).T
-            cams.append(
-                CalibratedCamera(
-                    name=name,
-                    size=(1152, 1024),
-                    matrix=matrix,
-                    distortions=np.array(
-                        [radial[0], radial[1], tangential[0], tangential[1], radial[2]]
-                    ),
-                    rotation=Rotation.from_matrix(rotation).as_rotvec(),
-                    translation=np.asarray(p["t"], float),
-                )
-            )
-        cameras = tuple(cams)
-    xy = np.concatenate(blocks, axis=1)
-    tracks = Tracks(
-        xy=xy, views=tuple(c.name for c in cameras), points=tuple(f"k{n}" for n in range(22))
-    )
-    return tracks, cameras
-
-
 def recordings(tmp: Path, only: set[str]) -> list[Recording]:
     out: list[Recording] = []
 
@@ -160,6 +114,18 @@ def recordings(tmp: Path, only: set[str]) -> list[Recording]:
                     "Pose2Sim demo",
                     [DEMO_TRIAL],
                     [*base, "--image-size", "1088", "1920"],
+                    qualisys,
+                    "m",
+                    0.3,
+                    demo_read,
+                )
+            )
+        if wanted("Pose2Sim demo, --shared-intrinsics"):
+            out.append(
+                Recording(
+                    "Pose2Sim demo, --shared-intrinsics",
+                    [DEMO_TRIAL],
+                    [*base, "--image-size", "1088", "1920", "--shared-intrinsics"],
                     qualisys,
                     "m",
                     0.3,
@@ -193,19 +159,32 @@ def recordings(tmp: Path, only: set[str]) -> list[Recording]:
                         "mm",
                     )
                 )
-    if DANNCE.is_dir() and wanted("dannce mouse"):
-        tracks, reference = dannce_recording(DANNCE)
-        path = tmp / "dannce.csv"
-        write_tracks(path, tracks)
-        out.append(
-            Recording(
-                "dannce mouse",
-                [path],
-                ["--image-size", "1152", "1024", "--distortion", "k1k2"],
-                reference,
-                "mm",
-            )
-        )
+    if DANNCE.is_dir():
+        from mvfactor.io.label3d import read_label3d_calibration
+
+        mouse = DANNCE / "mouse1_label3d_dannce.mat"
+        reference = read_label3d_calibration(mouse, (1152, 1024))
+        for name, options in (
+            ("dannce mouse 1, default", []),
+            (
+                "dannce mouse 1, its calibration's model",
+                [
+                    "--distortion", "k1k2p1p2k3", "--refine-principal-point",
+                    "--refine-aspect", "--refine-skew",
+                ],
+            ),
+            ("dannce mouse 1, --distortion auto", ["--distortion", "auto"]),
+        ):  # fmt: skip
+            if wanted(name):
+                out.append(
+                    Recording(
+                        name,
+                        [mouse],
+                        ["--image-size", "1152", "1024", *options],
+                        reference,
+                        "mm",
+                    )
+                )
     if wanted("simulated lab"):
         from mvfactor.simulate_lab import simulate_lab
 

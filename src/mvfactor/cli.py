@@ -216,6 +216,25 @@ _intrinsics_option = click.option(
 )
 
 
+def _reading(
+    input_format: str,
+    keypoints: str | None,
+    person: int | None,
+    individual: str | None,
+    frame_offsets: tuple[str, ...],
+    fps: float | None,
+) -> dict[str, Any]:
+    """How the tracks were read, for summary.json."""
+    return {
+        "format": input_format,
+        "keypoints": keypoints,
+        "person": person,
+        "individual": individual,
+        "frame_offsets": list(frame_offsets),
+        "fps": fps,
+    }
+
+
 def _read_inputs(
     inputs: tuple[Path, ...],
     input_format: str,
@@ -582,12 +601,7 @@ def reconstruct(
                 "inputs": [str(p) for p in inputs],
                 "input": {
                     "paths": [str(p.resolve()) for p in inputs],
-                    "format": input_format,
-                    "keypoints": keypoints,
-                    "person": person,
-                    "individual": individual,
-                    "frame_offsets": list(frame_offsets),
-                    "fps": fps,
+                    **_reading(input_format, keypoints, person, individual, frame_offsets, fps),
                 },
                 "min_confidence": min_confidence,
                 "postprocessing": postprocessing,
@@ -777,14 +791,9 @@ def calibrate(
             {
                 **calibration.trial_summary(),
                 "inputs": [[str(p.resolve()) for p in group] for group in groups],
-                "input_options": {
-                    "format": input_format,
-                    "keypoints": keypoints,
-                    "person": person,
-                    "individual": individual,
-                    "frame_offsets": list(frame_offsets),
-                    "fps": fps,
-                },
+                "input_options": _reading(
+                    input_format, keypoints, person, individual, frame_offsets, fps
+                ),
                 "min_confidence": min_confidence,
             },
         )
