@@ -758,8 +758,14 @@ def _perspective(
                 warnings.filterwarnings(
                     "ignore", "the weak-perspective model", DegenerateDataWarning
                 )
+                # the plain Algorithm S on the complete columns: a start only, among
+                # others (the epipolar ones are robust to gross errors, and the robust
+                # bundle adjustment decides), at a fraction of the robust path's cost
                 affine = reconstruct(
-                    start, algorithm="S", camera="weak-perspective", robust=robust
+                    start,
+                    algorithm="S",
+                    camera="weak-perspective",
+                    robust=False if robust is None else robust,
                 )
         except FactorizationError as error:  # one start among several: the others may hold
             warnings.warn(
