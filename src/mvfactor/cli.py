@@ -216,6 +216,18 @@ _intrinsics_option = click.option(
 )
 
 
+def _image_size(image_sizes: tuple[tuple[int, int], ...], n_views: int | None = None) -> Any:
+    """--image-size as reconstruct takes it: None, one (w, h) for all, or one per camera."""
+    if not image_sizes:
+        return None
+    if n_views is not None and len(image_sizes) not in (1, n_views):
+        raise click.UsageError(
+            f"--image-size: give it once for all cameras or once per camera ({n_views}), "
+            f"got {len(image_sizes)}."
+        )
+    return image_sizes[0] if len(image_sizes) == 1 else list(image_sizes)
+
+
 def _reading(
     input_format: str,
     keypoints: str | None,
@@ -542,9 +554,7 @@ def reconstruct(
             camera=camera,
             min_confidence=min_confidence,
             calibration=cameras,
-            image_size=(image_sizes[0] if len(image_sizes) == 1 else list(image_sizes))
-            if image_sizes
-            else None,
+            image_size=_image_size(image_sizes),
             distortion=distortion,
             shared_intrinsics=shared_intrinsics,
             refine_principal_point=refine_principal_point,
@@ -562,14 +572,7 @@ def reconstruct(
     if scheduler is not None or chunk_frames is not None:
         raise click.UsageError("--scheduler and --chunk-frames apply to --backend dask only.")
     tracks = _read_inputs(inputs, input_format, keypoints, person, individual, frame_offsets, fps)
-    if image_sizes and len(image_sizes) not in (1, tracks.n_views):
-        raise click.UsageError(
-            f"--image-size: give it once for all cameras or once per camera ({tracks.n_views}), "
-            f"got {len(image_sizes)}."
-        )
-    size: Any = None
-    if image_sizes:
-        size = image_sizes[0] if len(image_sizes) == 1 else list(image_sizes)
+    size = _image_size(image_sizes, tracks.n_views)
     try:
         result = run(
             tracks,
@@ -755,14 +758,7 @@ def calibrate(
             )
         except MvfactorError as exc:
             raise type(exc)(f"{label}: {exc}") from None
-    if image_sizes and len(image_sizes) not in (1, trials[0].n_views):
-        raise click.UsageError(
-            f"--image-size: give it once for all cameras or once per camera "
-            f"({trials[0].n_views}), got {len(image_sizes)}."
-        )
-    size: Any = None
-    if image_sizes:
-        size = image_sizes[0] if len(image_sizes) == 1 else list(image_sizes)
+    size = _image_size(image_sizes, trials[0].n_views)
     calibration = run(
         trials,
         names=labels,

@@ -637,12 +637,18 @@ def _calibrated_result(
     camera_model: str,
     affine: Reconstruction | None,
     calibration: dict[str, Any] | None,
+    distance: FloatArray | None = None,
 ) -> Reconstruction:
-    """Return a Reconstruction of points triangulated with pinhole cameras."""
+    """Return a Reconstruction of points triangulated with pinhole cameras.
+
+    ``distance``: the reprojection errors of ``points3d``
+    (:func:`~mvfactor.triangulation.reprojection_errors`), when already computed.
+    """
     from mvfactor.robust import _RAYLEIGH_MEDIAN
     from mvfactor.triangulation import reprojection_errors
 
-    distance = reprojection_errors(cameras, points3d, tracks.xy)
+    if distance is None:
+        distance = reprojection_errors(cameras, points3d, tracks.xy)
     used = np.isfinite(distance)
     count = np.count_nonzero(used, axis=(1, 2))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -820,7 +826,7 @@ def _perspective(
     for caught in held:
         warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
     info["quality"] = quality.to_dict()
-    return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info)
+    return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info, distances)
 
 
 def _perspective_options(
