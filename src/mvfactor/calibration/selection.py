@@ -37,7 +37,6 @@ from mvfactor.calibration.pinhole import (
     DISTORTION_TERMS,
     Intrinsics,
     PinholeParameters,
-    observation_jacobian,
 )
 
 __all__ = [
@@ -222,48 +221,18 @@ def intrinsic_std(
         information, offsets take some away).
 
     """
+    from mvfactor.calibration.uncertainty import reduced_camera_system
+
     names = parameter_names(intrinsics)
-    terms = DISTORTION_TERMS[intrinsics.distortion]
-    n_pp = 2 if intrinsics.principal_point else 0
-    n_views, n_frames, n_points = weights.shape
-    observed = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points[None, ..., 0])
-    view, frame, point = np.nonzero(observed)
-    world = points[frame, point]
-    image = cams.project(world, view) - xy[view, frame, point]
-    distance = np.linalg.norm(image, axis=1)
-    huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
-    w = weights[view, frame, point] * huber
-    jc, jp = observation_jacobian(
-        cams, world, view, n_pp, terms, intrinsics.aspect, intrinsics.skew
-    )
-    n_intr = len(names)
+    n_views = weights.shape[0]
+    system = reduced_camera_system(cams, points, xy, weights, intrinsics, huber_px)
+    view, frame, point, image, w = (
+        system.view, system.frame, system.point, system.error, system.w,
+    )  # fmt: skip
+    n_c, n_intr, group, n_pid, schur = (
+        system.n_c, system.n_intr, system.group, system.n_blocks, system.schur,
+    )  # fmt: skip
     n_groups = 1 if intrinsics.shared else n_views
-    group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
-    n_c = 6 * n_views + n_intr * n_groups
-    cols = np.concatenate(
-        [
-            view[:, None] * 6 + np.arange(6),
-            6 * n_views + group[view][:, None] * n_intr + np.arange(n_intr),
-        ],
-        axis=1,
-    )
-    wjc = jc * w[:, None, None]
-    pair = (cols[:, :, None] * n_c + cols[:, None, :]).ravel()
-    u = np.bincount(pair, np.einsum("mki,mkj->mij", wjc, jc).ravel(), n_c * n_c)
-    u = u.reshape(n_c, n_c)
-    pid = np.unique(frame * n_points + point, return_inverse=True)[1].ravel()
-    n_pid = int(pid.max()) + 1
-    index = (pid[:, None] * 9 + np.arange(9)).ravel()
-    v_values = np.einsum("mki,mkj->mij", jp * w[:, None, None], jp).ravel()
-    v = np.bincount(index, v_values, n_pid * 9).reshape(n_pid, 3, 3)
-    index = ((pid[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel()
-    w_values = np.einsum("mki,mkj->mij", wjc, jp).ravel()
-    cross = np.bincount(index, w_values, n_pid * n_c * 3).reshape(n_pid, n_c, 3)
-    try:
-        v_inverse = np.linalg.inv(v)
-    except np.linalg.LinAlgError:  # a point its views do not fix: nothing is determined
-        v_inverse = np.linalg.pinv(v)
-    schur = u - np.einsum("pci,pij,pdj->cd", cross, v_inverse, cross)
     # gauge: camera 0's pose, and the scale about its centre (camera 1's largest shift)
     centre0 = -cams.rotations[0].T @ cams.translations[0]
     shift = cams.translations[1] + cams.rotations[1] @ centre0  # d t_1 / d scale

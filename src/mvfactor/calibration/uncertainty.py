@@ -65,7 +65,7 @@ from mvfactor.calibration.pinhole import (
     observation_jacobian,
 )
 
-__all__ = ["CameraUncertainty", "camera_uncertainty"]
+__all__ = ["CameraUncertainty", "ReducedSystem", "camera_uncertainty", "reduced_camera_system"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -145,6 +145,102 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
+@dataclass(frozen=True, eq=False)
+class ReducedSystem:
+    """The Gauss-Newton normal equations at a solution, the points eliminated.
+
+    One row per observation used (seen, weighted, its point adjusted): ``view``,
+    ``frame``, ``point``, its reprojection ``error`` (pixels), ``confidence`` and IRLS
+    weight ``w`` (confidence times Huber's), the camera-side and point-side Jacobians
+    ``jc``, ``jp`` and the camera-side columns ``cols`` of the ``n_c`` parameters (the
+    poses, then ``n_intr`` intrinsics per group of cameras, ``group`` giving each
+    camera's). Per adjusted point (``block_index`` of each observation, ``n_blocks`` in
+    all): ``v_inverse`` (3 x 3) and ``w_blocks`` (n_c x 3). ``schur``: the reduced camera
+    matrix ``U - sum_p W_p V_p^-1 W_p^T``, in the cost's units (no noise scale).
+    """
+
+    view: IntArray
+    frame: IntArray
+    point: IntArray
+    error: FloatArray
+    confidence: FloatArray
+    w: FloatArray
+    jc: FloatArray
+    jp: FloatArray
+    cols: IntArray
+    n_c: int
+    n_intr: int
+    group: IntArray
+    block_index: IntArray
+    n_blocks: int
+    v_inverse: FloatArray
+    w_blocks: FloatArray
+    schur: FloatArray
+
+
+def reduced_camera_system(
+    cams: PinholeParameters,
+    points: FloatArray,
+    xy: FloatArray,
+    weights: FloatArray,
+    intrinsics: Intrinsics,
+    huber_px: float,
+) -> ReducedSystem:
+    """Build :class:`ReducedSystem` at cameras ``cams`` and points (n_frames, n_points, 3)."""
+    n_views, n_frames, n_points = weights.shape
+    observed = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points[None, ..., 0])
+    view, frame, point = np.nonzero(observed)
+    x = points[frame, point]
+    error = cams.project(x, view) - xy[view, frame, point]
+    confidence = weights[view, frame, point]
+    n_pp = 2 if intrinsics.principal_point else 0
+    jc, jp = observation_jacobian(
+        cams, x, view, n_pp, intrinsics.terms, intrinsics.aspect, intrinsics.skew
+    )
+    if intrinsics.fixed:  # known intrinsics: the poses' columns only
+        jc = jc[:, :, :6]
+    n_intr = jc.shape[2] - 6
+    n_groups = 1 if intrinsics.shared else n_views
+    group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
+    n_c = 6 * n_views + n_intr * n_groups
+    cols = np.concatenate(
+        [
+            view[:, None] * 6 + np.arange(6),
+            6 * n_views + group[view][:, None] * n_intr + np.arange(n_intr),
+        ],
+        axis=1,
+    )
+    distance = np.sqrt(np.sum(error**2, axis=1))
+    with np.errstate(divide="ignore"):
+        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
+    w = confidence * huber
+    wjc = jc * w[:, None, None]
+    u = _scatter(
+        (cols[:, :, None] * n_c + cols[:, None, :]).ravel(),
+        np.einsum("mki,mkj->mij", wjc, jc).ravel(),
+        n_c * n_c,
+    ).reshape(n_c, n_c)
+    _, block_index = np.unique(frame * n_points + point, return_inverse=True)
+    block_index = block_index.ravel()
+    n_blocks = int(block_index.max()) + 1 if block_index.size else 0
+    v = _scatter(
+        (block_index[:, None] * 9 + np.arange(9)).ravel(),
+        np.einsum("mki,mkj->mij", jp * w[:, None, None], jp).ravel(),
+        n_blocks * 9,
+    ).reshape(n_blocks, 3, 3)
+    w_blocks = _scatter(
+        ((block_index[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel(),
+        np.einsum("mki,mkj->mij", wjc, jp).ravel(),
+        n_blocks * n_c * 3,
+    ).reshape(n_blocks, n_c, 3)
+    v_inverse = np.asarray(np.linalg.pinv(v, hermitian=True), dtype=np.float64)
+    schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks, optimize=True)
+    return ReducedSystem(
+        view, frame, point, error, confidence, w, jc, jp, cols, n_c, n_intr, group,
+        block_index, n_blocks, v_inverse, w_blocks, schur,
+    )  # fmt: skip
+
+
 def camera_uncertainty(
     bundle: BundleResult,
     xy: FloatArray,
@@ -189,37 +285,20 @@ def camera_uncertainty(
     cams = bundle.cameras
     n_views, n_frames, n_points = weights.shape
     points = bundle.points
-    active = np.isfinite(points[..., 0])
-    observed = (weights > 0) & np.isfinite(xy[..., 0]) & active[None]
-    view, frame, point = np.nonzero(observed)
-    x = points[frame, point]
-    error = cams.project(x, view) - xy[view, frame, point]
-    confidence = weights[view, frame, point]
+    system = reduced_camera_system(cams, points, xy, weights, intrinsics, huber_px)
+    view, point, error, confidence, w = (
+        system.view, system.point, system.error, system.confidence, system.w,
+    )  # fmt: skip
+    jc, jp, cols, n_c, n_intr, group = (
+        system.jc, system.jp, system.cols, system.n_c, system.n_intr, system.group,
+    )  # fmt: skip
+    block_index, n_blocks, v_inverse, w_blocks, schur = (
+        system.block_index, system.n_blocks, system.v_inverse, system.w_blocks, system.schur,
+    )  # fmt: skip
     n_pp = 2 if intrinsics.principal_point else 0
-    jc, jp = observation_jacobian(
-        cams, x, view, n_pp, intrinsics.terms, intrinsics.aspect, intrinsics.skew
-    )
-    if intrinsics.fixed:  # known intrinsics: the poses' columns only
-        jc = jc[:, :, :6]
-    n_intr = jc.shape[2] - 6
     n_groups = 1 if intrinsics.shared else n_views
-    group = np.zeros(n_views, dtype=np.intp) if intrinsics.shared else np.arange(n_views)
-    n_c = 6 * n_views + n_intr * n_groups
-    cols = np.concatenate(
-        [
-            view[:, None] * 6 + np.arange(6),
-            6 * n_views + group[view][:, None] * n_intr + np.arange(n_intr),
-        ],
-        axis=1,
-    )
-    distance = np.sqrt(np.sum(error**2, axis=1))
-    with np.errstate(divide="ignore"):
-        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
-    w = confidence * huber
 
     # the residual scale, corrected for the parameters fitted
-    block = frame * n_points + point
-    n_blocks = len(np.unique(block))
     scaled = (np.sqrt(confidence)[:, None] * error).ravel()
     n_residuals = scaled.size
     n_parameters = 3 * n_blocks + n_c - 7
@@ -227,26 +306,6 @@ def camera_uncertainty(
     sigma = _MAD_TO_SIGMA * float(np.median(np.abs(scaled))) * np.sqrt(n_residuals / dof)
     sigma = max(sigma, 1e-12)
 
-    # the reduced camera matrix S = U - sum_p W_p V_p^-1 W_p^T, information units
-    wjc = jc * w[:, None, None]
-    u = _scatter(
-        (cols[:, :, None] * n_c + cols[:, None, :]).ravel(),
-        np.einsum("mki,mkj->mij", wjc, jc).ravel(),
-        n_c * n_c,
-    ).reshape(n_c, n_c)
-    _, block_index = np.unique(block, return_inverse=True)
-    v = _scatter(
-        (block_index[:, None] * 9 + np.arange(9)).ravel(),
-        np.einsum("mki,mkj->mij", jp * w[:, None, None], jp).ravel(),
-        n_blocks * 9,
-    ).reshape(n_blocks, 3, 3)
-    w_blocks = _scatter(
-        ((block_index[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel(),
-        np.einsum("mki,mkj->mij", wjc, jp).ravel(),
-        n_blocks * n_c * 3,
-    ).reshape(n_blocks, n_c, 3)
-    v_inverse = np.linalg.pinv(v, hermitian=True)
-    schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks, optimize=True)
     pp = np.zeros(0, dtype=np.intp)
     prior = float(principal_prior_px or np.inf)
     if n_pp and principal_prior_px:
