@@ -126,6 +126,10 @@ class Reconstruction:
         adjustment, intrinsics), JSON-ready.
     world : dict or None
         Set by :func:`mvfactor.world.to_world`: how the world frame and scale were chosen.
+    people : tuple of int or None
+        Several people (``--people all``): their numbers, from 1. The points are then
+        every person's keypoints, person-major, labelled ``"N:keypoint"``
+        (:mod:`mvfactor.people.layout`). None for one subject.
     units : str
     ambiguities : tuple of str
         What the data cannot determine.
@@ -156,6 +160,7 @@ class Reconstruction:
     robust_sigma: float | None = None
     calibration: dict[str, Any] | None = None
     world: dict[str, Any] | None = None
+    people: tuple[int, ...] | None = None
 
     @property
     def n_reconstructed(self) -> int:
