@@ -104,3 +104,50 @@ def test_proportion_scale_needs_four_limbs():
     for name in ("RElbow", "LElbow", "RKnee"):  # 8 limbs -> 5 -> 3
         names[names.index(name)] = name.lower()
     assert proportion_scale(sim.points3d, names) is None
+
+
+def test_lengths_and_heights_are_measured_per_person():
+    """Two people on one point axis: a known length and a height pool the people, each
+    measured on its own body (a person absent from a frame counts for nothing there)."""
+    from dataclasses import replace
+
+    from mvfactor import to_world
+    from mvfactor.people import person_points
+
+    sim = simulate("walk", n_views=3)
+    one = reconstruct(sim.tracks)
+    two_points = np.concatenate([one.points3d, one.points3d + [5.0, 0.0, 0.0]], axis=1)
+    two_points[:10, one.points3d.shape[1] :] = np.nan  # person 2 arrives at frame 10
+    two = replace(
+        one, points3d=two_points, points=person_points((1, 2), one.points), people=(1, 2)
+    )
+    for kwargs in ({"known_length": ("head", "neck", 0.25)}, {"subject_height": 1.8}):
+        alone = to_world(one, **kwargs)
+        both = to_world(two, **kwargs)
+        assert both.world["scale"]["factor"] == pytest.approx(
+            alone.world["scale"]["factor"], rel=0.02
+        )
+    with pytest.raises(InputError, match="Unknown point '1:head'"):
+        to_world(two, known_length=("1:head", "neck", 0.25))
+
+
+def test_the_summary_gives_each_person_its_frames_and_counts():
+    from dataclasses import replace
+
+    from mvfactor.people import person_points
+
+    sim = simulate("walk", n_views=3)
+    one = reconstruct(sim.tracks)
+    n_frames = len(one.frames)
+    n_points = one.points3d.shape[1]
+    points = np.concatenate([one.points3d, one.points3d], axis=1)
+    points[5:8, n_points:] = np.nan  # person 2 away in frames 5-7
+    points[12, n_points] = np.nan  # and one of its points not reconstructed in frame 12
+    two = replace(one, points3d=points, points=person_points((1, 2), one.points), people=(1, 2))
+    people = two.summary()["people"]
+    first, last = int(one.frames[0]), int(one.frames[-1])
+    whole = {"frames": [[first, last]], "n_frames": n_frames}
+    assert people["1"] == {**whole, "points_reconstructed": n_frames * n_points}
+    assert people["2"]["frames"] == [[first, first + 4], [first + 8, last]]
+    assert people["2"]["n_frames"] == n_frames - 3
+    assert people["2"]["points_reconstructed"] == (n_frames - 3) * n_points - 1

@@ -214,6 +214,8 @@ class Reconstruction:
                 "metric_upgrade_forced": self.metric_forced,
             }
         )
+        if self.people:
+            summary["people"] = self._people_summary(self.people)
         if self.calibration is not None:
             summary["calibration"] = self.calibration
         if self.world is not None:
@@ -234,6 +236,31 @@ class Reconstruction:
                 "wrong one cannot be told",
             }
         return summary
+
+    def _people_summary(self, numbers: tuple[int, ...]) -> dict[str, Any]:
+        """Per person: the frames where any of its points is reconstructed, and counts."""
+        n_people = len(numbers)
+        n_frames = len(self.frames)
+        present = ~np.isnan(self.points3d[..., 0]).reshape(n_frames, n_people, -1)
+        people: dict[str, Any] = {}
+        for index, person in enumerate(numbers):
+            frames = self.frames[present[:, index].any(axis=1)]
+            people[str(person)] = {
+                "frames": _runs(frames),
+                "n_frames": int(frames.size),
+                "points_reconstructed": int(np.count_nonzero(present[:, index])),
+            }
+        return people
+
+
+def _runs(frames: NDArray[np.int64]) -> list[list[int]]:
+    """Increasing frame numbers as runs of consecutive ones, [[first, last], ...]."""
+    if frames.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(frames) != 1)
+    starts = np.r_[frames[0], frames[breaks + 1]]
+    ends = np.r_[frames[breaks], frames[-1]]
+    return [[int(a), int(b)] for a, b in zip(starts, ends, strict=True)]
 
 
 def project_any(

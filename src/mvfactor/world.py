@@ -216,6 +216,25 @@ def proportion_scale(points3d: FloatArray, points: Sequence[str]) -> float | Non
     return ASSUMED_STATURE / float(np.median(statures))
 
 
+def _bodies(result: Reconstruction, points3d: FloatArray) -> tuple[FloatArray, tuple[str, ...]]:
+    """Each person's keypoints as frames of one body: (n_frames * n_people, n_keypoints, 3).
+
+    For one subject the points themselves. With several people (``result.people``, points
+    person-major, :mod:`mvfactor.people.layout`) every person counts as more frames of
+    the same keypoints, so that lengths and heights are measured per person and pooled.
+    """
+    if not result.people:
+        return points3d, result.points
+    from mvfactor.people.layout import split_person_point
+
+    n_people = len(result.people)
+    keypoints = tuple(split_person_point(p)[1] for p in result.points)
+    n_keypoints = len(keypoints) // n_people
+    n_frames = points3d.shape[0]
+    body = points3d.reshape(n_frames, n_people, n_keypoints, 3).reshape(-1, n_keypoints, 3)
+    return body, keypoints[:n_keypoints]
+
+
 def _mean_distance(points3d: FloatArray, a: int, b: int) -> float:
     distance = np.linalg.norm(points3d[:, a] - points3d[:, b], axis=-1)
     distance = distance[np.isfinite(distance)]
@@ -304,27 +323,29 @@ def to_world(
         )
     scale = 1.0
     units = result.units
+    body, body_names = _bodies(result, points)
     if known_length is not None:
         a, b, metres = known_length
-        index = {name: n for n, name in enumerate(result.points)}
+        index = {name: n for n, name in enumerate(body_names)}
         for name in (a, b):
             if name not in index:
                 raise InputError(
                     f"Unknown point {name!r} in --known-length; the points are "
-                    f"{', '.join(result.points)}."
+                    f"{', '.join(body_names)}."
                 )
         if not (np.isfinite(metres) and metres > 0):
             raise InputError(f"Expected a known length above 0 metres, got {metres}.")
-        scale = metres / _mean_distance(points, index[a], index[b])
+        scale = metres / _mean_distance(body, index[a], index[b])
         units = f"m (the mean distance {a}-{b} over the recording set to {metres} m)"
         info["scale"] = {"known_length": [a, b, metres], "factor": scale}
     elif subject_height is not None:
         if not (np.isfinite(subject_height) and subject_height > 0):
             raise InputError(f"Expected a subject height above 0 metres, got {subject_height}.")
-        # `heights`: the levelled ones above (a subject height needs up="auto")
-        with np.errstate(invalid="ignore"):
-            extent = np.nanmax(heights, axis=1) - np.nanmin(heights, axis=1)
-        measured = float(np.nanpercentile(extent, HEIGHT_PERCENTILE))
+        # the levelled heights, per person (a subject height needs up="auto")
+        heights = _bodies(result, levelled)[0][..., vertical]
+        seen = np.isfinite(heights).any(axis=1)  # a person absent from a frame has no extent
+        extent = np.nanmax(heights[seen], axis=1) - np.nanmin(heights[seen], axis=1)
+        measured = float(np.nanpercentile(extent, HEIGHT_PERCENTILE)) if extent.size else 0.0
         if not measured > 0:
             raise InputError("The points have no vertical extent: the height cannot set a scale.")
         scale = subject_height / measured
@@ -336,7 +357,7 @@ def to_world(
     elif result.camera_model == "calibrated":
         info["scale"] = "the calibration file's unit"
     else:
-        assumed = proportion_scale(points, result.points) if assume_proportions else None
+        assumed = proportion_scale(body, body_names) if assume_proportions else None
         info["scale"] = "arbitrary: give a known length or the subject's height for metres"
         if assumed is not None:
             scale = assumed
