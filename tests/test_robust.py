@@ -376,3 +376,29 @@ def test_two_view_error_the_pair_cannot_see_is_caught_by_the_trajectory(motion):
     clean[[1, 3], t, p] = np.nan
     kept = reconstruct(clean)
     assert kept.withheld is not None and not kept.withheld[t, p]
+
+
+@pytest.mark.parametrize("side", ["after a gap", "between gaps"])
+@pytest.mark.parametrize("motion", MOTIONS)
+def test_two_view_error_the_pair_cannot_see_is_caught_across_gaps(motion, side):
+    # Issue 15's 1.13 m point: a two-view point whose error lies along the pair's
+    # epipolar direction, with its neighbours in time missing in occlusion blocks, so that
+    # the cubic through t-2 .. t+2 could not be drawn and the point was returned as good.
+    # The trajectory is then the line or quadratic through the neighbours that are there.
+    sim = simulate(motion, n_views=4, noise_px=1.0, seed=0)
+    xy = sim.tracks.xy.copy()
+    t, p, a, b = 20, 6, 0, 2
+    xy[[1, 3], t, p] = np.nan
+    gap = [t - 4, t - 3, t - 2, t - 1] if side == "after a gap" else [t - 2, t - 1, t + 1]
+    xy[:, gap, p] = np.nan
+    xy[a, t, p] += 150.0 * invisible_direction(sim.cameras, a, b)
+    result = reconstruct(xy)
+    assert result.withheld is not None and result.withheld[t, p]
+    assert np.isnan(result.points3d[t, p]).all()
+    clean = sim.tracks.xy.copy()
+    clean[[1, 3], t, p] = np.nan
+    clean[:, gap, p] = np.nan
+    kept = reconstruct(clean)
+    assert kept.withheld is not None and not kept.withheld[t, p]
+    truth = point_error(kept.points3d, sim.points3d, allow_reflection=True).transform
+    assert np.linalg.norm(truth(kept.points3d)[t, p] - sim.points3d[t, p]) < 0.03

@@ -62,6 +62,7 @@ from mvfactor.factorization import (
 )
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.measurement import CHUNK_COLUMNS
+from mvfactor.robust import JUMP_WINDOW
 
 if TYPE_CHECKING:
     from mvfactor.reconstruct import Reconstruction
@@ -75,8 +76,8 @@ BoolArray = NDArray[np.bool_]
 #: Frames per block when the input is not chunked along frames yet: 8 views x 25
 #: points x 10,000 frames are 32 MiB of tracks.
 DEFAULT_CHUNK_FRAMES = 10_000
-#: The robust path's temporal jump test reads two frames either side of a block.
-_OVERLAP = 2
+#: The robust path's temporal jump test reads this many frames either side of a block.
+_OVERLAP = JUMP_WINDOW
 
 _INSTALL = 'install the Dask extra: pip install "mvfactor[dask]"'
 

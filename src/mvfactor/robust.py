@@ -105,6 +105,13 @@ COLUMN_TRIM = 3.0
 #: at 10 Hz stray up to about 0.05 m off that cubic).
 JUMP_LIMIT = 8.0
 JUMP_FLOOR = 0.2
+#: Where a neighbour of those four is missing, the trajectory is the quadratic through the
+#: neighbours within this many frames either side (see :func:`_off_trajectory`).
+JUMP_WINDOW = 4
+#: ... and the distance off it counts for 1/JUMP_GAP_SLACK of the same distance off the
+#: cubic: three neighbours across a gap predict fast motion less well (the feet of a walk
+#: at 10 Hz stray up to twice as far), and a gross error still shows.
+JUMP_GAP_SLACK = 2.0
 #: The cameras are refined on at most this many columns (frames x points), spread evenly.
 MAX_REFINE_COLUMNS = 20_000
 #: No detector is better than this: the robust scale is never taken below it (pixels).
@@ -562,19 +569,8 @@ def fit_robust_model(
     limit = _jump_limit(points3d, two_view_2d, frames, calibration, n_frames)
     jumps = np.zeros(two_view_2d.shape, dtype=bool)
     if limit is not None:
-        # frames whose four neighbours were given
-        inner = np.flatnonzero(
-            (frames >= 2)
-            & (frames < n_frames - 2)
-            & np.isin(frames - 2, frames)
-            & np.isin(frames + 2, frames)
-            & np.isin(frames - 1, frames)
-            & np.isin(frames + 1, frames)
-        )
-        jumps[inner] = two_view_2d[inner] & (
-            _off_cubic(points3d, np.searchsorted(frames, frames[inner]), frames, frames[inner])
-            > limit
-        )
+        rows = np.arange(len(frames))  # _off_trajectory looks for the neighbours given
+        jumps = two_view_2d & (_off_trajectory(points3d, rows, frames, two_view_2d) > limit)
     withheld = _withhold(points, status, seen, jumps.ravel())
     model = RobustModel(
         rotations=rotations,
@@ -599,10 +595,10 @@ def robust_points(
     model : RobustModel
     xy : (F, m, n_points, 2) array
         Frames ``first_frame .. first_frame + m - 1`` of the recording, pixels, NaN where
-        not seen. The temporal jump test of a frame needs the two frames either side:
-        the first and last two of these (unless they are the recording's own first and
-        last) get no test, so pass them with two extra frames each side and keep the
-        inner ones.
+        not seen. The temporal jump test of a frame needs ``JUMP_WINDOW`` frames either
+        side: the first and last ``JUMP_WINDOW`` of these (unless they are the
+        recording's own first and last) get no test, so pass them with that many extra
+        frames each side and keep the inner ones.
     confidence : (F, m, n_points) array or None
     first_frame : int
         The recording's index of the first frame given.
@@ -629,9 +625,15 @@ def robust_points(
     jumps = np.zeros((n_local, n_points), dtype=bool)
     if model.jump_limit is not None and n_local >= 5:
         frames = first_frame + np.arange(n_local)
-        inner = np.arange(2, n_local - 2)
+        # the frames whose whole window (within the recording) these frames hold, so that a
+        # recording in blocks with JUMP_WINDOW frames of overlap is tested as a whole one
+        low = np.maximum(frames - JUMP_WINDOW, 0) >= first_frame
+        high = np.minimum(frames + JUMP_WINDOW, model.n_frames - 1) <= frames[-1]
+        inner = np.flatnonzero(low & high)
         two_view_2d = two_view.reshape(n_local, n_points)
-        off = _off_cubic(points.reshape(n_local, n_points, 3), inner, frames, frames[inner])
+        off = _off_trajectory(
+            points.reshape(n_local, n_points, 3), inner, frames, two_view_2d[inner]
+        )
         jumps[inner] = two_view_2d[inner] & (off > model.jump_limit)
     withheld = _withhold(points, status, seen, jumps.ravel())
     return points, status, withheld
@@ -814,6 +816,58 @@ def _off_cubic(
 
     predicted = (-near(-2) + 4.0 * near(-1) + 4.0 * near(1) - near(2)) / 6.0
     return np.asarray(np.linalg.norm(x[rows] - predicted, axis=-1))
+
+
+def _off_trajectory(
+    points3d: FloatArray,
+    rows: NDArray[np.intp],
+    frames: NDArray[np.intp],
+    suspects: BoolArray,
+) -> FloatArray:
+    """(len(rows), n_points) distances of the ``suspects`` off their trajectories; NaN elsewhere.
+
+    ``points3d`` holds the frames ``frames`` (sorted); ``rows`` index the frames tested and
+    ``suspects`` (len(rows), n_points) the points tested there. With the point at all
+    four neighbours -2, -1, +1, +2, the distance off the cubic through them
+    (:func:`_off_cubic`). Otherwise -- gaps are common where detections go missing in
+    blocks -- off the quadratic through the three nearest neighbours within
+    ``JUMP_WINDOW`` frames (extrapolated when they are all on one side, just after or
+    before a gap), divided by ``JUMP_GAP_SLACK``; with fewer than three, NaN (the point
+    is not tested).
+    """
+    at = frames[rows]
+    off = np.full(suspects.shape, np.nan)
+    if not suspects.any():
+        return off
+    full = np.ones(rows.shape, dtype=bool)
+    for d in (-2, -1, 1, 2):
+        full &= np.isin(at + d, frames)
+    if full.any():
+        off[full] = _off_cubic(points3d, rows[full], frames, at[full])
+    r, p = np.nonzero(suspects & ~np.isfinite(off) & np.isfinite(points3d[rows, :, 0]))
+    if r.size == 0:
+        return off
+    steps = np.r_[-np.arange(JUMP_WINDOW, 0, -1), np.arange(1, JUMP_WINDOW + 1)]
+    neighbours = np.full((r.size, steps.size, 3), np.nan)
+    for k, d in enumerate(steps):
+        position = np.minimum(np.searchsorted(frames, at[r] + d), frames.size - 1)
+        there = frames[position] == at[r] + d
+        neighbours[there, k] = points3d[position[there], p[there]]
+    known = np.isfinite(neighbours[..., 0])
+    # the three nearest in time: the quadratic through them (a wider fit strays from fast
+    # motion, the feet of a walk at 10 Hz, by more than the limit)
+    nearest = np.argsort(np.where(known, np.abs(steps)[None, :], np.inf), axis=1, kind="stable")
+    known[np.arange(r.size)[:, None], nearest[:, 3:]] = False
+    enough = known.sum(axis=1) >= 3
+    basis = np.stack([np.ones(steps.size), steps, steps.astype(float) ** 2], axis=1)  # (k, 3)
+    w = (known & enough[:, None]).astype(float)
+    normal = np.einsum("nk,ki,kj->nij", w, basis, basis)
+    normal[~enough] = np.eye(3)
+    right = np.einsum("nk,ki,nkc->nic", w, basis, np.nan_to_num(neighbours))
+    predicted = np.linalg.solve(normal, right)[:, 0]  # the fit at the tested frame
+    distance = np.linalg.norm(points3d[rows[r], p] - predicted, axis=-1) / JUMP_GAP_SLACK
+    off[r[enough], p[enough]] = distance[enough]
+    return off
 
 
 def _jump_limit(
