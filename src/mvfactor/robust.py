@@ -112,6 +112,10 @@ JUMP_WINDOW = 4
 #: cubic: three neighbours across a gap predict fast motion less well (the feet of a walk
 #: at 10 Hz stray up to twice as far), and a gross error still shows.
 JUMP_GAP_SLACK = 2.0
+#: The affine bundle adjustment stops when a step lowers the cost by less than this
+#: fraction: the reweighted (Huber) steps converge linearly at the end, by ever smaller
+#: amounts that no longer move the cameras by anything the points would show.
+BUNDLE_FTOL = 1e-8
 #: The cameras are refined on at most this many columns (frames x points), spread evenly.
 MAX_REFINE_COLUMNS = 20_000
 #: No detector is better than this: the robust scale is never taken below it (pixels).
@@ -251,69 +255,114 @@ def _bundle_adjust(
     weights: FloatArray,
     sigma: float,
     camera: str,
+    max_iterations: int = 50,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Refine metric affine cameras and points jointly (Huber loss, sparse Jacobian).
+    """Refine metric affine cameras and points jointly: Levenberg-Marquardt, Huber loss.
 
     ``xy`` (F, n, 2), ``observed`` and ``weights`` (F, n); the points (n, 3) must be
     finite where used. Returns the refined rotations, scales, offsets and points.
+
+    The cost is ``sum w * huber(|s_f R_f[:2] X_n + o_f - x_fn|)`` with the Huber corner
+    at ``HUBER * sigma`` pixels. Each step solves the Gauss-Newton normal equations of the
+    reweighted problem by the Schur complement on the cameras: the 3 x 3 blocks of the
+    points are inverted one by one and only a (6F x 6F) system is solved (5F for the
+    orthographic model, whose scale is common and fixed), so a step costs time linear in
+    the points. Rotations are updated multiplicatively, R <- exp([d]x) R; the gauge
+    (rotation, translation and scale of the whole) is left free, held by the damping.
     """
-    from scipy.optimize import least_squares
-    from scipy.sparse import coo_matrix
     from scipy.spatial.transform import Rotation
 
-    n_views, n_columns = observed.shape
+    n_views = observed.shape[0]
     usable = observed & (weights > 0) & np.isfinite(points[:, 0])[None, :]
-    cam_index, col_index = np.nonzero(usable)
-    if cam_index.size == 0:
+    columns = np.flatnonzero(usable.any(axis=0))
+    if columns.size == 0:
         return rotations, scales, offsets, points
-    columns = np.unique(col_index)
-    column_slot = np.full(n_columns, -1)
-    column_slot[columns] = np.arange(columns.size)
-    slot = column_slot[col_index]
-    target = xy[cam_index, col_index]  # (m, 2)
-    root_weight = np.sqrt(weights[cam_index, col_index])[:, None]
+    # dense over (view, column): a few views, many columns; unused entries weigh 0
+    weight = np.where(usable[:, columns], weights[:, columns], 0.0)  # (F, n)
+    target = np.where(usable[:, columns, None], xy[:, columns], 0.0)  # (F, n, 2)
     free_scale = camera != "orthographic"
-    n_cam_params = 6 if free_scale else 5
+    n_c = 6 if free_scale else 5
+    corner = HUBER * sigma
+    eye_c, eye_3 = np.eye(n_c), np.eye(3)
 
-    def unpack(params: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        cam = params[: n_views * n_cam_params].reshape(n_views, n_cam_params)
-        rot = Rotation.from_rotvec(cam[:, :3]).as_matrix() @ rotations
-        scale = scales * np.exp(cam[:, 5]) if free_scale else scales
-        offset = offsets + cam[:, 3:5]
-        pts = params[n_views * n_cam_params :].reshape(-1, 3)
-        return rot, scale, offset, pts
+    def residual_of(
+        rot: FloatArray, scale: FloatArray, offset: FloatArray, pts: FloatArray
+    ) -> FloatArray:
+        return _project(rot, scale, offset, pts) - target  # (F, n, 2)
 
-    def residuals(params: FloatArray) -> FloatArray:
-        rot, scale, offset, pts = unpack(params)
-        projection = _projection(rot, scale)
-        predicted = np.einsum("mck,mk->mc", projection[cam_index], pts[slot]) + offset[cam_index]
-        return ((predicted - target) * root_weight).ravel()
+    def cost_of(residual: FloatArray) -> float:
+        distance = np.sqrt(np.sum(residual**2, axis=-1))
+        huber = np.where(distance <= corner, 0.5 * distance**2, corner * (distance - 0.5 * corner))
+        return float(np.sum(weight * huber))
 
-    n_obs = cam_index.size
-    rows = np.repeat(np.arange(2 * n_obs), n_cam_params + 3)
-    cam_cols = cam_index[:, None] * n_cam_params + np.arange(n_cam_params)[None, :]
-    pt_cols = n_views * n_cam_params + slot[:, None] * 3 + np.arange(3)[None, :]
-    per_obs = np.concatenate([cam_cols, pt_cols], axis=1)  # (m, n_cam_params + 3)
-    cols = np.repeat(per_obs, 2, axis=0).ravel()
-    n_params = n_views * n_cam_params + 3 * columns.size
-    sparsity = coo_matrix(
-        (np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(2 * n_obs, n_params)
-    ).tocsr()
-    x0 = np.concatenate([np.zeros(n_views * n_cam_params), points[columns].ravel()])
-    solution = least_squares(
-        residuals,
-        x0,
-        jac_sparsity=sparsity,
-        loss="huber",
-        f_scale=HUBER * sigma,
-        method="trf",
-        x_scale="jac",
-        tr_solver="lsmr",
-        max_nfev=50,
-        xtol=1e-10,
-        ftol=1e-10,
-    )
-    rot, scale, offset, pts = unpack(solution.x)
+    rot, scale, offset = rotations.copy(), scales.copy(), offsets.copy()
+    pts = points[columns].copy()
+    residual = residual_of(rot, scale, offset, pts)
+    current = cost_of(residual)
+    damping = 1e-3
+    for _ in range(max_iterations):
+        distance = np.sqrt(np.sum(residual**2, axis=-1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            omega = weight * np.where(distance <= corner, 1.0, corner / distance)  # IRLS
+        rotated = pts @ rot.transpose(0, 2, 1)  # R_f X_n, (F, n, 3)
+        s = scale[:, None]
+        # the residual's Jacobians: camera (F, n, 2, n_c), point (F, 2, 3), same for all n
+        j_camera = np.zeros((*omega.shape, 2, n_c))
+        # d(s R[:2] X)/d(rotation) = -s [R X]x, rows x and y
+        j_camera[..., 0, 1], j_camera[..., 0, 2] = s * rotated[..., 2], -s * rotated[..., 1]
+        j_camera[..., 1, 0], j_camera[..., 1, 2] = -s * rotated[..., 2], s * rotated[..., 0]
+        j_camera[..., 0, 3] = 1.0
+        j_camera[..., 1, 4] = 1.0
+        if free_scale:
+            j_camera[..., 5] = s[..., None] * rotated[..., :2]
+        j_point = rot[:, :2] * scale[:, None, None]  # (F, 2, 3)
+        wj_camera = omega[..., None, None] * j_camera
+        u_blocks = np.einsum("fnri,fnrj->fij", wj_camera, j_camera)  # (F, n_c, n_c)
+        g_camera = np.einsum("fnri,fnr->fi", wj_camera, residual)
+        # W_fn = w J_c^T J_p, (n, F, n_c, 3); V_n = sum_f w J_p^T J_p, (n, 3, 3)
+        w_blocks = np.matmul(wj_camera.transpose(0, 1, 3, 2), j_point[:, None]).transpose(
+            1, 0, 2, 3
+        )
+        jtj_point = np.matmul(j_point.transpose(0, 2, 1), j_point)  # (F, 3, 3)
+        v_blocks = np.tensordot(omega.T, jtj_point, axes=(1, 0))  # (n, 3, 3)
+        g_point = np.einsum("fn,fnr,fri->ni", omega, residual, j_point)
+        improved = False
+        while damping < 1e12:
+            u = u_blocks + damping * (np.diagonal(u_blocks, axis1=1, axis2=2)[:, None] * eye_c)
+            u += 1e-9 * eye_c
+            v = v_blocks + damping * (np.diagonal(v_blocks, axis1=1, axis2=2)[:, None] * eye_3)
+            v += 1e-9 * eye_3
+            v_inverse = np.linalg.inv(v)
+            flat_w = w_blocks.reshape(columns.size, n_views * n_c, 3)
+            flat_y = np.matmul(flat_w, v_inverse)  # W V^-1
+            schur = -np.tensordot(flat_y, flat_w, axes=([0, 2], [0, 2]))
+            for f in range(n_views):
+                block = slice(f * n_c, (f + 1) * n_c)
+                schur[block, block] += u[f]
+            right = -g_camera.ravel() + np.einsum("pcj,pj->c", flat_y, g_point)
+            try:
+                step_camera = np.linalg.solve(schur, right)
+            except np.linalg.LinAlgError:
+                damping *= 10.0
+                continue
+            coupled = np.matmul(flat_w.transpose(0, 2, 1), step_camera)  # (n, 3)
+            step_point = -np.matmul(v_inverse, (g_point + coupled)[..., None])[..., 0]
+            step_camera = step_camera.reshape(n_views, n_c)
+            new_rot = Rotation.from_rotvec(step_camera[:, :3]).as_matrix() @ rot
+            new_scale = scale * np.exp(step_camera[:, 5]) if free_scale else scale
+            new_offset = offset + step_camera[:, 3:5]
+            new_pts = pts + step_point
+            new_residual = residual_of(new_rot, new_scale, new_offset, new_pts)
+            trial = cost_of(new_residual)
+            if np.isfinite(trial) and trial <= current:
+                improved = current - trial > BUNDLE_FTOL * current
+                rot, scale, offset, pts = new_rot, new_scale, new_offset, new_pts
+                residual, current = new_residual, trial
+                damping = max(damping / 3.0, 1e-9)
+                break
+            damping *= 4.0
+        if not improved:
+            break
     refined = points.copy()
     refined[columns] = pts
     return rot, scale, offset, refined
