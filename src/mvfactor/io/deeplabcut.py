@@ -44,7 +44,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,10 +52,20 @@ from numpy.typing import NDArray
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike
 from mvfactor.io.generic_csv import _parse_float, _read_bytes, _read_text
-from mvfactor.io.multiview import ViewTracks, as_paths, stack_views, view_names_from_files
+from mvfactor.io.multiview import (
+    ViewDetections,
+    ViewTracks,
+    as_paths,
+    stack_view_detections,
+    stack_views,
+    view_names_from_files,
+)
 from mvfactor.tracks import Tracks
 
-__all__ = ["read_deeplabcut"]
+if TYPE_CHECKING:
+    from mvfactor.people.detections import Detections
+
+__all__ = ["read_deeplabcut", "read_deeplabcut_detections"]
 
 FloatArray = NDArray[np.float64]
 
@@ -117,6 +127,82 @@ def read_deeplabcut(
     names = view_names_from_files(files)
     views = [_read_view(path, name, individual) for path, name in zip(files, names, strict=True)]
     return stack_views(views, frame_offsets, fps)
+
+
+def read_deeplabcut_detections(
+    paths: PathLike | Sequence[PathLike],
+    *,
+    frame_offsets: Mapping[str, int] | None = None,
+    fps: float | None = None,
+) -> Detections:
+    """Read every individual of several cameras' DeepLabCut files, one file per camera.
+
+    Parameters
+    ----------
+    paths, frame_offsets, fps
+        As for :func:`read_deeplabcut`.
+
+    Returns
+    -------
+    Detections
+        One slot per individual of a multi-animal file, in the order of its header, and
+        ``identity`` the individual's index there (-1 where it has no keypoint in a frame);
+        the unique body parts (individual ``single``) are left out, not being part of any
+        animal. A single-animal file has one slot, identity 0. Keypoints as the first
+        file's first individual names them; frames and confidences as
+        :func:`read_deeplabcut`.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_deeplabcut`, and when the individuals of a file have different body
+        parts, or a file holds only unique body parts.
+    """
+    files = as_paths(paths)
+    names = view_names_from_files(files)
+    views = [_read_view_detections(path, name) for path, name in zip(files, names, strict=True)]
+    return stack_view_detections(views, frame_offsets, fps)
+
+
+def _read_view_detections(path: Path, name: str) -> ViewDetections:
+    head = _read_bytes(path, _EXPECTED, size=len(_HDF5_SIGNATURE))
+    table = _read_h5(path) if head == _HDF5_SIGNATURE else _read_csv_table(path)
+    if table.individuals is None:
+        animals: list[str | None] = [None]
+    else:
+        animals = [a for a in dict.fromkeys(table.individuals) if a != _UNIQUE_INDIVIDUAL]
+        if not animals:
+            raise InputError(
+                f"{table.name}: holds only the unique body parts (individual "
+                f"{_UNIQUE_INDIVIDUAL!r}); expected at least one individual animal."
+            )
+    each = [_select(table, name, animal) for animal in animals]
+    points = each[0].points
+    for animal, view in zip(animals, each, strict=True):
+        if set(view.points) != set(points):
+            raise InputError(
+                f"{table.name}: individual {animal!r} has the body parts {list(view.points)}; "
+                f"expected those of {animals[0]!r}, {list(points)}."
+            )
+    order = [[view.points.index(p) for p in points] for view in each]
+    xy = np.stack([view.xy[:, k] for view, k in zip(each, order, strict=True)], axis=1)
+    confidence = None
+    if each[0].confidence is not None:
+        confidence = np.stack(
+            [view.confidence[:, k] for view, k in zip(each, order, strict=True)],  # type: ignore[index]
+            axis=1,
+        )
+    present = ~np.isnan(xy[..., 0]).all(axis=-1)
+    identity = np.where(present, np.arange(len(animals))[None, :], -1).astype(np.int64)
+    return ViewDetections(
+        name=name,
+        xy=xy,
+        confidence=confidence,
+        identity=identity,
+        frames=each[0].frames,
+        points=points,
+        source=table.name,
+    )
 
 
 # ---------------------------------------------------------------------------------------------

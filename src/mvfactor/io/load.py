@@ -1,6 +1,7 @@
 """Read and write tracks and 3-D points in any known format: the dispatchers.
 
-2-D tracks (:func:`read_tracks`):
+2-D tracks (:func:`read_tracks`), and the detections of every person (:func:`read_detections`,
+:data:`DETECTION_FORMATS`: the per-camera formats, whose files hold several people):
 
 ========== ============================================ ==================================
 format     what                                         recognised by
@@ -27,7 +28,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike
@@ -43,12 +44,17 @@ from mvfactor.io.points3d import (
 )
 from mvfactor.tracks import Tracks
 
+if TYPE_CHECKING:
+    from mvfactor.people.detections import Detections
+
 __all__ = [
+    "DETECTION_FORMATS",
     "POINTS3D_FORMATS",
     "TRACK_FORMATS",
     "detect_points3d_format",
     "detect_tracks_format",
     "is_points3d_input",
+    "read_detections",
     "read_points3d",
     "read_tracks",
     "write_points3d",
@@ -60,6 +66,9 @@ TRACK_FORMATS = ("csv", "npz", "openpose", "deeplabcut", "sleap", "movement", "l
 
 #: Formats with one file (or folder) per camera, given in camera order.
 PER_CAMERA_FORMATS = ("openpose", "deeplabcut", "sleap", "movement")
+
+DETECTION_FORMATS = PER_CAMERA_FORMATS
+"""The names of the formats :func:`read_detections` reads: those that hold several people."""
 
 POINTS3D_FORMATS = ("csv", "trc", "c3d", "npz")
 """The names of the 3-D formats :func:`read_points3d` reads and :func:`write_points3d` writes."""
@@ -229,6 +238,96 @@ def read_tracks(
 
     tracks = read_movement(source, individual=individual, frame_offsets=frame_offsets)
     return tracks if fps is None else replace(tracks, fps=fps)
+
+
+def read_detections(
+    paths: PathLike | Sequence[PathLike],
+    format: str = "auto",
+    *,
+    keypoints: str | None = None,
+    frame_offsets: Mapping[str, int] | None = None,
+    fps: float | None = None,
+) -> Detections:
+    """Read the 2-D detections of every person (or animal) in every camera.
+
+    The counterpart of :func:`read_tracks` for several people (``--people all``): nothing
+    is chosen, every person each camera saw is kept, with the camera's own 2-D track of it
+    when the format has one (see :class:`mvfactor.people.Detections`).
+
+    Parameters
+    ----------
+    paths : path or sequence of paths
+        As for :func:`read_tracks`: OpenPose, one folder with a sub-folder per camera or one
+        folder per camera; DeepLabCut, SLEAP, movement, one file per camera in camera order
+        (a movement file may also hold every view).
+    format : str
+        ``"auto"`` (from the suffix and layout, as :func:`read_tracks`) or one of
+        :data:`DETECTION_FORMATS`.
+    keypoints : str, optional
+        OpenPose: the keypoint set (BODY_25, BODY_25B, COCO_17, HALPE_26); default detected.
+    frame_offsets : mapping of view name to int, optional
+        Added to that camera's frame numbers (see
+        :func:`~mvfactor.io.multiview.stack_view_detections`); the views are then trimmed to
+        the frames they all cover.
+    fps : float, optional
+        The frame rate, when the files do not say.
+
+    Returns
+    -------
+    Detections
+        Per format, the slots and identities are:
+
+        - openpose: a frame's people (split parts merged), identity the reader's own
+          linking over time (:func:`mvfactor.io.openpose.read_openpose_detections`);
+        - deeplabcut: the individuals of a multi-animal file (the unique body parts,
+          ``single``, left out), identity the individual's index; a single-animal file has
+          one slot, identity 0;
+        - sleap: the tracks, identity the track's index, empty where ``track_occupancy``
+          says the track is absent;
+        - movement: the individuals, identity the individual's index.
+
+    Raises
+    ------
+    InputError
+        For a format holding one subject (the generic CSV and NPZ, Label3D), and as
+        :func:`read_tracks`.
+    """
+    path_list = as_paths(paths)
+    format = str(format).strip().lower()
+    name = detect_tracks_format(path_list) if format == "auto" else format
+    if name not in TRACK_FORMATS:
+        raise InputError(
+            f"Expected `format` to be auto or one of {', '.join(DETECTION_FORMATS)}, "
+            f"got {format!r}."
+        )
+    if name not in DETECTION_FORMATS:
+        raise InputError(
+            f"{path_list[0]}: the {name} format holds one subject; the detections of several "
+            f"people are read from {', '.join(DETECTION_FORMATS)} input."
+        )
+    for path in path_list:
+        if not path.exists():
+            raise _missing(path)
+    _check_options(name, keypoints=keypoints, frame_offsets=frame_offsets)
+    source: Any = path_list[0] if len(path_list) == 1 else path_list
+    if name == "openpose":
+        from mvfactor.io.openpose import read_openpose_detections
+
+        return read_openpose_detections(
+            source, keypoints=keypoints or "auto", frame_offsets=frame_offsets, fps=fps
+        )
+    if name == "deeplabcut":
+        from mvfactor.io.deeplabcut import read_deeplabcut_detections
+
+        return read_deeplabcut_detections(source, frame_offsets=frame_offsets, fps=fps)
+    if name == "sleap":
+        from mvfactor.io.sleap import read_sleap_detections
+
+        return read_sleap_detections(source, frame_offsets=frame_offsets, fps=fps)
+    from mvfactor.io.movement import read_movement_detections
+
+    detections = read_movement_detections(source, frame_offsets=frame_offsets)
+    return detections if fps is None else replace(detections, fps=fps)
 
 
 def _with_frame_offsets(

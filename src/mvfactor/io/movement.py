@@ -20,6 +20,14 @@ Dims are found by name, so any order is read; the plural names of movement befor
 
 :func:`write_movement` writes such a multi-view dataset (one individual, ``id_0``) as a
 NetCDF file that :func:`read_movement`, ``xarray.open_dataset`` and movement read back.
+
+Several people: :func:`read_movement_detections` reads every individual (as the slots of
+:class:`mvfactor.people.Detections`, identity the individual's index);
+:func:`write_movement` given :class:`~mvfactor.people.Detections` writes one individual
+``id_K`` per identity K (:func:`detections_to_movement`). 3-D points of several people
+(labels ``"N:keypoint"``) are written with individuals ``person1``, ``person2``, ...
+(:func:`points3d_to_movement` with ``people=True``), and read back by
+:func:`read_movement_points3d`.
 """
 
 from __future__ import annotations
@@ -37,16 +45,27 @@ from numpy.typing import NDArray
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, atomic_write
 from mvfactor.io.generic_csv import _read_bytes
-from mvfactor.io.multiview import ViewTracks, stack_views, view_names_from_files
-from mvfactor.io.points3d import Points3D
+from mvfactor.io.multiview import (
+    ViewDetections,
+    ViewTracks,
+    stack_view_detections,
+    stack_views,
+    view_names_from_files,
+)
+from mvfactor.io.points3d import Points3D, by_person
 from mvfactor.tracks import Tracks, as_tracks
 
 if TYPE_CHECKING:
     import xarray as xr
 
+    from mvfactor.people.detections import Detections
+
 __all__ = [
+    "detections_to_movement",
     "points3d_to_movement",
     "read_movement",
+    "read_movement_detections",
+    "read_movement_points3d",
     "tracks_to_movement",
     "write_movement",
     "write_movement_points3d",
@@ -64,6 +83,8 @@ _INT32 = np.iinfo(np.int32)
 # Time stamps in seconds are frame / fps; reading back, frame = time * fps must be this
 # close to an integer. float64 keeps it within ~1e-12 frames for any real recording.
 _FRAME_TOLERANCE = 1e-6
+#: The individuals of several people's 3-D points: person1, person2, ...
+_PERSON = "person"
 
 
 def read_movement(
@@ -139,6 +160,196 @@ def read_movement(
     return stack_views(views, frame_offsets, known[0][1] if known else None)
 
 
+def read_movement_detections(
+    path_or_dataset: PathLike | xr.Dataset | Sequence[PathLike | xr.Dataset],
+    *,
+    frame_offsets: Mapping[str, int] | None = None,
+) -> Detections:
+    """Read every individual of a movement poses dataset, or of one dataset per camera.
+
+    Parameters
+    ----------
+    path_or_dataset, frame_offsets
+        As for :func:`read_movement`.
+
+    Returns
+    -------
+    Detections
+        One slot per individual, in the order of the ``individual`` coordinate, and
+        ``identity`` its index (-1 in a frame where it has no keypoint). An individual
+        means something within one camera only: the same name in two cameras need not be
+        the same animal. Views, points, frames (sorted), confidences and ``fps`` as
+        :func:`read_movement` reads one individual.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_movement`; also when the datasets of a sequence have different
+        frame rates.
+    """
+    xarray = _import_xarray("reading movement datasets")
+    if isinstance(path_or_dataset, str | os.PathLike | xarray.Dataset):
+        dataset, name = _load(path_or_dataset, xarray)
+        each, fps = _every_individual(dataset, name, single=False)
+        views = [
+            _view_detections([_sorted(views[k], name) for views in each])
+            for k in range(len(each[0]))
+        ]
+        return stack_view_detections(views, frame_offsets, fps)
+    items = list(path_or_dataset)
+    if not items:
+        raise InputError("Expected at least one dataset (one per camera), got none.")
+    loaded = [_load(item, xarray) for item in items]
+    unnamed = [k for k, (dataset, _) in enumerate(loaded) if "view" not in dataset.coords]
+    paths = [Path(item) for item in items if isinstance(item, str | os.PathLike)]
+    stems = view_names_from_files(paths) if unnamed and len(paths) == len(items) else None
+    cameras: list[ViewDetections] = []
+    rates: list[tuple[str, float | None]] = []
+    for k, (dataset, name) in enumerate(loaded):
+        each, fps = _every_individual(dataset, name, single=True)
+        singles = [_sorted(views[0], name) for views in each]
+        if k in unnamed:
+            singles = [_renamed(v, stems[k] if stems is not None else f"view{k}") for v in singles]
+        cameras.append(_view_detections(singles))
+        rates.append((name, fps))
+    known = [(n, f) for n, f in rates if f is not None]
+    if any(f != known[0][1] for _, f in known):
+        listed = ", ".join(f"{n}: {f}" for n, f in known)
+        raise InputError(
+            f"The datasets have different frame rates ({listed}); expected one rate for "
+            "every camera."
+        )
+    return stack_view_detections(cameras, frame_offsets, known[0][1] if known else None)
+
+
+def _every_individual(
+    dataset: Any, name: str, *, single: bool
+) -> tuple[list[list[ViewTracks]], float | None]:
+    """Every individual's views of ``dataset`` (read as :func:`read_movement` reads one)."""
+    first, fps = _read_dataset(dataset, name, None, single=single)  # checks the dataset
+    renames = {old: new for old, new in _DIM_ALIASES.items() if old in dataset.dims}
+    position = (dataset.rename(renames) if renames else dataset)["position"]
+    individuals = _labels(position, "individual") or [
+        f"individual {k}" for k in range(position.sizes["individual"])
+    ]
+    each = [first] + [
+        _read_dataset(dataset, name, who, single=single)[0] for who in individuals[1:]
+    ]
+    return each, fps
+
+
+def _view_detections(individuals: list[ViewTracks]) -> ViewDetections:
+    """One camera's views of each individual as its detections, a slot per individual."""
+    first = individuals[0]
+    xy = np.stack([view.xy for view in individuals], axis=1)
+    confidence = None
+    if first.confidence is not None:
+        confidence = np.stack([view.confidence for view in individuals], axis=1)  # type: ignore[misc]
+    present = ~np.isnan(xy[..., 0]).all(axis=-1)
+    identity = np.where(present, np.arange(len(individuals))[None, :], -1).astype(np.int64)
+    return ViewDetections(
+        name=first.name,
+        xy=xy,
+        confidence=confidence,
+        identity=identity,
+        frames=first.frames,
+        points=first.points,
+        source=first.source,
+    )
+
+
+def detections_to_movement(detections: Detections) -> xr.Dataset:
+    """Return the detections of several people as a multi-view movement poses dataset.
+
+    movement's individuals are tracks, so each detection goes to the individual of its
+    identity: ``id_K`` holds, in every camera and frame, the detection whose identity is K
+    (NaN where there is none). :func:`read_movement_detections` reads it back with the same
+    identities, the slots of a frame then ordered by identity.
+
+    Parameters
+    ----------
+    detections : Detections
+        Every detection with its identity (>= 0), at most one detection per identity in a
+        camera's frame.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``position`` (view, time, space, keypoint, individual), ``confidence`` (view, time,
+        keypoint, individual), individuals ``id_0 .. id_K`` (K the largest identity);
+        coordinates and attrs as :func:`tracks_to_movement`.
+
+    Raises
+    ------
+    InputError
+        When a detection has no identity (-1), or two detections of one camera's frame
+        share one.
+    """
+    from mvfactor.people.detections import Detections
+
+    if not isinstance(detections, Detections):
+        raise InputError(f"Expected Detections, got {type(detections).__name__}.")
+    present = detections.present
+    identity = np.asarray(detections.identity, dtype=np.int64)
+    unknown = present & (identity < 0)
+    if unknown.any():
+        first_view, first_frame, _ = (int(i) for i in np.argwhere(unknown)[0])
+        raise InputError(
+            f"{int(unknown.sum())} detection(s) have no identity (-1; the first in view "
+            f"{detections.views[first_view]!r}, frame {int(detections.frames[first_frame])}); "
+            "expected every "
+            "detection's 2-D track, as movement's individuals are tracks."
+        )
+    v, t, slot = np.nonzero(present)
+    who = identity[v, t, slot]
+    key = (v * detections.n_frames + t) * (int(who.max(initial=0)) + 1) + who
+    if np.unique(key).size != key.size:
+        _, first_index, counts = np.unique(key, return_index=True, return_counts=True)
+        k = int(first_index[np.argmax(counts > 1)])
+        raise InputError(
+            f"View {detections.views[int(v[k])]!r}, frame {int(detections.frames[int(t[k])])}: "
+            f"two detections share identity {int(who[k])}; expected one detection per 2-D "
+            "track and frame."
+        )
+    n_individuals = int(who.max(initial=-1)) + 1 or 1
+    n_views, n_frames, n_points = detections.n_views, detections.n_frames, detections.n_points
+    position = np.full((n_views, n_frames, 2, n_points, n_individuals), np.nan)
+    position[v, t, :, :, who] = detections.xy[v, t, slot].transpose(0, 2, 1)
+    confidence = np.full((n_views, n_frames, n_points, n_individuals), np.nan)
+    if detections.confidence is not None:
+        confidence[v, t, :, who] = detections.confidence[v, t, slot]
+    xarray = _import_xarray("making movement datasets")
+    time, attrs = _time_axis(detections.frames, detections.fps)
+    dataset: xr.Dataset = xarray.Dataset(
+        data_vars={
+            "position": (_POSITION_DIMS, position),
+            "confidence": (_CONFIDENCE_DIMS, confidence),
+        },
+        coords={
+            "view": list(detections.views),
+            "time": time,
+            "space": ["x", "y"],
+            "keypoint": list(detections.points),
+            "individual": [f"id_{k}" for k in range(n_individuals)],
+        },
+        attrs=attrs,
+    )
+    return dataset
+
+
+def _time_axis(
+    frames: NDArray[np.int64], fps: float | None
+) -> tuple[NDArray[Any], dict[str, Any]]:
+    """Return movement's ``time`` coordinate and attrs: frames, or seconds given the rate."""
+    attrs: dict[str, Any] = {"source_software": "mvfactor", "ds_type": "poses"}
+    if fps is None:
+        attrs["time_unit"] = "frames"
+        return np.asarray(frames).copy(), attrs
+    attrs["time_unit"] = "seconds"
+    attrs["fps"] = fps
+    return np.asarray(frames, dtype=np.float64) / fps, attrs
+
+
 def tracks_to_movement(tracks: Tracks, *, individual: str = "id_0") -> xr.Dataset:
     """Return ``tracks`` as a multi-view movement poses dataset.
 
@@ -193,26 +404,31 @@ def tracks_to_movement(tracks: Tracks, *, individual: str = "id_0") -> xr.Datase
     return dataset
 
 
-def write_movement(path: PathLike, tracks: Tracks) -> None:
+def write_movement(path: PathLike, tracks: Tracks | Detections) -> None:
     """Write ``tracks`` as a multi-view movement poses dataset in a NetCDF file.
 
     The dataset is :func:`tracks_to_movement`'s. :func:`read_movement` reads it back
     exactly: the same coordinates, confidence, labels, frame numbers and frame rate (a
-    confidence that is NaN everywhere reads back as None).
+    confidence that is NaN everywhere reads back as None). Given the
+    :class:`~mvfactor.people.Detections` of several people, the dataset is
+    :func:`detections_to_movement`'s (an individual per identity), which
+    :func:`read_movement_detections` reads back.
 
     Parameters
     ----------
     path : str or os.PathLike
         The file to write (``.nc`` by convention); its folder must exist. An existing file
         is replaced atomically.
-    tracks : Tracks
-        The tracks, ``xy`` of shape (n_views, n_frames, n_points, 2).
+    tracks : Tracks or Detections
+        The tracks, ``xy`` of shape (n_views, n_frames, n_points, 2), or the detections,
+        ``xy`` (n_views, n_frames, n_slots, n_points, 2), each with its identity.
 
     Raises
     ------
     InputError
         If xarray is missing, the file cannot be written, two frames share a number, a
-        frame number does not fit in 32 bits, or a label holds a NUL character.
+        frame number does not fit in 32 bits, or a label holds a NUL character; for
+        detections, as :func:`detections_to_movement`.
 
     Notes
     -----
@@ -226,7 +442,10 @@ def write_movement(path: PathLike, tracks: Tracks) -> None:
     number of a real recording (checked).
 
     """
-    tracks = as_tracks(tracks)
+    from mvfactor.people.detections import Detections
+
+    if not isinstance(tracks, Detections):
+        tracks = as_tracks(tracks)
     frames = tracks.frames
     if frames.size and (frames.min() < _INT32.min or frames.max() > _INT32.max):
         raise InputError(
@@ -245,13 +464,18 @@ def write_movement(path: PathLike, tracks: Tracks) -> None:
                 f"Expected labels without NUL characters (NetCDF text would drop them), "
                 f"got {label!r}."
             )
-    dataset = tracks_to_movement(tracks)
+    if isinstance(tracks, Detections):
+        dataset = detections_to_movement(tracks)
+    else:
+        dataset = tracks_to_movement(tracks)
     data = dataset.to_netcdf(path=None, engine="scipy", format="NETCDF3_64BIT")
     with atomic_write(path, "wb") as file:
         file.write(bytes(data))
 
 
-def points3d_to_movement(points: Points3D, *, individual: str = "id_0") -> xr.Dataset:
+def points3d_to_movement(
+    points: Points3D, *, individual: str = "id_0", people: bool = False
+) -> xr.Dataset:
     """Return 3-D points as a movement poses dataset (``space`` x, y, z).
 
     Parameters
@@ -260,6 +484,10 @@ def points3d_to_movement(points: Points3D, *, individual: str = "id_0") -> xr.Da
         ``xyz`` (n_frames, n_points, 3), NaN where not reconstructed.
     individual : str
         The name of the one individual.
+    people : bool
+        The points are several people's, labelled ``"N:keypoint"``: one individual
+        ``personN`` per person (``individual`` is then not used), ``keypoint`` the keypoint
+        names.
 
     Returns
     -------
@@ -270,9 +498,16 @@ def points3d_to_movement(points: Points3D, *, individual: str = "id_0") -> xr.Da
         :func:`tracks_to_movement`, plus ``units`` when known.
     """
     xarray = _import_xarray("making movement datasets")
-    position = np.asarray(points.xyz, dtype=np.float64).transpose(0, 2, 1)[..., np.newaxis]
-    reconstructed = np.isfinite(points.xyz).all(axis=-1)
-    confidence = np.where(reconstructed, 1.0, np.nan)[..., np.newaxis]
+    keypoints = list(points.points)
+    individuals = [individual]
+    xyz = np.asarray(points.xyz, dtype=np.float64)[:, np.newaxis]  # time, individual, kp, 3
+    if people:
+        split = by_person(points.xyz, points.points)
+        xyz, keypoints = split.xyz, list(split.keypoints)
+        individuals = [f"{_PERSON}{p}" for p in split.people]
+    position = xyz.transpose(0, 3, 2, 1)
+    reconstructed = np.isfinite(xyz).all(axis=-1)
+    confidence = np.where(reconstructed, 1.0, np.nan).transpose(0, 2, 1)
     attrs: dict[str, Any] = {"source_software": "mvfactor", "ds_type": "poses"}
     if points.fps is None:
         time: NDArray[Any] = np.asarray(points.frames).copy()
@@ -291,21 +526,90 @@ def points3d_to_movement(points: Points3D, *, individual: str = "id_0") -> xr.Da
         coords={
             "time": time,
             "space": ["x", "y", "z"],
-            "keypoint": list(points.points),
-            "individual": [individual],
+            "keypoint": keypoints,
+            "individual": individuals,
         },
         attrs=attrs,
     )
     return dataset
 
 
-def write_movement_points3d(path: PathLike, points: Points3D) -> None:
-    """Write 3-D points as a movement poses dataset, NetCDF3 as :func:`write_movement`."""
-    data = points3d_to_movement(points).to_netcdf(
+def write_movement_points3d(path: PathLike, points: Points3D, *, people: bool = False) -> None:
+    """Write 3-D points as a movement poses dataset, NetCDF3 as :func:`write_movement`.
+
+    With ``people``, several people's points (labels ``"N:keypoint"``) on movement's
+    ``individual`` dimension, ``person1``, ``person2``, ... (see :func:`points3d_to_movement`).
+    """
+    data = points3d_to_movement(points, people=people).to_netcdf(
         path=None, engine="scipy", format="NETCDF3_64BIT"
     )
     with atomic_write(path, "wb") as file:
         file.write(bytes(data))
+
+
+def read_movement_points3d(path_or_dataset: PathLike | xr.Dataset) -> Points3D:
+    """Read the 3-D points of a movement poses dataset (``space`` x, y, z).
+
+    Parameters
+    ----------
+    path_or_dataset : str, os.PathLike or xarray.Dataset
+        A NetCDF file, e.g. as :func:`write_movement_points3d` writes it, or a dataset.
+
+    Returns
+    -------
+    Points3D
+        ``xyz`` (n_frames, n_points, 3). One individual: the points are its keypoints.
+        Several, all named ``personN`` (as :func:`write_movement_points3d` names them with
+        ``people``): the points are labelled ``"N:keypoint"``, person-major. Several
+        otherwise: labelled ``"individual:keypoint"``. ``frames`` from ``time`` (seconds
+        times ``fps``), ``fps`` and ``units`` from the attrs when there.
+
+    Raises
+    ------
+    InputError
+        If xarray is missing, the file cannot be read, or ``position`` is not
+        (time, space, keypoint, individual) with ``space`` x, y, z.
+    """
+    from mvfactor.people.layout import person_point
+
+    xarray = _import_xarray("reading movement datasets")
+    dataset, name = _load(path_or_dataset, xarray)
+    renames = {old: new for old, new in _DIM_ALIASES.items() if old in dataset.dims}
+    if renames:
+        dataset = dataset.rename(renames)
+    position = dataset.get("position")
+    dims = ("time", "space", "keypoint", "individual")
+    if position is None or set(position.dims) != set(dims):
+        got = "no `position`" if position is None else f"`position` with dims {position.dims}"
+        raise InputError(f"{name}: has {got}; expected 3-D poses with dims {dims}.")
+    space = _labels(position, "space") or []
+    if set(space) != {"x", "y", "z"}:
+        raise InputError(f"{name}: the `space` coordinate is {space}; expected x, y, z.")
+    fps = _fps(dataset, name)
+    frames = _frames(dataset, position, fps, name)
+    values = np.array(position.transpose("time", "individual", "keypoint", "space").values)
+    values = values[..., [space.index(c) for c in ("x", "y", "z")]]
+    keypoints = _labels(position, "keypoint") or list(_default_points(values.shape[2]))
+    individuals = _labels(position, "individual") or ["id_0"]
+    if len(individuals) == 1:
+        labels = list(keypoints)
+    else:
+        numbers = [i.removeprefix(_PERSON) for i in individuals]
+        pairs = zip(individuals, numbers, strict=True)
+        named = all(i.startswith(_PERSON) and n.isdigit() for i, n in pairs)
+        labels = [
+            person_point(int(n), k) if named else f"{i}:{k}"
+            for i, n in zip(individuals, numbers, strict=True)
+            for k in keypoints
+        ]
+    units = dataset.attrs.get("units")
+    return Points3D(
+        xyz=values.reshape(values.shape[0], -1, 3),
+        frames=frames,
+        points=tuple(labels),
+        fps=fps,
+        units=str(units) if units else None,
+    )
 
 
 # ---------------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,10 +23,15 @@ from mvfactor.errors import InputError, InputWarning
 from mvfactor.io.atomic import PathLike
 from mvfactor.tracks import Tracks
 
+if TYPE_CHECKING:
+    from mvfactor.people.detections import Detections
+
 __all__ = [
+    "ViewDetections",
     "ViewTracks",
     "as_paths",
     "parse_frame_offsets",
+    "stack_view_detections",
     "stack_views",
     "view_names_from_files",
 ]
@@ -211,3 +217,138 @@ def stack_views(
                 1.0 if view.confidence is None else view.confidence[keep][:, order]
             )
     return Tracks(xy, confidence, views=tuple(names), points=points, frames=common, fps=fps)
+
+
+# ---------------------------------------------------------------------------------------------
+# Several people per camera (``--people all``): the same joining, with a slot axis.
+
+
+@dataclass(frozen=True, eq=False)
+class ViewDetections:
+    """One camera's detections of every person, as a per-camera reader returns them.
+
+    Attributes
+    ----------
+    name : str
+        The camera's label.
+    xy : (n_frames, n_slots, n_points, 2) array
+        Pixels, NaN where a slot holds nobody or a keypoint is not detected.
+    confidence : (n_frames, n_slots, n_points) array or None
+    identity : (n_frames, n_slots) int array
+        The camera's own 2-D track of each detection, -1 where unknown or empty (see
+        :class:`mvfactor.people.Detections`).
+    frames : (n_frames,) int array
+        The camera's own frame numbers, increasing.
+    points : tuple of str
+        The keypoint labels, one per entry of the ``n_points`` axis.
+    source : str
+        Where it was read from, for messages.
+    """
+
+    name: str
+    xy: FloatArray
+    confidence: FloatArray | None
+    identity: NDArray[np.int64]
+    frames: NDArray[np.int64]
+    points: tuple[str, ...]
+    source: str
+
+
+def stack_view_detections(
+    views: Sequence[ViewDetections],
+    frame_offsets: Mapping[str, int] | None = None,
+    fps: float | None = None,
+) -> Detections:
+    """Join per-camera detections of several people into :class:`~mvfactor.people.Detections`.
+
+    The cameras are lined up exactly as :func:`stack_views` lines them up (it does the
+    joining): frame offsets, the common frame range, the trimming warning, the keypoints
+    ordered as the first camera names them. The slot axis is padded with empty slots to the
+    most detections any camera holds in one frame.
+
+    Parameters
+    ----------
+    views : sequence of ViewDetections
+        One per camera, in camera order. Their keypoint labels must be the same set.
+    frame_offsets : mapping of view name to int, optional
+        Added to that camera's frame numbers (see :func:`stack_views`).
+    fps : float, optional
+        The frame rate, stored in the result.
+
+    Returns
+    -------
+    Detections
+        ``xy`` (n_views, n_frames, n_slots, n_points, 2); ``identity`` -1 in empty slots and
+        in frames a camera lacks inside the common range; ``confidence`` None when no camera
+        has any, else NaN where not detected (1 for a detected keypoint of a camera without
+        confidences, as in :func:`stack_views`).
+
+    Raises
+    ------
+    InputError
+        As :func:`stack_views`.
+    """
+    from mvfactor.people.detections import Detections
+
+    if not views:
+        raise InputError("Expected at least one view, got none.")
+    points = views[0].points
+    for view in views[1:]:
+        if set(view.points) != set(points):
+            missing = [p for p in points if p not in view.points]
+            extra = [p for p in view.points if p not in points]
+            raise InputError(
+                f"{view.source}: its points differ from those of {views[0].source} "
+                f"(missing {missing}, extra {extra}); expected the same keypoints in every "
+                "view."
+            )
+    n_slots = max(int(view.xy.shape[1]) for view in views)
+    width = max(n_slots, 1)  # stack_views needs at least one point
+    n_points = len(points)
+    labels = tuple(f"{s}.{k}" for s in range(width) for k in range(n_points))
+    flat: list[ViewTracks] = []
+    for view in views:
+        order = [view.points.index(p) for p in points]
+        n_frames, have = int(view.xy.shape[0]), int(view.xy.shape[1])
+        xy = np.full((n_frames, width, n_points, 2), np.nan)
+        xy[:, :have] = view.xy[:, :, order]
+        confidence = None
+        if view.confidence is not None:
+            padded = np.full((n_frames, width, n_points), np.nan)
+            padded[:, :have] = view.confidence[:, :, order]
+            confidence = padded.reshape(n_frames, -1)
+        flat.append(
+            ViewTracks(
+                name=view.name,
+                xy=xy.reshape(n_frames, -1, 2),
+                confidence=confidence,
+                frames=view.frames,
+                points=labels,
+                source=view.source,
+            )
+        )
+    joined = stack_views(flat, frame_offsets, fps=fps)
+    n_views, n_common = joined.n_views, joined.n_frames
+    xy = joined.xy.reshape(n_views, n_common, width, n_points, 2)[:, :, :n_slots]
+    confidence = None
+    if joined.confidence is not None:
+        confidence = joined.confidence.reshape(n_views, n_common, width, n_points)[:, :, :n_slots]
+        confidence = np.where(np.isnan(xy[..., 0]), np.nan, confidence)
+    identity = np.full((n_views, n_common, n_slots), -1, dtype=np.int64)
+    first = int(joined.frames[0])
+    offsets = dict(frame_offsets or {})
+    for v, view in enumerate(views):
+        shifted = view.frames.astype(np.int64) + offsets.get(view.name, 0)
+        keep = (shifted >= first) & (shifted < first + n_common)
+        have = int(view.xy.shape[1])
+        identity[v, shifted[keep] - first, :have] = view.identity[keep]
+    identity[np.isnan(xy[..., 0]).all(axis=-1)] = -1
+    return Detections(
+        xy,
+        confidence,
+        identity,
+        views=joined.views,
+        points=points,
+        frames=joined.frames,
+        fps=joined.fps,
+    )

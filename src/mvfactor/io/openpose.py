@@ -39,7 +39,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,10 +48,18 @@ from mvfactor import progress
 from mvfactor.errors import InputError, InputWarning
 from mvfactor.io.atomic import PathLike
 from mvfactor.io.keypoints import KEYPOINT_SETS, canonical_name, keypoint_set
-from mvfactor.io.multiview import ViewTracks, stack_views
+from mvfactor.io.multiview import (
+    ViewDetections,
+    ViewTracks,
+    stack_view_detections,
+    stack_views,
+)
 from mvfactor.tracks import Tracks
 
-__all__ = ["read_openpose"]
+if TYPE_CHECKING:
+    from mvfactor.people.detections import Detections
+
+__all__ = ["read_openpose", "read_openpose_detections"]
 
 FloatArray = NDArray[np.float64]
 
@@ -195,34 +203,11 @@ def read_openpose(
         isinstance(person, bool) or not isinstance(person, int | np.integer) or person < 0
     ):
         raise InputError(f"Expected `person` to be None or an integer >= 0, got {person!r}.")
-    try:
-        tolerance = float(max_displacement)
-    except (TypeError, ValueError):
-        tolerance = math.nan
-    if not (math.isfinite(tolerance) and tolerance > 0):
-        raise InputError(
-            f"Expected `max_displacement` to be a positive number, got {max_displacement!r}."
-        )
-    names = _explicit_keypoints(keypoints)
-    folders = _camera_folders(paths)
-    if names is None:
-        count = _ValueCount(None, "auto")
-    elif isinstance(keypoints, str):
-        count = _ValueCount(3 * len(names), canonical_name(keypoints))
-    else:
-        count = _ValueCount(3 * len(names), "the `keypoints` names given")
+    tolerance = _tolerance(max_displacement)
     notes: list[str] = []
-    cameras = [_read_camera(folder, count, notes) for folder in folders]
-    config = _Pose2SimConfig.find(folders[0], notes)
-    if names is None:
-        if count.n_values is None:
-            raise InputError(
-                f"{', '.join(map(_display, folders))}: no person is detected in any file, so "
-                "the keypoint set cannot be told; pass keypoints=... (e.g. 'BODY_25B')."
-            )
-        names = _detected_keypoints(count.n_values // 3, count.first_file or "", config, notes)
+    folders, cameras, names, config_fps = _read_cameras(paths, keypoints, notes)
     if fps is None:
-        fps = config.frame_rate
+        fps = config_fps
     followed = [_follow_subject(camera, names, person, tolerance) for camera in cameras]
     views = [view for view, _ in followed]
     chosen = [who for _, who in followed if who is not None]
@@ -238,6 +223,102 @@ def read_openpose(
     for note in notes:
         warnings.warn(note, InputWarning, stacklevel=2)
     return stack_views(views, frame_offsets=frame_offsets, fps=fps)
+
+
+def read_openpose_detections(
+    paths: PathLike | Sequence[PathLike],
+    *,
+    keypoints: str | Sequence[str] = "auto",
+    max_displacement: float = 0.2,
+    frame_offsets: Mapping[str, int] | None = None,
+    fps: float | None = None,
+) -> Detections:
+    """Read every person of every frame of several cameras' OpenPose JSON files.
+
+    The files, folders, keypoint sets and frame rate are read exactly as by
+    :func:`read_openpose`; instead of following one subject, every detection is kept.
+
+    Parameters
+    ----------
+    paths, keypoints, max_displacement, frame_offsets, fps
+        As for :func:`read_openpose`. ``max_displacement`` sets how far a person may move
+        between frames and still be linked into the same 2-D track.
+
+    Returns
+    -------
+    Detections
+        ``xy`` (n_views, n_frames, n_slots, n_points, 2) pixels and ``confidence`` (n_views,
+        n_frames, n_slots, n_points), NaN where not detected. The slots of a frame are its
+        people in the order of the file's ``people`` list, empty persons (``{}``, or no
+        keypoint detected) left out, and the parts of one person that the detector split in
+        two (see :func:`read_openpose`, Notes, step 1) merged into one slot, at the place of
+        its first part. ``identity`` is the camera's 2-D track of each detection, linked
+        over time as in step 1 of :func:`read_openpose` (track numbers from 0 in order of
+        appearance, per camera); -1 for a person with fewer than 3 detected keypoints,
+        which is not linked.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_openpose`.
+
+    Warns
+    -----
+    InputWarning
+        As :func:`read_openpose`.
+
+    Examples
+    --------
+    >>> detections = read_openpose_detections("S00_P00_T01_BalancingTrial/pose")  # doctest: +SKIP
+    >>> detections.n_views, detections.n_frames, detections.n_slots  # doctest: +SKIP
+    (4, 100, 3)
+
+    """
+    tolerance = _tolerance(max_displacement)
+    notes: list[str] = []
+    _, cameras, names, config_fps = _read_cameras(paths, keypoints, notes)
+    if fps is None:
+        fps = config_fps
+    views = [_every_person(camera, names, tolerance) for camera in cameras]
+    for note in notes:
+        warnings.warn(note, InputWarning, stacklevel=2)
+    return stack_view_detections(views, frame_offsets=frame_offsets, fps=fps)
+
+
+def _tolerance(max_displacement: float) -> float:
+    try:
+        tolerance = float(max_displacement)
+    except (TypeError, ValueError):
+        tolerance = math.nan
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise InputError(
+            f"Expected `max_displacement` to be a positive number, got {max_displacement!r}."
+        )
+    return tolerance
+
+
+def _read_cameras(
+    paths: PathLike | Sequence[PathLike], keypoints: str | Sequence[str], notes: list[str]
+) -> tuple[list[Path], list[_Camera], tuple[str, ...], float | None]:
+    """Read every camera's files: the folders, cameras, keypoint names and Config frame rate."""
+    names = _explicit_keypoints(keypoints)
+    folders = _camera_folders(paths)
+    if names is None:
+        count = _ValueCount(None, "auto")
+    elif isinstance(keypoints, str):
+        count = _ValueCount(3 * len(names), canonical_name(keypoints))
+    else:
+        count = _ValueCount(3 * len(names), "the `keypoints` names given")
+    cameras = [_read_camera(folder, count, notes) for folder in folders]
+    config = _Pose2SimConfig.find(folders[0], notes)
+    if names is None:
+        if count.n_values is None:
+            raise InputError(
+                f"{', '.join(map(_display, folders))}: no person is detected in any file, so "
+                "the keypoint set cannot be told; pass keypoints=... (e.g. 'BODY_25B')."
+            )
+        names = _detected_keypoints(count.n_values // 3, count.first_file or "", config, notes)
+    return folders, cameras, names, config.frame_rate
 
 
 # ---------------------------------------------------------------------------------------------
@@ -950,3 +1031,40 @@ def _follow_subject(
     else:
         first = "nobody"
     return view, f"{camera.name}: {first}, found in {len(found)} of {n_frames} frames"
+
+
+def _every_person(camera: _Camera, names: tuple[str, ...], tolerance: float) -> ViewDetections:
+    """Return every detection of the camera, its split parts merged, with its 2-D track."""
+    n_frames, n_keypoints = len(camera.frames), len(names)
+    for t, people in enumerate(camera.people):
+        if people.shape[1] != n_keypoints:  # only when no person was read: empty rows
+            camera.people[t] = np.full((len(people), n_keypoints, 3), np.nan)
+    tracks, _ = _link(camera, tolerance, min(_MIN_COMMON, n_keypoints))
+    # Per frame: (first row, rows, track) of each detection; linked ones from their tracks.
+    found: list[list[tuple[int, tuple[int, ...], int]]] = [[] for _ in range(n_frames)]
+    for index, track in enumerate(tracks):
+        for t, rows in track.members:
+            found[t].append((rows[0], rows, index))
+    for t, people in enumerate(camera.people):
+        linked = {row for _, rows, _ in found[t] for row in rows}
+        detected = ~np.isnan(people[..., 0]).all(axis=-1)
+        for row in np.flatnonzero(detected).tolist():
+            if row not in linked:  # too few keypoints to be linked: an unknown track
+                found[t].append((row, (row,), -1))
+        found[t].sort()
+    n_slots = max((len(f) for f in found), default=0)
+    values = np.full((n_frames, n_slots, n_keypoints, 3), np.nan)
+    identity = np.full((n_frames, n_slots), -1, dtype=np.int64)
+    for t, detections in enumerate(found):
+        for slot, (_, rows, index) in enumerate(detections):
+            values[t, slot] = _merge(camera.people[t], rows)
+            identity[t, slot] = index
+    return ViewDetections(
+        name=camera.name,
+        xy=values[..., :2],
+        confidence=values[..., 2],
+        identity=identity,
+        frames=camera.frames,
+        points=names,
+        source=camera.source,
+    )

@@ -3,7 +3,11 @@
 Other 3-D formats have their own modules: OpenSim's TRC (:mod:`mvfactor.io.trc`) and C3D
 (:mod:`mvfactor.io.c3d`); all of them read into a :class:`Points3D`.
 
-CSV: one row per reconstructed point, ``frame,point,x,y,z``.
+CSV: one row per reconstructed point, ``frame,point,x,y,z``; for several people (a
+reconstruction of ``--people all``, whose points are labelled ``"N:keypoint"``, see
+:mod:`mvfactor.people.layout`) a leading column ``person`` (the person's number, from 1) and
+``point`` the keypoint's name: ``person,frame,point,x,y,z``, rows by person, then frame.
+Reading such a file gives the labels ``"N:keypoint"`` back.
 
 A file looks like::
 
@@ -30,6 +34,13 @@ key           shape, dtype                   meaning
 ``fps``       () float                       frame rate in Hz (NaN: unknown)
 ``units``     () str                         ``"m"``, ``"mm"``... (empty: unknown)
 ============  =============================  ========================================
+
+For several people (points labelled ``"N:keypoint"``, ``people=True``) ``points3d`` has a
+person axis, as movement's ``individual`` dimension: ``points3d`` (n_frames, n_individuals,
+n_keypoints, 3), ``points`` (n_keypoints,) the keypoint names and ``individuals``
+(n_individuals,) str, ``person1``, ``person2``, ... (``person`` and the number N).
+:func:`read_points3d_npz` reads such an archive back as points labelled ``"N:keypoint"``,
+person-major.
 
 :func:`write_points3d_npz` writes all of them (``fps`` and ``units`` only when known);
 :func:`read_points3d_npz` needs only ``points3d`` (frames default to ``0 .. n_frames - 1``,
@@ -64,7 +75,9 @@ from mvfactor.io.generic_csv import (
 from mvfactor.io.npz import _fps, _frames, _get, _labels, _numeric, open_npz  # the same checks
 
 __all__ = [
+    "PeoplePoints3D",
     "Points3D",
+    "by_person",
     "read_points3d_csv",
     "read_points3d_npz",
     "write_points3d_csv",
@@ -72,6 +85,7 @@ __all__ = [
 ]
 
 _COLUMNS = ("frame", "point", "x", "y", "z")
+_PERSON = "person"
 _HEADER_HINT = "frame, point, x, y, z"
 _NPZ_EXPECTED = "a NumPy .npz archive with an array `points3d` of shape (n_frames, n_points, 3)"
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
@@ -169,6 +183,64 @@ class Points3D:
         return ~np.isnan(self.xyz[..., 0])
 
 
+@dataclass(frozen=True, eq=False)
+class PeoplePoints3D:
+    """The points of several people on a person axis: what the multi-person files hold.
+
+    Attributes
+    ----------
+    people : tuple of int
+        The person numbers, from 1, increasing.
+    keypoints : tuple of str
+        The keypoint names, shared by every person.
+    xyz : (n_frames, n_people, n_keypoints, 3) array
+        NaN where a person's keypoint is not reconstructed (or the person lacks it).
+    """
+
+    people: tuple[int, ...]
+    keypoints: tuple[str, ...]
+    xyz: NDArray[np.float64]
+
+    def labels(self) -> tuple[str, ...]:
+        """Return the labels ``"N:keypoint"`` of the people and keypoints, person-major."""
+        from mvfactor.people.layout import person_points
+
+        return person_points(self.people, self.keypoints)
+
+    def flat(self) -> NDArray[np.float64]:
+        """Return ``xyz`` as (n_frames, n_people * n_keypoints, 3), ordered as :meth:`labels`."""
+        n_frames = self.xyz.shape[0]
+        return self.xyz.reshape(n_frames, -1, 3)
+
+
+def by_person(xyz: ArrayLike, points: Sequence[str]) -> PeoplePoints3D:
+    """Put points labelled ``"N:keypoint"`` (:mod:`mvfactor.people.layout`) on a person axis.
+
+    Parameters
+    ----------
+    xyz : (n_frames, n_points, 3) array_like
+    points : (n_points,) sequence of str
+        Every label ``"N:keypoint"``; the people sorted by number, the keypoints in order
+        of first appearance.
+
+    Raises
+    ------
+    InputError
+        If a label is not ``"N:keypoint"``.
+    """
+    from mvfactor.people.layout import split_person_point
+
+    values = _as_points3d(xyz, "xyz")
+    split = [split_person_point(label) for label in points]
+    people = tuple(sorted({p for p, _ in split}))
+    keypoints = tuple(dict.fromkeys(k for _, k in split))
+    out = np.full((values.shape[0], len(people), len(keypoints), 3), np.nan)
+    rows = [people.index(p) for p, _ in split]
+    columns = [keypoints.index(k) for _, k in split]
+    out[:, rows, columns] = values
+    return PeoplePoints3D(people, keypoints, out)
+
+
 def _as_points3d_data(
     xyz: ArrayLike,
     frames: ArrayLike,
@@ -189,12 +261,20 @@ def _as_points3d_data(
 
 
 def write_points3d_csv(
-    path: PathLike, points3d: ArrayLike, frames: ArrayLike, points: Sequence[str]
+    path: PathLike,
+    points3d: ArrayLike,
+    frames: ArrayLike,
+    points: Sequence[str],
+    *,
+    people: bool = False,
 ) -> None:
     r"""Write 3-D points to a CSV file, one row per reconstructed point.
 
     The columns are ``frame,point,x,y,z``, one row per reconstructed point, in frame order
-    and then point order as given. A point with any NaN coordinate counts as not
+    and then point order as given. With ``people``, the points are several people's,
+    labelled ``"N:keypoint"``: the columns are ``person,frame,point,x,y,z`` with ``person``
+    the number N and ``point`` the keypoint, the rows in person order, then frame order,
+    then keypoint order. A point with any NaN coordinate counts as not
     reconstructed and gets no row (so a frame or a label with no reconstructed point does
     not appear in the file). Numbers are written in the shortest form that reads back to the
     same float64 value. The file is UTF-8 with ``\n`` line endings, written atomically: the
@@ -210,15 +290,20 @@ def write_points3d_csv(
         Distinct frame numbers.
     points : (n_points,) sequence of str
         Distinct point labels, non-empty and without leading or trailing white space.
+    people : bool
+        Whether the points are several people's (labels ``"N:keypoint"``).
 
     Raises
     ------
     InputError
-        If the shapes do not agree, a coordinate is infinite, frames or labels repeat, or the
-        file cannot be written.
+        If the shapes do not agree, a coordinate is infinite, frames or labels repeat, a
+        label is not ``"N:keypoint"`` with ``people``, or the file cannot be written.
 
     """
     checked = _as_points3d_data(points3d, frames, points, None, None)  # validates once
+    if people:
+        _write_people_csv(path, checked)
+        return
     xyz, frame_numbers, labels = checked.xyz, checked.frames, checked.points
     _check_labels(labels, "points")
     _check_frames(frame_numbers)
@@ -234,8 +319,38 @@ def write_points3d_csv(
             writer.writerow([frame_text[f], labels[p], *(c[k] for c in columns)])
 
 
+def _write_people_csv(path: PathLike, checked: Points3D) -> None:
+    """Write the ``person,frame,point,x,y,z`` file of :func:`write_points3d_csv`."""
+    from mvfactor.people.layout import split_person_point
+
+    _check_labels(checked.points, "points")
+    _check_frames(checked.frames)
+    split = [split_person_point(label) for label in checked.points]
+    order = sorted(range(len(split)), key=lambda j: split[j][0])  # stable: keypoint order kept
+    xyz = checked.xyz[:, order]
+    keep = ~np.any(np.isnan(xyz), axis=-1)  # (n_frames, n_points) in person-major order
+    person_of = np.array([split[j][0] for j in order], dtype=np.int64)
+    # person, then frame, then keypoint
+    cells = np.argwhere(keep)
+    rank = np.lexsort((cells[:, 1], cells[:, 0], person_of[cells[:, 1]]))
+    cells = cells[rank]
+    values = xyz[cells[:, 0], cells[:, 1]]
+    columns = [_format_floats(values[:, k]) for k in range(3)]
+    frame_text = [str(int(f)) for f in checked.frames]
+    with atomic_write(path, "w", newline="") as file:
+        writer = csv.writer(file, lineterminator="\n")
+        writer.writerow((_PERSON, *_COLUMNS))
+        for k, (f, j) in enumerate(cells.tolist()):
+            person, keypoint = split[order[j]]
+            writer.writerow([str(person), frame_text[f], keypoint, *(c[k] for c in columns)])
+
+
 def read_points3d_csv(path: PathLike) -> Points3D:
     """Read 3-D points from a CSV file with columns ``frame,point,x,y,z``.
+
+    A file with a ``person`` column too (``person,frame,point,x,y,z``, several people)
+    reads as points labelled ``"N:keypoint"`` (N the person, ``point`` the keypoint), as
+    :func:`write_points3d_csv` was given them.
 
     Parameters
     ----------
@@ -257,8 +372,9 @@ def read_points3d_csv(path: PathLike) -> Points3D:
         the line and what was expected.
 
     """
-    name, columns, rows = _open_table(path, _COLUMNS, (), _HEADER_HINT)
+    name, columns, rows = _open_table(path, _COLUMNS, (_PERSON,), _HEADER_HINT)
     i_frame, i_point, i_x, i_y, i_z = (columns[c] for c in _COLUMNS)
+    i_person = columns.get(_PERSON)
     point_index: dict[str, int] = {}
     first_row: dict[tuple[int, int], int] = {}
     frames: list[int] = []
@@ -269,6 +385,8 @@ def read_points3d_csv(path: PathLike) -> Points3D:
         where = f"{name}, line {line}"
         frame = _parse_frame(row[i_frame], "frame", where)
         point = _parse_label(row[i_point], "point", where)
+        if i_person is not None:
+            point = _person_label(row[i_person], point, where)
         value = (
             _parse_float(row[i_x], "x", where),
             _parse_float(row[i_y], "y", where),
@@ -302,6 +420,19 @@ def read_points3d_csv(path: PathLike) -> Points3D:
         np.asarray(values, dtype=np.float64)
     )
     return Points3D(xyz=xyz, frames=frame_numbers, points=tuple(point_index))
+
+
+def _person_label(text: str, keypoint: str, where: str) -> str:
+    """Return the label ``"N:keypoint"`` of a row of a ``person`` file."""
+    from mvfactor.people.layout import person_point
+
+    stripped = text.strip()
+    if not stripped.isdigit() or int(stripped) < 1:
+        raise InputError(
+            f"{where}: expected a person number (an integer from 1) in column `person`, "
+            f"got {stripped!r}."
+        )
+    return person_point(int(stripped), keypoint)
 
 
 def _as_points3d(points3d: ArrayLike, name: str = "points3d") -> NDArray[np.float64]:
@@ -354,6 +485,7 @@ def write_points3d_npz(
     *,
     fps: float | None = None,
     units: str | None = None,
+    people: bool = False,
 ) -> None:
     """Write 3-D points to a NumPy ``.npz`` archive that :func:`read_points3d_npz` reads back.
 
@@ -377,11 +509,15 @@ def write_points3d_npz(
         Frame rate in Hz.
     units : str, optional
         Length unit of the coordinates, e.g. ``"m"`` or ``"mm"``.
+    people : bool
+        The points are several people's, labelled ``"N:keypoint"``: write them on a person
+        axis (see the module description).
 
     Raises
     ------
     InputError
-        If the arrays do not agree (see :class:`Points3D`) or the file cannot be written.
+        If the arrays do not agree (see :class:`Points3D`), a label is not ``"N:keypoint"``
+        with ``people``, or the file cannot be written.
 
     """
     data = _as_points3d_data(xyz, frames, points, fps, units)
@@ -396,6 +532,13 @@ def write_points3d_npz(
         "frames": data.frames,
         "points": np.asarray(data.points, dtype=np.str_).reshape(len(data.points)),
     }
+    if people:
+        split = by_person(data.xyz, data.points)
+        arrays["points3d"] = split.xyz
+        arrays["points"] = np.asarray(split.keypoints, dtype=np.str_).reshape(-1)
+        arrays["individuals"] = np.asarray(
+            [f"{_INDIVIDUAL}{p}" for p in split.people], dtype=np.str_
+        ).reshape(-1)
     if data.fps is not None:
         arrays["fps"] = np.asarray(data.fps, dtype=np.float64)
     if data.units is not None:
@@ -432,6 +575,10 @@ def read_points3d_npz(path: PathLike) -> Points3D:
     ) as archive:
         keys = set(archive.files)
         xyz = _numeric(name, "points3d", _get(name, archive, "points3d"))
+        people: tuple[int, ...] | None = None
+        if "individuals" in keys:
+            people = _individuals(name, _get(name, archive, "individuals"), xyz)
+            xyz = xyz.reshape(xyz.shape[0], -1, 3)
         if xyz.ndim != 3 or xyz.shape[-1] != 3:
             raise InputError(
                 f"{name}: expected array `points3d` to have shape (n_frames, n_points, 3), "
@@ -442,7 +589,17 @@ def read_points3d_npz(path: PathLike) -> Points3D:
         if "frames" in keys:
             frames = _frames(name, _get(name, archive, "frames"), n_frames)
         points = tuple(f"point{i}" for i in range(n_points))
-        if "points" in keys:
+        if people is not None:
+            from mvfactor.people.layout import person_points
+
+            n_keypoints = n_points // max(len(people), 1)
+            keypoints = tuple(f"point{i}" for i in range(n_keypoints))
+            if "points" in keys:
+                keypoints = _labels(
+                    name, "points", _get(name, archive, "points"), n_keypoints, "keypoint"
+                )
+            points = person_points(people, keypoints)
+        elif "points" in keys:
             points = _labels(name, "points", _get(name, archive, "points"), n_points, "point")
         fps = None
         if "fps" in keys:
@@ -454,6 +611,31 @@ def read_points3d_npz(path: PathLike) -> Points3D:
         return Points3D(xyz=xyz, frames=frames, points=points, fps=fps, units=units)
     except InputError as exc:
         raise _prefixed(name, exc) from None
+
+
+_INDIVIDUAL = "person"
+
+
+def _individuals(name: str, array: NDArray[Any], xyz: NDArray[np.float64]) -> tuple[int, ...]:
+    """Return the person numbers of an archive's ``individuals`` (``person1``, ...)."""
+    if xyz.ndim != 4 or xyz.shape[-1] != 3:
+        raise InputError(
+            f"{name}: has `individuals`, so expected array `points3d` to have shape "
+            f"(n_frames, n_individuals, n_keypoints, 3), got {xyz.shape}."
+        )
+    names = _labels(name, "individuals", array, xyz.shape[1], "individual")
+    people: list[int] = []
+    for label in names:
+        number = label.removeprefix(_INDIVIDUAL)
+        if not label.startswith(_INDIVIDUAL) or not number.isdigit() or int(number) < 1:
+            raise InputError(
+                f"{name}: array `individuals` holds {label!r}; expected names "
+                f"{_INDIVIDUAL}1, {_INDIVIDUAL}2, ... (the person numbers)."
+            )
+        people.append(int(number))
+    if len(set(people)) != len(people):
+        raise InputError(f"{name}: array `individuals` names a person twice: {list(names)}.")
+    return tuple(people)
 
 
 def _units(name: str, array: NDArray[Any]) -> str | None:

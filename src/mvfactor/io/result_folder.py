@@ -9,6 +9,12 @@ read -- the 2-D detections the result was computed from, which ``summary.json`` 
 under ``input`` (paths, format, keypoints, person, individual, frame offsets, fps) and
 ``min_confidence``. Detections that cannot be re-read (moved, deleted) are no error: the
 folder is returned without them, with a note saying why.
+
+A result of several people (``--people all``) reads the same way: its points are labelled
+``"N:keypoint"`` (``points3d.csv`` has a ``person`` column, see :mod:`mvfactor.io.points3d`)
+and :attr:`ResultFolder.people` holds the person numbers. Its detections are not re-read:
+which detection is which person is decided by the association, which the folder does not
+hold.
 """
 
 from __future__ import annotations
@@ -61,6 +67,9 @@ class ResultFolder:
         run's ``min_confidence`` set to not seen; None when they could not be re-read.
     notes : tuple of str
         What could not be read, and why (for the report to say).
+    people : tuple of int or None
+        Several people: their numbers, from 1 (the points are labelled ``"N:keypoint"``,
+        person-major); None for one subject.
 
     """
 
@@ -76,6 +85,7 @@ class ResultFolder:
     evaluation: dict[str, Any] | None
     tracks: Tracks | None
     notes: tuple[str, ...]
+    people: tuple[int, ...] | None = None
 
     @property
     def is_affine(self) -> bool:
@@ -190,6 +200,33 @@ def _input_tracks(
     return tracks, None
 
 
+def _people(
+    summary: dict[str, Any], points: tuple[str, ...], path: Path
+) -> tuple[int, ...] | None:
+    """Return the person numbers of a result of several people (None for one subject).
+
+    A summary without ``people`` whose every point is labelled ``"N:keypoint"`` is taken to
+    be of several people too.
+    """
+    from mvfactor.people.layout import split_person_point
+
+    recorded = summary.get("people")
+    if recorded is not None:
+        if not isinstance(recorded, list) or not all(
+            isinstance(p, int) and not isinstance(p, bool) and p >= 1 for p in recorded
+        ):
+            raise InputError(
+                f"{path}: expected `people` to be a list of person numbers (from 1), got "
+                f"{recorded!r}."
+            )
+        return tuple(recorded)
+    try:
+        split = [split_person_point(label) for label in points]
+    except InputError:
+        return None
+    return tuple(sorted({p for p, _ in split}))
+
+
 def read_result_folder(folder: PathLike, *, detections: bool = True) -> ResultFolder:
     """Read an output folder of ``mvfactor reconstruct``.
 
@@ -235,7 +272,16 @@ def read_result_folder(folder: PathLike, *, detections: bool = True) -> ResultFo
             "expected the files of one run."
         )
     notes: list[str] = []
-    tracks, why = _input_tracks(summary, views, points) if detections else (None, None)
+    people = _people(summary, points, summary_path)
+    tracks: Tracks | None = None
+    why: str | None = None
+    if people is not None:
+        why = (
+            "the detections of several people are not re-read (which detection is which "
+            "person is the association's, not stored in the folder)"
+        )
+    elif detections:
+        tracks, why = _input_tracks(summary, views, points)
     if why:
         notes.append(why)
     n_frames = summary.get("n_frames")
@@ -271,4 +317,5 @@ def read_result_folder(folder: PathLike, *, detections: bool = True) -> ResultFo
         evaluation=evaluation,
         tracks=tracks,
         notes=tuple(notes),
+        people=people,
     )

@@ -1,5 +1,12 @@
 """Writing a reconstruction to a folder: points3d.csv, cameras.json, summary.json, exports.
 
+A reconstruction of several people (``result.people`` set; points labelled ``"N:keypoint"``,
+person-major, see :mod:`mvfactor.people.layout`) is written per person: ``points3d.csv``
+gains a leading ``person`` column (``person,frame,point,x,y,z``, ``point`` the keypoint),
+TRC and C3D exports are one file per person (``points3d_person1.trc``, ... with the
+keypoints as markers), and the NPZ and NetCDF exports have a person axis (movement's
+``individual``: ``person1``, ``person2``, ...).
+
 Every file is in the same world frame: the reconstruction's own, or the levelled, floored
 and scaled one of :func:`mvfactor.world.to_world` when it was applied (``summary.json``
 says which, under ``world``). Pinhole cameras (the perspective model or a given
@@ -16,7 +23,7 @@ from mvfactor.errors import InputError
 from mvfactor.io.atomic import to_jsonable, write_json_atomic
 from mvfactor.io.calibration import CalibratedCamera, write_calibration
 from mvfactor.io.load import write_points3d
-from mvfactor.io.points3d import Points3D, write_points3d_csv
+from mvfactor.io.points3d import Points3D, by_person, write_points3d_csv, write_points3d_npz
 from mvfactor.reconstruct import Reconstruction
 
 __all__ = ["CALIBRATION_FILE", "EXPORT_FORMATS", "RESULT_FILES", "write_reconstruction"]
@@ -88,9 +95,11 @@ def write_reconstruction(
     -------
     list of Path
         The files written: ``points3d.csv`` (columns frame, point, x, y, z with the
-        input's labels; points not reconstructed are left out), ``cameras.json``
-        and ``summary.json``. Each is written to a temporary name and renamed
-        into place.
+        input's labels; points not reconstructed are left out; for several people
+        person, frame, point, x, y, z, see the module description), ``cameras.json``
+        and ``summary.json``, and the exports (``points3d.<format>``, or for TRC and C3D
+        of several people ``points3d_person<N>.<format>``). Each is written to a temporary
+        name and renamed into place.
 
     """
     unknown = [name for name in exports if name not in EXPORT_FORMATS]
@@ -127,16 +136,21 @@ def write_reconstruction(
             + ("" if metric else "; the scale is arbitrary, so the unit label is nominal"),
         }
     paths = [folder / name for name in RESULT_FILES]
-    write_points3d_csv(paths[0], result.points3d, result.frames, result.points)
+    people = result.people is not None
+    write_points3d_csv(paths[0], result.points3d, result.frames, result.points, people=people)
     for name in exports:
         path = folder / f"points3d.{name}"
         if name == "nc":
             from mvfactor.io.movement import write_movement_points3d
 
-            write_movement_points3d(path, exported)
+            write_movement_points3d(path, exported, people=people)
         elif name == "npz":
-            plain = Points3D(result.points3d, result.frames, result.points, result.fps, None)
-            write_points3d(path, plain, format=name)
+            write_points3d_npz(
+                path, result.points3d, result.frames, result.points, fps=result.fps, people=people
+            )
+        elif people:
+            paths.extend(_write_per_person(folder, exported, name))
+            continue
         else:
             write_points3d(path, exported, format=name)
         paths.append(path)
@@ -150,6 +164,18 @@ def write_reconstruction(
         paths.append(calibration_path)
     write_json_atomic(paths[1], to_jsonable(cameras_document(result)))
     write_json_atomic(paths[2], to_jsonable(summary))
+    return paths
+
+
+def _write_per_person(folder: Path, points: Points3D, name: str) -> list[Path]:
+    """Write one ``points3d_person<N>.<name>`` per person, its keypoints as the markers."""
+    split = by_person(points.xyz, points.points)
+    paths = []
+    for k, person in enumerate(split.people):
+        path = folder / f"points3d_person{person}.{name}"
+        one = Points3D(split.xyz[:, k], points.frames, split.keypoints, points.fps, points.units)
+        write_points3d(path, one, format=name)
+        paths.append(path)
     return paths
 
 

@@ -37,11 +37,12 @@ Reading needs h5py (``pip install 'mvfactor[sleap]'``).
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,10 +50,20 @@ from numpy.typing import NDArray
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike
 from mvfactor.io.generic_csv import _read_bytes
-from mvfactor.io.multiview import ViewTracks, as_paths, stack_views, view_names_from_files
+from mvfactor.io.multiview import (
+    ViewDetections,
+    ViewTracks,
+    as_paths,
+    stack_view_detections,
+    stack_views,
+    view_names_from_files,
+)
 from mvfactor.tracks import Tracks
 
-__all__ = ["read_sleap"]
+if TYPE_CHECKING:
+    from mvfactor.people.detections import Detections
+
+__all__ = ["read_sleap", "read_sleap_detections"]
 
 FloatArray = NDArray[np.float64]
 
@@ -112,6 +123,67 @@ def read_sleap(
     names = view_names_from_files(files, suffix=".analysis")
     views = [_read_view(path, name, track) for path, name in zip(files, names, strict=True)]
     return stack_views(views, frame_offsets, fps)
+
+
+def read_sleap_detections(
+    paths: PathLike | Sequence[PathLike],
+    *,
+    frame_offsets: Mapping[str, int] | None = None,
+    fps: float | None = None,
+) -> Detections:
+    """Read every track of several cameras' SLEAP analysis files, one file per camera.
+
+    Parameters
+    ----------
+    paths, frame_offsets, fps
+        As for :func:`read_sleap`.
+
+    Returns
+    -------
+    Detections
+        One slot per track of a file, in the file's order, ``identity`` the track's index
+        (-1 in a frame where the track has no point, or where ``track_occupancy`` says it is
+        absent: its points are then NaN too). Points, frames and confidences as
+        :func:`read_sleap` reads one track.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_sleap`.
+    """
+    files = as_paths(paths)
+    names = view_names_from_files(files, suffix=".analysis")
+    views = [_read_view_detections(path, name) for path, name in zip(files, names, strict=True)]
+    return stack_view_detections(views, frame_offsets, fps)
+
+
+def _read_view_detections(path: Path, view_name: str) -> ViewDetections:
+    """Every track of one file: each read as :func:`read_sleap` reads one."""
+    name = os.fspath(path)
+    first = _read_view(path, view_name, 0)  # checks the file
+    h5py = importlib.import_module("h5py")  # importable: _read_view read the file with it
+
+    with h5py.File(name, "r") as file:
+        positions = file["tracks"]
+        n_tracks = dict(zip(_axis_order(file, positions, name), positions.shape, strict=True))[
+            "track"
+        ]
+        each = [first] + [_read_file(file, name, view_name, k) for k in range(1, n_tracks)]
+    xy = np.stack([view.xy for view in each], axis=1)
+    confidence = None
+    if first.confidence is not None:
+        confidence = np.stack([v.confidence for v in each if v.confidence is not None], axis=1)
+    present = ~np.isnan(xy[..., 0]).all(axis=-1)
+    identity = np.where(present, np.arange(n_tracks)[None, :], -1).astype(np.int64)
+    return ViewDetections(
+        name=view_name,
+        xy=xy,
+        confidence=confidence,
+        identity=identity,
+        frames=first.frames,
+        points=first.points,
+        source=name,
+    )
 
 
 def _read_view(path: Path, view_name: str, track: str | int | None) -> ViewTracks:
