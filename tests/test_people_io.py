@@ -527,3 +527,101 @@ def test_single_person_result_folder_unchanged(tmp_path, people_result):
     with np.load(tmp_path / "points3d.npz") as archive:
         assert "individuals" not in archive.files and archive["points3d"].ndim == 3
     assert read_result_folder(tmp_path, detections=False).people is None
+
+
+# ---------------------------------------------------------------------------------------------
+# The report of several people.
+
+
+@pytest.fixture(scope="module")
+def people_folder(people_result, tmp_path_factory):
+    pytest.importorskip("plotly")
+    from mvfactor.io.results import write_reconstruction
+    from mvfactor.report import write_report
+
+    folder = tmp_path_factory.mktemp("people_report")
+    result, _ = people_result
+    write_reconstruction(folder, result)
+    write_report(folder)
+    return folder
+
+
+def report_page_data(folder: Path) -> tuple[dict, str]:
+    import re
+
+    text = (folder / "report.html").read_text(encoding="utf-8")
+    match = re.search(r'<script type="application/json" id="mvf-data">(.*?)</script>', text, re.S)
+    assert match
+    return json.loads(match.group(1)), text
+
+
+def test_the_report_colours_every_person(people_folder, people_result):
+    from mvfactor.report import PERSON_COLOURS
+    from mvfactor.simulate import SKELETON_EDGES
+
+    result, keypoints = people_result
+    data, text = report_page_data(people_folder)
+    n = len(keypoints)
+    assert data["people"] == ["person 1", "person 2"]
+    assert data["person_of"] == [0] * n + [1] * n
+    assert data["person_colours"] == list(PERSON_COLOURS[:2])
+    # each person's skeleton: the simulator's edges among its keypoints, never across people
+    from mvfactor.simulate import POINT_NAMES
+
+    edges = {frozenset((POINT_NAMES[a], POINT_NAMES[b])) for a, b in SKELETON_EDGES}
+    expected = {
+        (k * n + keypoints.index(a), k * n + keypoints.index(b))
+        for k in range(2)
+        for a, b in (tuple(e) for e in edges)
+        if a in keypoints and b in keypoints
+    }
+    shown = {tuple(b) for b in data["bones"]}
+    assert {frozenset(b) for b in shown} == {frozenset(b) for b in expected} and shown
+    assert "<th>People</th>" in text and PERSON_COLOURS[1] in text
+    assert data["points"] == list(result.points)
+
+
+def test_the_single_person_report_has_no_people(tmp_path, people_result):
+    pytest.importorskip("plotly")
+    from mvfactor.io.results import write_reconstruction
+    from mvfactor.report import write_report
+
+    result, _ = people_result
+    single = replace(result, people=None, points=tuple(f"k{j}" for j in range(len(result.points))))
+    write_reconstruction(tmp_path, single)
+    write_report(tmp_path)
+    data, text = report_page_data(tmp_path)
+    assert "people" not in data and "person_of" not in data and "<th>People</th>" not in text
+
+
+@pytest.mark.slow
+def test_the_people_report_runs_in_chromium(people_folder, tmp_path):
+    """The page runs without an error (also without detections to show) and plays."""
+    import shutil
+    import subprocess
+
+    browser = next((b for b in ("chromium", "chromium-browser") if shutil.which(b)), None)
+    if browser is None:
+        pytest.skip("no Chromium here")
+    command = [
+        browser,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--enable-unsafe-swiftshader",
+        "--no-first-run",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--window-size=1300,800",
+        "--virtual-time-budget=1200",
+        "--dump-dom",
+        (people_folder / "report.html").as_uri() + "#play",
+    ]
+    process = subprocess.run(command, capture_output=True, text=True, timeout=240, check=False)
+    import html as html_module
+    import re
+
+    match = re.search(r'<pre id="mvf-state">(.*?)</pre>', process.stdout, re.S)
+    assert match, process.stderr[-2000:]
+    state = json.loads(html_module.unescape(match.group(1)))
+    assert state["errors"] == [] and state["violations"] == []
+    assert {"player3d", "images2d"} <= set(state["drawn"]) and state["advanced"] >= 5

@@ -9,7 +9,9 @@ orbit and zoom), for every camera the observed 2-D points against the reprojecte
 reprojection error per keypoint and frame), the error per frame and per keypoint, the
 paper's relative recovery error e_p(t) for affine cameras, the singular values of W, the
 counts of observations used, down-weighted, rejected and withheld, the intrinsics and,
-after ``mvfactor evaluate``, the errors against the reference.
+after ``mvfactor evaluate``, the errors against the reference. A result of several people
+(``--people all``) shows everyone, each person's keypoints and skeleton in a colour of
+their own, and lists the people in the summary table.
 
 The charts are drawn by **plotly.js**, inlined whole: the page loads nothing from anywhere
 (a Content-Security-Policy in the page forbids it), so it can be mailed, archived or opened
@@ -70,6 +72,17 @@ FloatArray = NDArray[np.float64]
 REPORT_FILE = "report.html"
 #: Recordings longer than this are shown at every k-th frame.
 MAX_FRAMES = 2000
+#: The colours of the people of a result of several people, person 1's first.
+PERSON_COLOURS = (
+    "#d0342c",
+    "#2e8b57",
+    "#8a2be2",
+    "#ff8c00",
+    "#008b8b",
+    "#c71585",
+    "#556b2f",
+    "#4169e1",
+)
 
 _NEEDS_PLOTLY = (
     "the HTML report needs plotly.js, shipped with the plotly package: "
@@ -256,6 +269,36 @@ def recovery_error(result: ResultFolder, reprojected: FloatArray) -> tuple[Float
     return relative_recovery_error(measured, recovered, reference=(t, p)), ""
 
 
+def _skeleton(result: ResultFolder) -> tuple[str | None, tuple[tuple[int, int], ...]]:
+    """Return the keypoint set and the bones of the result's points (each person's)."""
+    keypoints = (result.summary.get("input") or {}).get("keypoints")
+    if result.people is None:
+        return skeleton_for(result.points, keypoints)
+    from mvfactor.people.layout import split_person_point
+
+    split = [split_person_point(label) for label in result.points]
+    set_name: str | None = None
+    bones: list[tuple[int, int]] = []
+    for person in result.people:
+        index = [j for j, (p, _) in enumerate(split) if p == person]
+        name, own = skeleton_for([split[j][1] for j in index], keypoints)
+        set_name = set_name or name
+        bones += [(index[a], index[b]) for a, b in own]
+    return set_name, tuple(bones)
+
+
+def _person_of(result: ResultFolder) -> list[int]:
+    """Return, for each point of a result of several people, the index of its person."""
+    from mvfactor.people.layout import split_person_point
+
+    people = list(result.people or ())
+    return [people.index(split_person_point(label)[0]) for label in result.points]
+
+
+def _person_colour(k: int) -> str:
+    return PERSON_COLOURS[k % len(PERSON_COLOURS)]
+
+
 def report_data(result: ResultFolder, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
     """Return the JSON-ready data the page draws (see ``report_assets/report.js``).
 
@@ -277,7 +320,7 @@ def report_data(result: ResultFolder, max_frames: int = MAX_FRAMES) -> dict[str,
     reprojected = result.reproject()
     observed = result.tracks.xy if result.tracks is not None else None
     unit = "m" if metric else "units"
-    _, bones = skeleton_for(result.points, (summary.get("input") or {}).get("keypoints"))
+    _, bones = _skeleton(result)
     cameras3d = _camera_geometry(result.cameras, result.points3d.reshape(-1, 3), unit)
     camera_points = np.array(
         [
@@ -336,6 +379,10 @@ def report_data(result: ResultFolder, max_frames: int = MAX_FRAMES) -> dict[str,
         "singular value of W" if summary.get("singular_values") else "median over frames"
     )
     data["counts"] = _observation_counts(summary)
+    if result.people is not None:
+        data["people"] = [f"person {p}" for p in result.people]
+        data["person_of"] = _person_of(result)
+        data["person_colours"] = [_person_colour(k) for k in range(len(result.people))]
     return data
 
 
@@ -445,7 +492,12 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
                     f"3-D error against the reference (mean), {how}",
                 )
             )
-    set_name, bones = skeleton_for(result.points, (s.get("input") or {}).get("keypoints"))
+    set_name, bones = _skeleton(result)
+    n_keypoints = (
+        f"{len(result.points)}"
+        if not result.people
+        else f"{len(result.points) // len(result.people)} per person"
+    )
     inputs = s.get("inputs") or (s.get("input") or {}).get("paths") or []
     world = s.get("world") or {}
     calibration = s.get("calibration") or {}
@@ -459,11 +511,12 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
         (
             "Keypoints",
             _e(
-                f"{len(result.points)}, {set_name}"
+                f"{n_keypoints}, {set_name}"
                 if set_name
-                else f"{len(result.points)} (no known skeleton: points only)"
+                else f"{n_keypoints} (no known skeleton: points only)"
             ),
         ),
+        *_people_rows(result),
         ("Cameras", _e(", ".join(result.views))),
         (
             "Frames",
@@ -541,6 +594,17 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
             )
         )
     return '<div class="cards">' + "".join(cards) + "</div>", _rows(rows)
+
+
+def _people_rows(result: ResultFolder) -> list[tuple[str, str]]:
+    """Return the summary row of the people, each in its colour (none for one subject)."""
+    if result.people is None:
+        return []
+    swatches = ", ".join(
+        f'<span style="color:{_person_colour(k)}">&#9632;</span> person {p}'
+        for k, p in enumerate(result.people)
+    )
+    return [("People", f"{len(result.people)}: {swatches}")]
 
 
 def _uncertainty_text(items: list[dict[str, Any]]) -> str:

@@ -59,14 +59,27 @@
       "scene.aspectratio": { x: span[0] / m, y: span[1] / m, z: span[2] / m }
     };
   }
+  /* Several people: each point's colour, and each bone vertex's person (for a colour scale). */
+  function pointColours(single) {
+    if (!D.people) { return single; }
+    return D.person_of.map(function (k) { return D.person_colours[k]; });
+  }
+  function boneLine(width) {
+    if (!D.people) { return { color: BONE, width: width }; }
+    var values = [], n = D.people.length, scale = [];
+    D.bones.forEach(function (b) { var k = D.person_of[b[0]]; values.push(k, k, k); });
+    D.person_colours.forEach(function (c, k) { scale.push([n > 1 ? k / (n - 1) : 0, c]); });
+    if (n === 1) { scale.push([1, D.person_colours[0]]); }
+    return { color: values, colorscale: scale, cmin: 0, cmax: Math.max(n - 1, 1), width: width };
+  }
   function drawPlayer() {
     var first = pose3d(0);
     var traces = [
       { type: "scatter3d", mode: "lines", name: "bones", x: first.bones[0], y: first.bones[1],
-        z: first.bones[2], line: { color: BONE, width: 6 }, hoverinfo: "skip" },
+        z: first.bones[2], line: boneLine(6), hoverinfo: "skip" },
       { type: "scatter3d", mode: "markers", name: "keypoints", x: first.joints[0],
         y: first.joints[1], z: first.joints[2], text: D.points,
-        marker: { color: JOINT, size: 3.5 }, hovertemplate: "%{text}<extra></extra>" }
+        marker: { color: pointColours(JOINT), size: 3.5 }, hovertemplate: "%{text}<extra></extra>" }
     ];
     D.cameras3d.forEach(function (c, v) {
       traces.push({ type: "scatter3d", mode: "lines", name: c.name, x: c.lines[0], y: c.lines[1],
@@ -75,6 +88,10 @@
       traces.push({ type: "scatter3d", mode: "text", x: [c.label[0]], y: [c.label[1]], z: [c.label[2]],
                     text: [c.name], textfont: { color: colour(v), size: 13 }, showlegend: false,
                     hovertext: [c.note], hoverinfo: "text", legendgroup: c.name });
+    });
+    (D.people || []).forEach(function (name, k) {  // a legend entry per person
+      traces.push({ type: "scatter3d", mode: "markers", name: name, x: [null], y: [null],
+                    z: [null], marker: { color: D.person_colours[k], size: 6 }, hoverinfo: "skip" });
     });
     var ranges = sceneRanges(D.cameras3d.length ? "all" : "body");
     var scene = {
@@ -118,7 +135,7 @@
                     line: { color: BONE, width: 2 }, name: "reprojected", legendgroup: "rep",
                     showlegend: v === 0, hoverinfo: "skip" });
       traces.push({ type: "scatter", mode: "markers", x: piece.rx, y: piece.ry, xaxis: xa, yaxis: ya,
-                    marker: { color: BONE, size: 5 }, text: D.points, name: "reprojected keypoint",
+                    marker: { color: pointColours(BONE), size: 5 }, text: D.points, name: "reprojected keypoint",
                     showlegend: false, legendgroup: "rep",
                     hovertemplate: "%{text} reprojected (%{x:.1f}, %{y:.1f})<extra></extra>" });
       traces.push({ type: "scatter", mode: "markers", x: piece.ox, y: piece.oy, xaxis: xa, yaxis: ya,
@@ -291,7 +308,8 @@
                                  z: [pose.bones[2], pose.joints[2]] }, [0, 1]);
     var now = performance.now();
     if (force || !playing || now - lastImages > 150) { lastImages = now; updateImages(i); }
-    if (document.getElementById("series2d").data && (force || !playing || now - lastCursor > 300)) {
+    var series = document.getElementById("series2d");  // absent without the detections
+    if (series && series.data && (force || !playing || now - lastCursor > 300)) {
       lastCursor = now;
       var update = {};
       for (var v = 0; v < V; v++) {
