@@ -247,6 +247,30 @@ def test_deeplabcut_individuals_are_slots_and_single_is_left_out(tmp_path):
     np.testing.assert_array_equal(d.identity[1], d.identity[0])
 
 
+def test_deeplabcut_h5_multi_animal_and_a_single_animal_csv(tmp_path):
+    pd = pytest.importorskip("pandas")
+    pytest.importorskip("tables")
+    columns = [("S", ind, "snout", c) for ind in ("m1", "m2", "single") for c in ("x", "y")]
+    frame = pd.DataFrame(
+        np.array([[1.0, 2.0, 3.0, 4.0, 9.0, 9.0], [np.nan, np.nan, 7.0, 8.0, 9.0, 9.0]]),
+        columns=pd.MultiIndex.from_tuples(
+            columns, names=["scorer", "individuals", "bodyparts", "coords"]
+        ),
+        index=[0, 1],
+    )
+    h5 = tmp_path / "top.h5"
+    frame.to_hdf(h5, key="df_with_missing", format="table", mode="w")
+    single = tmp_path / "side.csv"
+    single.write_text("scorer,S,S\nbodyparts,snout,snout\ncoords,x,y\n0,10,20\n1,11,21\n")
+    d = read_detections([h5, single])
+    assert d.views == ("top", "side") and d.points == ("snout",) and d.n_slots == 2
+    assert d.confidence is None
+    np.testing.assert_array_equal(d.xy[0, :, :, 0], [[[1, 2], [3, 4]], [[np.nan, np.nan], [7, 8]]])
+    np.testing.assert_array_equal(d.identity[0], [[0, 1], [-1, 1]])
+    np.testing.assert_array_equal(d.xy[1, :, 0, 0], [[10, 20], [11, 21]])  # one animal
+    np.testing.assert_array_equal(d.identity[1], [[0, -1], [0, -1]])
+
+
 # ---------------------------------------------------------------------------------------------
 # SLEAP
 
@@ -317,6 +341,32 @@ def test_movement_detections_round_trip(tmp_path, fps):
     np.testing.assert_array_equal(d.xy[1, 2, 2], [[72, 5], [72, 6]])
     np.testing.assert_array_equal(d.confidence[0, 0, :2], np.full((2, 2), 0.25))
     assert np.isnan(d.confidence[0, 0, 2]).all()
+
+
+def test_movement_one_dataset_per_camera(tmp_path):
+    xarray = pytest.importorskip("xarray")
+    paths = []
+    for k, name in enumerate(("left", "right")):
+        position = np.full((3, 2, 1, 2), np.nan)  # time, space, keypoint, individual
+        position[:, :, 0, 0] = [[1 + k, 2], [3 + k, 4], [5 + k, 6]]
+        position[1:, :, 0, 1] = [[30, 40], [50, 60]]
+        dataset = xarray.Dataset(
+            {"position": (("time", "space", "keypoint", "individual"), position)},
+            coords={
+                "time": [10 + k, 11 + k, 12 + k],  # right started one frame late
+                "space": ["x", "y"],
+                "keypoint": ["nose"],
+                "individual": ["a", "b"],
+            },
+        )
+        paths.append(tmp_path / f"{name}.nc")
+        dataset.to_netcdf(paths[-1], engine="scipy")
+    d = read_detections(paths, frame_offsets={"right": -1})  # right's 11..13 are 10..12
+    assert d.views == ("left", "right") and d.points == ("nose",) and d.confidence is None
+    np.testing.assert_array_equal(d.frames, [10, 11, 12])
+    np.testing.assert_array_equal(d.xy[0, :, 0, 0], [[1, 2], [3, 4], [5, 6]])
+    np.testing.assert_array_equal(d.xy[1, :, 0, 0], [[2, 2], [4, 4], [6, 6]])
+    np.testing.assert_array_equal(d.identity[0], [[0, -1], [0, 1], [0, 1]])
 
 
 def test_movement_detections_need_identities(tmp_path):
