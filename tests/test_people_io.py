@@ -675,3 +675,17 @@ def test_the_people_report_runs_in_chromium(people_folder, tmp_path):
     state = json.loads(html_module.unescape(match.group(1)))
     assert state["errors"] == [] and state["violations"] == []
     assert {"player3d", "images2d"} <= set(state["drawn"]) and state["advanced"] >= 5
+
+
+def test_write_points3d_dispatcher_with_people(tmp_path):
+    from mvfactor.io import Points3D, write_points3d
+
+    points = Points3D(people_xyz(), np.arange(3), LABELS, fps=10.0)
+    for suffix in ("csv", "npz"):
+        write_points3d(tmp_path / f"p.{suffix}", points, people=True)
+        back = read_points3d(tmp_path / f"p.{suffix}")
+        assert back.points == LABELS
+        np.testing.assert_array_equal(back.xyz, people_xyz())
+    assert (tmp_path / "p.csv").read_text().startswith("person,frame,point,x,y,z\n")
+    with pytest.raises(InputError, match="holds one person"):
+        write_points3d(tmp_path / "p.trc", points, people=True)

@@ -435,21 +435,37 @@ def read_points3d(path: PathLike, format: str = "auto") -> Points3D:
     )
 
 
-def write_points3d(path: PathLike, points: Points3D, format: str = "auto") -> None:
+def write_points3d(
+    path: PathLike, points: Points3D, format: str = "auto", *, people: bool = False
+) -> None:
     """Write 3-D points in the format told by the suffix of ``path`` (or ``format``).
 
-    TRC and C3D need ``points.fps``; every format is written atomically.
+    TRC and C3D need ``points.fps``; every format is written atomically. With ``people``
+    the points are several people's (labels ``"N:keypoint"``): the CSV gets a ``person``
+    column and the NPZ a person axis (see :mod:`mvfactor.io.points3d`); a TRC or C3D file
+    holds one person (write each person's points, see :func:`~mvfactor.io.by_person`).
     """
     format = str(format).strip().lower()
     name = detect_points3d_format(path) if format == "auto" else format
     if name == "csv":
-        write_points3d_csv(path, points.xyz, points.frames, points.points)
+        write_points3d_csv(path, points.xyz, points.frames, points.points, people=people)
         return
     if name == "npz":
         write_points3d_npz(
-            path, points.xyz, points.frames, points.points, fps=points.fps, units=points.units
+            path,
+            points.xyz,
+            points.frames,
+            points.points,
+            fps=points.fps,
+            units=points.units,
+            people=people,
         )
         return
+    if people and name in ("trc", "c3d"):
+        raise InputError(
+            f"{os.fspath(path)}: a {name.upper()} file holds one person; expected the points "
+            "of one person (one file per person, e.g. points3d_person1.trc)."
+        )
     if name not in ("trc", "c3d"):
         raise InputError(
             f"Expected `format` to be auto or one of {', '.join(POINTS3D_FORMATS)}, "
