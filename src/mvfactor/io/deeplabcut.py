@@ -23,7 +23,8 @@ header of several rows. A single-animal CSV file looks like::
 - Multi-animal files: one individual is read (``individual=``, by default the first).
   Body parts that DLC tracks once per video rather than per animal ("unique body parts")
   sit under the individual ``single``; they are not part of any animal and are left out
-  unless ``individual="single"`` is asked for.
+  unless ``individual="single"`` is asked for. :func:`read_deeplabcut_detections` reads
+  every individual instead (:class:`mvfactor.people.Detections`, ``--people all``).
 
 The ``.h5`` files DLC writes next to the CSV hold the same table as a pandas DataFrame
 (key ``df_with_missing``), with column levels ``scorer``/``bodyparts``/``coords`` or

@@ -23,7 +23,8 @@ The folders: each camera's files are in a folder of their own; Pose2Sim puts the
 ``pose/cam01_json/``, ``pose/cam02_json/``, ... (raw detections) and
 ``pose-associated/camNN_json/`` (after its person association, one person per frame).
 :func:`read_openpose` reads such a set of folders into one :class:`~mvfactor.Tracks`,
-following a single person (the subject) in every camera.
+following a single person (the subject) in every camera; :func:`read_openpose_detections`
+keeps every person instead (:class:`mvfactor.people.Detections`, ``--people all``).
 
 See :mod:`mvfactor.tracks` for the conventions of the arrays.
 """

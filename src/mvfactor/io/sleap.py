@@ -25,7 +25,8 @@ file attribute ``transpose`` false, the untransposed ``(n_frames, n_nodes, 2, n_
 
 - Column ``k`` of the frame axis is frame ``k`` of the video: SLEAP exports every frame from
   the first (``all_frames=True``), so frame numbers start at 0.
-- One track (one animal) is read per file: ``track=`` by name or index, default the first.
+- One track (one animal) is read per file: ``track=`` by name or index, default the first;
+  :func:`read_sleap_detections` reads every track (:class:`mvfactor.people.Detections`).
   A file without tracks (a single animal, never tracked) has one unnamed track.
 - Coordinates are SLEAP's, in pixels, x right, y down. NaN is missing, and so is a frame in
   which ``track_occupancy`` says the track is absent.
