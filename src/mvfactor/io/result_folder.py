@@ -212,14 +212,15 @@ def _people(
 
     recorded = summary.get("people")
     if recorded is not None:
-        if not isinstance(recorded, list) or not all(
-            isinstance(p, int) and not isinstance(p, bool) and p >= 1 for p in recorded
+        # {"1": {"frames": ..., ...}, "2": ...}: per person number, what was found
+        if not isinstance(recorded, dict) or not all(
+            isinstance(p, str) and p.isdigit() and int(p) >= 1 for p in recorded
         ):
             raise InputError(
-                f"{path}: expected `people` to be a list of person numbers (from 1), got "
-                f"{recorded!r}."
+                f"{path}: expected `people` to map person numbers (from 1) to what was "
+                f"found of them, got {recorded!r}."
             )
-        return tuple(recorded)
+        return tuple(sorted(int(p) for p in recorded))
     try:
         split = [split_person_point(label) for label in points]
     except InputError:
