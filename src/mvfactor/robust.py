@@ -114,8 +114,12 @@ JUMP_WINDOW = 4
 JUMP_GAP_SLACK = 2.0
 #: The affine bundle adjustment stops when a step lowers the cost by less than this
 #: fraction: the reweighted (Huber) steps converge linearly at the end, by ever smaller
-#: amounts that no longer move the cameras by anything the points would show.
-BUNDLE_FTOL = 1e-8
+#: amounts. Measured (6 x 4000 x 25 simulated lab; the Pose2Sim demo): after the tenth
+#: step the cameras are within 0.0013 deg and 1.3e-5 in scale of where 200 steps take
+#: them, far below what the noise leaves (0.1 deg).
+BUNDLE_FTOL = 1e-6
+#: Every frame's points are triangulated this many columns (frames x points) at a time.
+BLOCK_COLUMNS = 20_000
 #: The cameras are refined on at most this many columns (frames x points), spread evenly.
 MAX_REFINE_COLUMNS = 20_000
 #: No detector is better than this: the robust scale is never taken below it (pixels).
@@ -201,7 +205,8 @@ def _project(
     rotations: FloatArray, scales: FloatArray, offsets: FloatArray, points: FloatArray
 ) -> FloatArray:
     """(F, 3, 3), (F,), (F, 2), (n, 3) -> (F, n, 2) pixels."""
-    return np.einsum("fck,nk->fnc", _projection(rotations, scales), points) + offsets[:, None]
+    projected = points @ _projection(rotations, scales).transpose(0, 2, 1)  # (F, n, 2)
+    return projected + offsets[:, None]
 
 
 def _triangulate(
@@ -306,26 +311,28 @@ def _bundle_adjust(
             omega = weight * np.where(distance <= corner, 1.0, corner / distance)  # IRLS
         rotated = pts @ rot.transpose(0, 2, 1)  # R_f X_n, (F, n, 3)
         s = scale[:, None]
-        # the residual's Jacobians: camera (F, n, 2, n_c), point (F, 2, 3), same for all n
-        j_camera = np.zeros((*omega.shape, 2, n_c))
+        # The residual's Jacobians: camera (F, n_c, n, 2) -- parameter before column, so
+        # that every product below is one matrix product on contiguous memory -- and
+        # point (F, 2, 3), the same for every column.
+        j_camera = np.zeros((n_views, n_c, columns.size, 2))
         # d(s R[:2] X)/d(rotation) = -s [R X]x, rows x and y
-        j_camera[..., 0, 1], j_camera[..., 0, 2] = s * rotated[..., 2], -s * rotated[..., 1]
-        j_camera[..., 1, 0], j_camera[..., 1, 2] = -s * rotated[..., 2], s * rotated[..., 0]
-        j_camera[..., 0, 3] = 1.0
-        j_camera[..., 1, 4] = 1.0
+        j_camera[:, 1, :, 0], j_camera[:, 2, :, 0] = s * rotated[..., 2], -s * rotated[..., 1]
+        j_camera[:, 0, :, 1], j_camera[:, 2, :, 1] = -s * rotated[..., 2], s * rotated[..., 0]
+        j_camera[:, 3, :, 0] = 1.0
+        j_camera[:, 4, :, 1] = 1.0
         if free_scale:
-            j_camera[..., 5] = s[..., None] * rotated[..., :2]
+            j_camera[:, 5] = s[..., None] * rotated[..., :2]
         j_point = rot[:, :2] * scale[:, None, None]  # (F, 2, 3)
-        wj_camera = omega[..., None, None] * j_camera
-        u_blocks = np.einsum("fnri,fnrj->fij", wj_camera, j_camera)  # (F, n_c, n_c)
-        g_camera = np.einsum("fnri,fnr->fi", wj_camera, residual)
-        # W_fn = w J_c^T J_p, (n, F, n_c, 3); V_n = sum_f w J_p^T J_p, (n, 3, 3)
-        w_blocks = np.matmul(wj_camera.transpose(0, 1, 3, 2), j_point[:, None]).transpose(
-            1, 0, 2, 3
-        )
+        wj_camera = omega[:, None, :, None] * j_camera
+        stacked = wj_camera.reshape(n_views, n_c, -1)
+        u_blocks = stacked @ j_camera.reshape(n_views, n_c, -1).transpose(0, 2, 1)
+        g_camera = (stacked @ residual.reshape(n_views, -1, 1))[..., 0]  # (F, n_c)
+        # W[f, c, n] = w J_c^T J_p (F, n_c, n, 3); V_n = sum_f w J_p^T J_p (n, 3, 3)
+        w_blocks = wj_camera @ j_point[:, None]
+        flat_w = w_blocks.reshape(n_views * n_c, -1)  # (F n_c, 3 n)
         jtj_point = np.matmul(j_point.transpose(0, 2, 1), j_point)  # (F, 3, 3)
         v_blocks = np.tensordot(omega.T, jtj_point, axes=(1, 0))  # (n, 3, 3)
-        g_point = np.einsum("fn,fnr,fri->ni", omega, residual, j_point)
+        g_point = ((omega[..., None] * residual) @ j_point).sum(axis=0)  # (n, 3)
         improved = False
         while damping < 1e12:
             u = u_blocks + damping * (np.diagonal(u_blocks, axis1=1, axis2=2)[:, None] * eye_c)
@@ -333,20 +340,25 @@ def _bundle_adjust(
             v = v_blocks + damping * (np.diagonal(v_blocks, axis1=1, axis2=2)[:, None] * eye_3)
             v += 1e-9 * eye_3
             v_inverse = np.linalg.inv(v)
-            flat_w = w_blocks.reshape(columns.size, n_views * n_c, 3)
-            flat_y = np.matmul(flat_w, v_inverse)  # W V^-1
-            schur = -np.tensordot(flat_y, flat_w, axes=([0, 2], [0, 2]))
+            # W V^-1, column by column (sums of products: numpy's stacked matmul is slow on
+            # many 3 x 3 matrices)
+            y_blocks = w_blocks[..., 0, None] * v_inverse[:, 0]
+            y_blocks += w_blocks[..., 1, None] * v_inverse[:, 1]
+            y_blocks += w_blocks[..., 2, None] * v_inverse[:, 2]
+            flat_y = y_blocks.reshape(n_views * n_c, -1)
+            schur = -flat_y @ flat_w.T  # - W V^-1 W^T
             for f in range(n_views):
                 block = slice(f * n_c, (f + 1) * n_c)
                 schur[block, block] += u[f]
-            right = -g_camera.ravel() + np.einsum("pcj,pj->c", flat_y, g_point)
+            right = -g_camera.ravel() + flat_y @ g_point.ravel()
             try:
                 step_camera = np.linalg.solve(schur, right)
             except np.linalg.LinAlgError:
                 damping *= 10.0
                 continue
-            coupled = np.matmul(flat_w.transpose(0, 2, 1), step_camera)  # (n, 3)
-            step_point = -np.matmul(v_inverse, (g_point + coupled)[..., None])[..., 0]
+            coupled = (step_camera @ flat_w).reshape(-1, 3)  # W^T step, (n, 3)
+            pulled = g_point + coupled
+            step_point = -sum(v_inverse[:, :, j] * pulled[:, j, None] for j in range(3))
             step_camera = step_camera.reshape(n_views, n_c)
             new_rot = Rotation.from_rotvec(step_camera[:, :3]).as_matrix() @ rot
             new_scale = scale * np.exp(step_camera[:, 5]) if free_scale else scale
@@ -433,14 +445,14 @@ def model_frames(n_frames: int, n_points: int) -> tuple[NDArray[np.intp], NDArra
     Returns
     -------
     gathered : (m,) int array
-        The calibration frames and the two frames either side of each (the temporal
-        jump test looks at a point's neighbours), sorted.
+        The calibration frames and the ``JUMP_WINDOW`` frames either side of each (the
+        temporal jump test looks at a point's neighbours), sorted.
     calibration : (k,) int array
         :func:`calibration_frames`, a subset of ``gathered``.
 
     """
     calibration = calibration_frames(n_frames, n_points)
-    windows = calibration[:, None] + np.arange(-2, 3)[None, :]
+    windows = calibration[:, None] + np.arange(-JUMP_WINDOW, JUMP_WINDOW + 1)[None, :]
     gathered = np.unique(np.clip(windows, 0, max(n_frames - 1, 0)))
     return gathered, calibration
 
@@ -574,8 +586,10 @@ def fit_robust_model(
 
     """
     n_views, _, n_points, _ = xy.shape
-    observed, base_weight = _weights(xy, confidence)
     at = np.searchsorted(frames, calibration)
+    observed_cal, base_weight_cal = _weights(
+        xy[:, at], None if confidence is None else confidence[:, at]
+    )
 
     # 1. Start: Algorithm S on the complete columns of the calibration frames, after
     # trimming the columns that lie off their rank-3 subspace (robust PCA by trimming),
@@ -591,8 +605,8 @@ def fit_robust_model(
         _distances(rotations, scales, offsets, start.points3d.reshape(-1, 3), start_xy)
     )
     xy_cal = xy[:, at].reshape(n_views, -1, 2)
-    seen_cal = observed[:, at].reshape(n_views, -1)
-    weight_cal = base_weight[:, at].reshape(n_views, -1)
+    seen_cal = observed_cal.reshape(n_views, -1)
+    weight_cal = base_weight_cal.reshape(n_views, -1)
     set_aside = outlying_columns.reshape(1, -1) & seen_cal
     points = _triangulate(rotations, scales, offsets, xy_cal, seen_cal, weight_cal * ~set_aside)
 
@@ -602,17 +616,13 @@ def fit_robust_model(
     )
     cameras = (rotations, scales, offsets)
 
-    # 3. The given frames' points with the cameras fixed, the scales decided on the
-    # calibration frames' observations; then the jump limit from the calibration frames.
-    xy_flat = xy.reshape(n_views, -1, 2)
-    seen = observed.reshape(n_views, -1)
-    weight = base_weight.reshape(n_views, -1)
-    in_calibration = np.zeros((len(frames), n_points), dtype=bool)
-    in_calibration[at] = True
-    robust_weight, sigmas, last_applied = _reweight(
-        cameras, xy_flat, seen, weight, calibration=in_calibration.ravel()
-    )
-    points, status, two_view = _classify(cameras, xy, weight, robust_weight, sigmas[-1])
+    # 3. The scales of the reweighting rounds decided on the calibration frames'
+    # observations; with them, the given frames' points with the cameras fixed (a block
+    # at a time: each column's weights depend on its own data only); then the jump limit
+    # from the calibration frames.
+    _, sigmas, last_applied = _reweight(cameras, xy_cal, seen_cal, weight_cal)
+    points, status, two_view = _classified(cameras, (sigmas, last_applied), xy, confidence)
+    seen = ~np.isnan(xy[..., 0]).reshape(n_views, -1)
     points3d = points.reshape(len(frames), n_points, 3)
     two_view_2d = two_view.reshape(len(frames), n_points)
     limit = _jump_limit(points3d, two_view_2d, frames, calibration, n_frames)
@@ -663,14 +673,9 @@ def robust_points(
     """
     n_views, n_local, n_points, _ = xy.shape
     cameras = (model.rotations, model.scales, model.offsets)
-    observed, base_weight = _weights(xy, confidence)
-    xy_flat = xy.reshape(n_views, -1, 2)
-    seen = observed.reshape(n_views, -1)
-    weight = base_weight.reshape(n_views, -1)
-    robust_weight, _, _ = _reweight(
-        cameras, xy_flat, seen, weight, schedule=(model.sigmas, model.last_applied)
-    )
-    points, status, two_view = _classify(cameras, xy, weight, robust_weight, model.sigmas[-1])
+    schedule = (model.sigmas, model.last_applied)
+    points, status, two_view = _classified(cameras, schedule, xy, confidence)
+    seen = ~np.isnan(xy[..., 0]).reshape(n_views, -1)
     jumps = np.zeros((n_local, n_points), dtype=bool)
     if model.jump_limit is not None and n_local >= 5:
         frames = first_frame + np.arange(n_local)
@@ -686,6 +691,44 @@ def robust_points(
         jumps[inner] = two_view_2d[inner] & (off > model.jump_limit)
     withheld = _withhold(points, status, seen, jumps.ravel())
     return points, status, withheld
+
+
+def _classified(
+    cameras: tuple[FloatArray, FloatArray, FloatArray],
+    schedule: tuple[tuple[float, ...], bool],
+    xy: FloatArray,
+    confidence: FloatArray | None,
+) -> tuple[FloatArray, NDArray[np.int8], BoolArray]:
+    """Run the reweighting rounds of ``schedule`` and :func:`_classify`, block by block.
+
+    ``xy`` (F, m, n_points, 2); returns the points (m * n_points, 3), the status (F, m *
+    n_points) and the two-view mask (m * n_points,), as one call on every column would:
+    each column's weights depend on its own observations only, so the rounds need hold
+    arrays of the size of a block of ``BLOCK_COLUMNS`` columns, not of the recording.
+    """
+    n_views, n_local, n_points, _ = xy.shape
+    block = max(BLOCK_COLUMNS // max(n_points, 1), 1)
+    points = np.empty((n_local * n_points, 3))
+    status = np.empty((n_views, n_local * n_points), dtype=np.int8)
+    two_view = np.empty(n_local * n_points, dtype=bool)
+    for first in range(0, n_local, block):
+        part = xy[:, first : first + block]
+        observed, base_weight = _weights(
+            part, None if confidence is None else confidence[:, first : first + block]
+        )
+        weight = base_weight.reshape(n_views, -1)
+        robust_weight, _, _ = _reweight(
+            cameras,
+            part.reshape(n_views, -1, 2),
+            observed.reshape(n_views, -1),
+            weight,
+            schedule=schedule,
+        )
+        mine = slice(first * n_points, first * n_points + weight.shape[1])
+        points[mine], status[:, mine], two_view[mine] = _classify(
+            cameras, part, weight, robust_weight, schedule[0][-1]
+        )
+    return points, status, two_view
 
 
 def normalise_cameras(
@@ -772,9 +815,43 @@ def algorithm_s_robust(
                 n_frames,
             )
             bar.advance()
-            points, status, withheld = robust_points(model, xy, confidence)
+            points, status, withheld = _robust_points_in_blocks(model, xy, confidence)
             bar.advance()
         return finish_robust(model, camera, xy, points, status, withheld)
+
+
+def _robust_points_in_blocks(
+    model: RobustModel, xy: FloatArray, confidence: FloatArray | None
+) -> tuple[FloatArray, NDArray[np.int8], BoolArray]:
+    """:func:`robust_points` of every frame, a block of frames at a time.
+
+    Each column is decided from its own observations (and its neighbours in time, for the
+    jump test, which each block reads ``JUMP_WINDOW`` frames beyond its ends), so the
+    result is that of one call on every frame, in a fraction of the memory: the rounds
+    of reweighting hold a few arrays of the size of the block, not of the recording.
+    """
+    n_views, n_frames, n_points, _ = xy.shape
+    block = max(BLOCK_COLUMNS // max(n_points, 1), 4 * JUMP_WINDOW)
+    points = np.empty((n_frames * n_points, 3))
+    status = np.empty((n_views, n_frames * n_points), dtype=np.int8)
+    withheld = np.empty(n_frames * n_points, dtype=bool)
+    for first in range(0, n_frames, block):
+        last = min(first + block, n_frames)
+        low, high = max(first - JUMP_WINDOW, 0), min(last + JUMP_WINDOW, n_frames)
+        part = robust_points(
+            model,
+            xy[:, low:high],
+            None if confidence is None else confidence[:, low:high],
+            first_frame=low,
+        )
+        inner = slice((first - low) * n_points, (last - low) * n_points)
+        mine = slice(first * n_points, last * n_points)
+        points[mine], status[:, mine], withheld[mine] = (
+            part[0][inner],
+            part[1][:, inner],
+            part[2][inner],
+        )
+    return points, status, withheld
 
 
 def robust_sums(
@@ -823,7 +900,20 @@ def finish_robust(
 ) -> RobustFit:
     """Fix the gauge and gather the result of :func:`robust_points` over every frame."""
     n_views, n_frames, n_points, _ = xy.shape
-    total, n_finite, sq_sum, count = robust_sums(model, xy, points, status)
+    block = max(BLOCK_COLUMNS // max(n_points, 1), 1)
+    sums = [
+        robust_sums(
+            model,
+            xy[:, first : first + block],
+            points[first * n_points : (first + block) * n_points],
+            status[:, first * n_points : (first + block) * n_points],
+        )
+        for first in range(0, n_frames, block)
+    ]
+    total = np.sum([part[0] for part in sums], axis=0)
+    n_finite = sum(part[1] for part in sums)
+    sq_sum = np.sum([part[2] for part in sums], axis=0)
+    count = np.sum([part[3] for part in sums], axis=0)
     check_views(count)
     centre = total / n_finite if n_finite else np.zeros(3)
     rotations, scales, offsets, gauge, k = normalise_cameras(model, camera, centre)
