@@ -43,8 +43,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import interleaved_medians, machine_description, replace_section  # noqa: E402
 from mvfactor import reconstruct, simulate  # noqa: E402
 from mvfactor.errors import FactorizationError, InputError  # noqa: E402
+from mvfactor.io import read_points3d  # noqa: E402
 from mvfactor.metrics import point_error  # noqa: E402
-from mvfactor.robust import REJECTED  # noqa: E402
+from mvfactor.robust import DOWN_WEIGHTED, REJECTED, USED  # noqa: E402
+from mvfactor.simulate import SimulatedCamera, place_cameras  # noqa: E402
 from mvfactor.tracks import Tracks  # noqa: E402
 
 MOTIONS = ("sit-stand", "walk")
@@ -54,6 +56,31 @@ BLOCK_FRAMES = 15
 OUTLIER_PX = (40.0, 200.0)
 INLIER_CONFIDENCE = (0.7, 1.0)
 OUTLIER_CONFIDENCE = (0.2, 0.6)
+#: How confidence relates to the damage: (clean, outlier) uniform ranges, or None for
+#: every confidence 1. "separating" is the benchmark's first model (confidence alone
+#: nearly tells the outliers); "overlapping" is a detector's left/right swap or another
+#: person's wrist, at high confidence; "uninformative" gives confidence no say at all.
+CONFIDENCE_MODELS: dict[str, tuple[tuple[float, float], tuple[float, float]] | None] = {
+    "separating": (INLIER_CONFIDENCE, OUTLIER_CONFIDENCE),
+    "overlapping": ((0.6, 1.0), (0.3, 0.7)),
+    "uninformative": None,
+}
+#: The issue's ratio targets per confidence model.
+TARGET_RATIOS = {"separating": 1.5, "overlapping": 1.5, "uninformative": 1.7}
+#: A returned point farther from the truth than this many robust sigmas of the undamaged
+#: reconstruction's 3-D error is a gross error that got through.
+GROSS_SIGMAS = 10.0
+#: The median of the length of a 3-D Gaussian vector with unit sigma per axis.
+_MAXWELL_MEDIAN = 1.5382
+#: A recorded motion that is not in the simulator's library: Pose2Sim's own 3-D of its
+#: demo (balancing, 21 keypoints, 100 frames at 60 Hz), played back through simulated
+#: cameras. Read in place; left out when ../shared is absent.
+REPLAYED = "pose2sim-demo"
+REPLAYED_TRC = (
+    Path(__file__).resolve().parents[1].parent
+    / "shared/data/pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+    / "pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc"
+)
 BLOCKS = ("random", "blocks", "mixed")
 BLOCK_LABELS = (("random", "at random"), ("blocks", f"in {BLOCK_FRAMES}-frame blocks"))
 #: The issue's "must show" targets.
@@ -97,6 +124,7 @@ def damage_tracks(
     block_frames: int = BLOCK_FRAMES,
     outlier_px: tuple[float, float] = OUTLIER_PX,
     seed: int = 0,
+    confidence: str = "separating",
 ) -> Damage:
     """Remove and corrupt detections of ``tracks``, seeded.
 
@@ -116,6 +144,9 @@ def damage_tracks(
         hit the fraction); or half in blocks and half at random (the issue's case).
     seed : int
         Seed of ``np.random.default_rng``: same arguments, same damage.
+    confidence : {"separating", "overlapping", "uninformative"}
+        How the confidence of a detection relates to its damage
+        (:data:`CONFIDENCE_MODELS`).
 
     Returns
     -------
@@ -153,15 +184,54 @@ def damage_tracks(
     distance = rng.uniform(*outlier_px, size=n_outliers)
     angle = rng.uniform(0.0, 2.0 * np.pi, size=n_outliers)
     xy[outlier] += distance[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
-    confidence = np.where(
-        outlier,
-        rng.uniform(*OUTLIER_CONFIDENCE, size=observed.shape),
-        rng.uniform(*INLIER_CONFIDENCE, size=observed.shape),
-    )
-    confidence[np.isnan(xy[..., 0])] = np.nan
+    ranges = CONFIDENCE_MODELS[confidence]
+    if ranges is None:
+        scores = np.ones(observed.shape)
+    else:
+        clean_range, outlier_range = ranges
+        scores = np.where(
+            outlier,
+            rng.uniform(*outlier_range, size=observed.shape),
+            rng.uniform(*clean_range, size=observed.shape),
+        )
+    scores[np.isnan(xy[..., 0])] = np.nan
     return Damage(
-        tracks=replace(tracks, xy=xy, confidence=confidence), removed=removed, outlier=outlier
+        tracks=replace(tracks, xy=xy, confidence=scores), removed=removed, outlier=outlier
     )
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Tracks with their 3-D truth and the cameras that made them."""
+
+    tracks: Tracks
+    points3d: FloatArray
+    cameras: tuple[SimulatedCamera, ...]
+
+
+def recording(motion: str, seed: int, noise_px: float = NOISE_PX) -> Recording:
+    """The simulator's motion, or :data:`REPLAYED`'s 3-D through simulated cameras."""
+    if motion != REPLAYED:
+        sim = simulate(motion, n_views=N_VIEWS, noise_px=noise_px, seed=seed)
+        return Recording(sim.tracks, sim.points3d, sim.cameras)
+    trc = read_points3d(REPLAYED_TRC)
+    points3d = trc.xyz[..., [2, 0, 1]]  # Y up (OpenSim) -> Z up, as the simulator's
+    cameras = place_cameras(N_VIEWS, "weak-perspective", points=points3d, seed=seed)
+    xy = np.stack([camera.project(points3d) for camera in cameras])
+    xy = xy + noise_px * np.random.default_rng(seed).standard_normal(xy.shape)
+    tracks = Tracks(
+        xy,
+        np.ones(xy.shape[:3]),
+        views=tuple(c.name for c in cameras),
+        points=trc.points,
+        fps=trc.fps,
+    )
+    return Recording(tracks, points3d, cameras)
+
+
+def motions() -> tuple[str, ...]:
+    """The simulator's motions, and the replayed one when its file is here."""
+    return MOTIONS + ((REPLAYED,) if REPLAYED_TRC.is_file() else ())
 
 
 # ---------------------------------------------------------------------- methods
@@ -234,9 +304,37 @@ class Score:
     clean_rejected: float = np.nan
     n_withheld: float = np.nan
     failed: bool = False
+    #: the largest error among the returned points, mm
+    max_error_mm: float = np.nan
+    #: every returned point's error, mm (after the same alignment as ``error_mm``)
+    errors_mm: FloatArray | None = None
+    #: returned points farther from the truth than GROSS_SIGMAS of their own noise: the
+    #: noise the true cameras would leave with the views used (robust path only)
+    n_beyond_own: float = np.nan
 
 
-def score(output: Output, truth: FloatArray, damage: Damage) -> Score:
+def own_sigma_mm(cameras: tuple[SimulatedCamera, ...], used: BoolArray) -> FloatArray:
+    """(n_frames, n_points) largest 3-D noise sigma (mm) of each point, from its used views.
+
+    The points are triangulated from their used views' ``NOISE_PX`` pixel noise through
+    the true cameras (``s R[:2]``, pixels per metre): covariance ``NOISE_PX^2 (sum_f
+    P_f^T P_f)^-1``, of which the largest axis; inf where fewer than two views are used.
+    """
+    projection = np.stack([c.scale * c.rotation[:2] for c in cameras])  # (F, 2, 3)
+    information = np.einsum("ftp,fki,fkj->tpij", used.astype(float), projection, projection)
+    sigma = np.full(used.shape[1:], np.inf)
+    enough = used.sum(axis=0) >= 2
+    largest = np.linalg.eigvalsh(np.linalg.inv(information[enough]))[:, -1]
+    sigma[enough] = 1e3 * NOISE_PX * np.sqrt(largest)
+    return sigma
+
+
+def score(
+    output: Output,
+    truth: FloatArray,
+    damage: Damage,
+    cameras: tuple[SimulatedCamera, ...] | None = None,
+) -> Score:
     tracks = damage.tracks
     wanted = np.count_nonzero(tracks.observed, axis=0) >= 2
     points = np.where(wanted[..., None], output.points3d, np.nan)
@@ -254,7 +352,14 @@ def score(output: Output, truth: FloatArray, damage: Damage) -> Score:
             "clean_rejected": float(np.mean(rejected[clean])),
             "n_withheld": float(np.count_nonzero(output.withheld)),
         }
+    returned = error.per_point[np.isfinite(error.per_point)]
+    if cameras is not None and output.status is not None:
+        used = np.isin(output.status, (USED, DOWN_WEIGHTED))
+        own = own_sigma_mm(cameras, used)
+        rates["n_beyond_own"] = float(np.count_nonzero(1e3 * error.per_point > GROSS_SIGMAS * own))
     return Score(
+        max_error_mm=1e3 * float(returned.max()) if returned.size else np.nan,
+        errors_mm=1e3 * returned,
         error_mm=1e3 * error.mean,
         coverage=np.count_nonzero(~np.isnan(points[..., 0])) / max(np.count_nonzero(wanted), 1),
         n_gross=float(np.count_nonzero(gross)),
@@ -269,7 +374,12 @@ def score(output: Output, truth: FloatArray, damage: Damage) -> Score:
 FAILURES: Counter[tuple[str, str]] = Counter()
 
 
-def run(name: str, damage: Damage, truth: FloatArray) -> Score:
+def run(
+    name: str,
+    damage: Damage,
+    truth: FloatArray,
+    cameras: tuple[SimulatedCamera, ...] | None = None,
+) -> Score:
     """Method ``name`` on the damaged tracks; a refusal (InputError, FactorizationError)
     is counted in FAILURES and scored as failed."""
     try:
@@ -279,7 +389,7 @@ def run(name: str, damage: Damage, truth: FloatArray) -> Score:
     except (InputError, FactorizationError) as error:
         FAILURES[name, f"{type(error).__name__}: {str(error).split(' (')[0]}"] += 1
         return Score(error_mm=np.nan, coverage=np.nan, failed=True)
-    return score(output, truth, damage)
+    return score(output, truth, damage, cameras)
 
 
 def undamaged(tracks: Tracks) -> Damage:
@@ -320,7 +430,7 @@ def measure(motion: str, seeds: list[int], **damage: object) -> dict[str, Summar
     """Every method on the same damaged tracks of each seed."""
     scores: dict[str, list[Score]] = {name: [] for name in METHODS}
     for seed in seeds:
-        sim = simulate(motion, n_views=N_VIEWS, noise_px=NOISE_PX, seed=seed)
+        sim = recording(motion, seed)
         damaged = damage_tracks(sim.tracks, seed=seed, **damage)  # type: ignore[arg-type]
         for name in METHODS:
             scores[name].append(run(name, damaged, sim.points3d))
@@ -375,10 +485,10 @@ def sweep_outliers(
 # ---------------------------------------------------------------------- must show
 
 
-def must_show_case(motion: str, seed: int) -> dict[str, Score]:
-    """The issue's line for one motion and seed, with its references."""
-    sim = simulate(motion, n_views=N_VIEWS, noise_px=NOISE_PX, seed=seed)
-    damage = damage_tracks(sim.tracks, 0.3, 0.05, block="mixed", seed=seed)
+def must_show_case(motion: str, seed: int, confidence: str = "separating") -> dict[str, Score]:
+    """The issue's line for one motion, seed and confidence model, with its references."""
+    sim = recording(motion, seed)
+    damage = damage_tracks(sim.tracks, 0.3, 0.05, block="mixed", seed=seed, confidence=confidence)
     # the same damaged tracks with the injected outliers removed instead of kept
     outlier = damage.outlier
     oracle = Damage(
@@ -393,19 +503,27 @@ def must_show_case(motion: str, seed: int) -> dict[str, Score]:
     return {
         "undamaged": run("robust", undamaged(sim.tracks), sim.points3d),
         "undamaged plain": run("complete columns", undamaged(sim.tracks), sim.points3d),
-        "damaged": run("robust", damage, sim.points3d),
+        "damaged": run("robust", damage, sim.points3d, sim.cameras),
         "oracle": run("robust", oracle, sim.points3d),
         "complete columns": run("complete columns", damage, sim.points3d),
         "mean fill": run("mean fill", damage, sim.points3d),
     }
 
 
+def gross_sigma_mm(undamaged: Score) -> float:
+    """The robust sigma per axis of the undamaged reconstruction's 3-D error, mm."""
+    if undamaged.errors_mm is None:
+        raise RuntimeError("the undamaged reconstruction returned no point")
+    return float(np.median(undamaged.errors_mm)) / _MAXWELL_MEDIAN
+
+
 def must_show(seeds: list[int]) -> tuple[list[str], list[str], list[str], list[str]]:
     table = [
-        "| motion | undamaged mm | damaged mm | ratio (range) | coverage (lowest) "
-        "| outliers rejected | clean rejected | withheld | points > 100 mm off "
-        "| ratio without them | outliers removed instead: mm, ratio |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| motion | confidence | undamaged mm | damaged mm | ratio (range) | coverage (lowest) "
+        "| outliers rejected | clean rejected | withheld | largest error mm (sigmas) "
+        f"| points > {GROSS_SIGMAS:.0f} sigma | points > {GROSS_SIGMAS:.0f} own sigma "
+        f"| points > {GROSS_MM:.0f} mm | outliers removed instead: mm, ratio |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     baselines = [
         "| motion | undamaged, plain S mm | robust mm | coverage | complete columns mm "
@@ -413,59 +531,87 @@ def must_show(seeds: list[int]) -> tuple[list[str], list[str], list[str], list[s
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     verdicts, scales = [], []
-    for motion in MOTIONS:
-        cameras = simulate(motion, n_views=N_VIEWS, seed=seeds[0]).cameras
+    for motion in motions():
+        cameras = recording(motion, seeds[0]).cameras
         mm_per_px = sorted(1e3 / c.scale for c in cameras)
         depths = sorted(c.depth for c in cameras)
-        cases = [must_show_case(motion, seed) for seed in seeds]
-        s = {name: Summary(tuple(c[name] for c in cases)) for name in cases[0]}
-        damaged = s["damaged"]
-        if damaged.n_failed or s["undamaged"].n_failed:
-            raise RuntimeError(f"{motion}: the robust Algorithm S failed on a seed")
-        reference = s["undamaged"].values("error_mm")
-        ratios = damaged.values("error_mm") / reference
-        kept_ratios = damaged.values("error_without_gross_mm") / reference
-        oracle_ratios = s["oracle"].values("error_mm") / reference
-        errors, coverage = damaged.values("error_mm"), damaged.values("coverage")
-        table.append(
-            f"| {motion} | {s['undamaged'].mean('error_mm'):.1f} | {errors.mean():.1f} | "
-            f"{ratios.mean():.2f} ({ratios.min():.2f}-{ratios.max():.2f}) | "
-            f"{100 * coverage.mean():.1f}% ({100 * coverage.min():.1f}%) | "
-            f"{100 * damaged.mean('outliers_rejected'):.1f}% | "
-            f"{100 * damaged.mean('clean_rejected'):.2f}% | "
-            f"{damaged.mean('n_withheld'):.1f} | {damaged.mean('n_gross'):.1f} | "
-            f"{kept_ratios.mean():.2f} | "
-            f"{s['oracle'].mean('error_mm'):.1f}, {oracle_ratios.mean():.2f} |"
-        )
-        baselines.append(
-            f"| {motion} | {s['undamaged plain'].mean('error_mm'):.1f} | "
-            + " | ".join(
-                [*damaged.cells(), *s["complete columns"].cells(), *s["mean fill"].cells()]
+        for confidence in CONFIDENCE_MODELS:
+            cases = [must_show_case(motion, seed, confidence) for seed in seeds]
+            s = {name: Summary(tuple(c[name] for c in cases)) for name in cases[0]}
+            damaged = s["damaged"]
+            if damaged.n_failed or s["undamaged"].n_failed:
+                raise RuntimeError(f"{motion}: the robust Algorithm S failed on a seed")
+            reference = s["undamaged"].values("error_mm")
+            ratios = damaged.values("error_mm") / reference
+            oracle_ratios = s["oracle"].values("error_mm") / reference
+            errors, coverage = damaged.values("error_mm"), damaged.values("coverage")
+            sigmas = [gross_sigma_mm(c["undamaged"]) for c in cases]
+            beyond = [
+                int(np.count_nonzero(c["damaged"].errors_mm > GROSS_SIGMAS * sigma))
+                for c, sigma in zip(cases, sigmas, strict=True)
+            ]
+            worst = [
+                c["damaged"].max_error_mm / sigma for c, sigma in zip(cases, sigmas, strict=True)
+            ]
+            table.append(
+                f"| {motion} | {confidence} | {s['undamaged'].mean('error_mm'):.2f} | "
+                f"{errors.mean():.2f} | "
+                f"{ratios.mean():.2f} ({ratios.min():.2f}-{ratios.max():.2f}) | "
+                f"{100 * coverage.mean():.1f}% ({100 * coverage.min():.1f}%) | "
+                f"{100 * damaged.mean('outliers_rejected'):.1f}% | "
+                f"{100 * damaged.mean('clean_rejected'):.2f}% | "
+                f"{damaged.mean('n_withheld'):.1f} | "
+                f"{damaged.values('max_error_mm').max():.0f} ({max(worst):.0f}) | "
+                f"{sum(beyond)} in {np.count_nonzero(beyond)} of {len(seeds)} runs | "
+                f"{damaged.values('n_beyond_own').sum():.0f} | "
+                f"{damaged.values('n_gross').sum():.0f} | "
+                f"{s['oracle'].mean('error_mm'):.2f}, {oracle_ratios.mean():.2f} |"
             )
-            + " |"
-        )
-        checks = [
-            (f"ratio {ratios.mean():.2f} <= {TARGET_RATIO}", ratios.mean() <= TARGET_RATIO),
-            (f"error {errors.mean():.1f} mm < {TARGET_MM:.0f} mm", errors.mean() < TARGET_MM),
-            (
-                f"coverage {100 * coverage.mean():.1f}% >= {100 * TARGET_COVERAGE:.0f}%",
-                coverage.mean() >= TARGET_COVERAGE,
-            ),
-        ]
-        met = [text for text, ok in checks if ok]
-        missed = [text for text, ok in checks if not ok]
-        missed_text = f"**missed: {', '.join(missed)}**" if missed else "missed: none"
-        verdicts.append(
-            f"- **{motion}**: met: {', '.join(met) or 'none'}; {missed_text} "
-            f"(ratio within {TARGET_RATIO} in {np.count_nonzero(ratios <= TARGET_RATIO)} of "
-            f"{len(ratios)} seeds; error below {TARGET_MM:.0f} mm in "
-            f"{np.count_nonzero(errors < TARGET_MM)}; coverage at least "
-            f"{100 * TARGET_COVERAGE:.0f}% in {np.count_nonzero(coverage >= TARGET_COVERAGE)})."
-        )
+            if confidence == "separating":
+                baselines.append(
+                    f"| {motion} | {s['undamaged plain'].mean('error_mm'):.1f} | "
+                    + " | ".join(
+                        [*damaged.cells(), *s["complete columns"].cells(), *s["mean fill"].cells()]
+                    )
+                    + " |"
+                )
+            target = TARGET_RATIOS[confidence]
+            checks = [
+                (f"ratio {ratios.mean():.2f} <= {target}", ratios.mean() <= target),
+                (
+                    f"coverage {100 * coverage.mean():.1f}% >= {100 * TARGET_COVERAGE:.0f}%",
+                    coverage.mean() >= TARGET_COVERAGE,
+                ),
+                (
+                    f"{sum(beyond)} returned points > {GROSS_SIGMAS:.0f} sigma (target 0)",
+                    sum(beyond) == 0,
+                ),
+                (
+                    f"{damaged.values('n_beyond_own').sum():.0f} returned points > "
+                    f"{GROSS_SIGMAS:.0f} of their own sigmas",
+                    damaged.values("n_beyond_own").sum() == 0,
+                ),
+            ]
+            if confidence == "separating":
+                checks.insert(
+                    1,
+                    (
+                        f"error {errors.mean():.1f} mm < {TARGET_MM:.0f} mm",
+                        errors.mean() < TARGET_MM,
+                    ),
+                )
+            met = [text for text, ok in checks if ok]
+            missed = [text for text, ok in checks if not ok]
+            missed_text = f"**missed: {', '.join(missed)}**" if missed else "missed: none"
+            verdicts.append(
+                f"- **{motion}, {confidence}**: met: {', '.join(met) or 'none'}; {missed_text} "
+                f"(ratio within {target} in {np.count_nonzero(ratios <= target)} of "
+                f"{len(ratios)} seeds; coverage at least {100 * TARGET_COVERAGE:.0f}% in "
+                f"{np.count_nonzero(coverage >= TARGET_COVERAGE)})."
+            )
         scales.append(
             f"{motion}: cameras {depths[0]:.1f}-{depths[-1]:.1f} m away, "
-            f"{mm_per_px[0]:.1f}-{mm_per_px[-1]:.1f} mm per px, undamaged error "
-            f"{s['undamaged'].mean('error_mm'):.1f} mm"
+            f"{mm_per_px[0]:.1f}-{mm_per_px[-1]:.1f} mm per px"
         )
     return table, baselines, verdicts, scales
 
@@ -480,8 +626,8 @@ def timings(repeats: int) -> list[str]:
         "| robust S, 30% missing + 5% outliers |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for motion in MOTIONS:
-        sim = simulate(motion, n_views=N_VIEWS, noise_px=NOISE_PX, seed=0)
+    for motion in motions():
+        sim = recording(motion, 0)
         gaps = damage_tracks(sim.tracks, 0.3, block="mixed", seed=0).tracks
         damaged = damage_tracks(sim.tracks, 0.3, 0.05, block="mixed", seed=0).tracks
         with warnings.catch_warnings():
@@ -505,6 +651,62 @@ def timings(repeats: int) -> list[str]:
     return lines
 
 
+DEMO_DETECTIONS = REPLAYED_TRC.parents[1] / "pose-associated"
+
+
+def demo_timing(repeats: int) -> list[str]:
+    """The Pose2Sim demo's own detections (4 x 100 x 25, --min-confidence 0.3)."""
+    if not DEMO_DETECTIONS.is_dir():
+        return ["(the Pose2Sim demo is not here: ../shared is absent)"]
+    from mvfactor.io import read_tracks
+
+    tracks = read_tracks(DEMO_DETECTIONS).with_min_confidence(0.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain, robust = interleaved_medians(
+            [
+                partial(reconstruct, tracks, robust=False),
+                partial(reconstruct, tracks, robust=True),
+            ],
+            repeats,
+        )
+    f, t, p = tracks.xy.shape[:3]
+    return [
+        "| recording | F x T x P | plain S | robust S | ratio |",
+        "|---|---|---:|---:|---:|",
+        f"| Pose2Sim demo, its OpenPose detections | {f} x {t} x {p} | {1e3 * plain:.1f} ms | "
+        f"{1e3 * robust:.0f} ms | {robust / plain:.0f} |",
+    ]
+
+
+def memory(n_frames: int) -> list[str]:
+    """Peak memory (tracemalloc) of the robust path over the size of its tracks."""
+    import tracemalloc
+
+    from mvfactor.simulate_lab import simulate_lab
+
+    lines = [
+        "| tracks | size | robust S peak | peak / tracks |",
+        "|---|---:|---:|---:|",
+    ]
+    for frames in (n_frames // 5, n_frames):
+        tracks = simulate_lab(
+            n_views=6, n_points=25, n_frames=frames, missing=0.1, outliers=0.02, seed=0
+        ).tracks
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tracemalloc.start()
+            reconstruct(tracks, robust=True)
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+        size = tracks.xy.nbytes
+        lines.append(
+            f"| 6 x {frames} x 25, 10% missing, 2% outliers | {size / 2**20:.1f} MiB | "
+            f"{peak / 2**20:.1f} MiB | {peak / size:.2f} |"
+        )
+    return lines
+
+
 # ---------------------------------------------------------------------- report
 
 
@@ -514,10 +716,10 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="Few seeds and fractions.")
     args = parser.parse_args()
     if args.quick:
-        seeds, must_seeds, repeats = [0], [0], 3
+        seeds, must_seeds, repeats, memory_frames = [0], [0], 3, 2000
         missing_fractions, outlier_fractions = [0.0, 0.3, 0.6], [0.0, 0.05, 0.2]
     else:
-        seeds, must_seeds, repeats = list(range(5)), list(range(10)), 15
+        seeds, must_seeds, repeats, memory_frames = list(range(5)), list(range(10)), 15, 20000
         missing_fractions = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
         outlier_fractions = [0.0, 0.05, 0.1, 0.15, 0.2]
     start = time.perf_counter()
@@ -532,8 +734,14 @@ def main() -> None:
         "(`damage_tracks`): detections removed at random and/or in occlusion blocks of "
         f"{BLOCK_FRAMES} consecutive frames of one point in one view; gross errors of "
         f"{OUTLIER_PX[0]:.0f}-{OUTLIER_PX[1]:.0f} px in a random direction on a fraction of "
-        f"the remaining detections; confidence U{INLIER_CONFIDENCE} for clean detections and "
-        f"U{OUTLIER_CONFIDENCE} for outliers. Error: mean 3-D distance to the truth after the "
+        "the remaining detections. Confidence, three models: *separating* "
+        f"U{INLIER_CONFIDENCE} for clean detections and U{OUTLIER_CONFIDENCE} for outliers "
+        "(the sweeps below use it); *overlapping* U(0.6, 1.0) and U(0.3, 0.7), a detector "
+        "whose swaps come with high confidence; *uninformative*, every confidence 1. "
+        f"*{REPLAYED}*: Pose2Sim's own 3-D of its demo (21 keypoints, 100 frames at "
+        "60 Hz, Butterworth-filtered), a recorded motion not in the simulator's library, "
+        f"played back through {N_VIEWS} simulated weak-perspective cameras "
+        "(`place_cameras`) with the same noise. Error: mean 3-D distance to the truth after the "
         "best similarity alignment (mirror allowed), over the returned points among the "
         "(frame, point) pairs that at least two views see; coverage: the fraction of those "
         "pairs that get a 3-D point. Every method is run on the same damaged tracks. "
@@ -546,6 +754,16 @@ def main() -> None:
         "",
         *table,
         "",
+        f"*Largest error*: the largest error among the returned points over the seeds, and "
+        "in robust sigmas of the undamaged reconstruction's 3-D error (its median error over "
+        f"{_MAXWELL_MEDIAN}, the median of a 3-D Gaussian's length); *points > "
+        f"{GROSS_SIGMAS:.0f} sigma*: returned points beyond {GROSS_SIGMAS:.0f} such sigmas, "
+        "in all and in how many runs (the issue's target is none); *own sigma*: beyond "
+        f"{GROSS_SIGMAS:.0f} times the point's own noise, what {NOISE_PX:g} px of noise "
+        "leaves through the true cameras with the views the point was triangulated from "
+        "(a point two views see is less certain than the typical one, so a clean two-view "
+        "point can pass the first count with no error of the method: measured, the same "
+        "observations triangulated with the true cameras land as far off). "
         "Ratio: damaged over undamaged error of the robust Algorithm S, per seed, then the "
         "mean (and range) over seeds. *Clean rejected* includes the clean view of each "
         "withheld two-view point (both views of a withheld point are marked rejected). "
@@ -555,8 +773,9 @@ def main() -> None:
         "is the robust reconstruction of the same damaged tracks with the injected outliers "
         "removed instead: what the missing detections alone cost.",
         "",
-        f"Targets (ratio <= {TARGET_RATIO}, error < {TARGET_MM:.0f} mm, coverage >= "
-        f"{100 * TARGET_COVERAGE:.0f}%, means over the seeds):",
+        f"Targets (ratio <= 1.5, 1.7 for uninformative confidence; error < {TARGET_MM:.0f} mm "
+        f"with separating confidence; coverage >= {100 * TARGET_COVERAGE:.0f}%; no returned "
+        f"point beyond {GROSS_SIGMAS:.0f} sigma; means over the seeds):",
         "",
         *verdicts,
         "",
@@ -611,7 +830,17 @@ def main() -> None:
         "",
         *timings(repeats),
         "",
+        *demo_timing(repeats),
+        "",
         f"Medians of {repeats} interleaved repeats.",
+        "",
+        "### Memory of the robust path (tracemalloc, the tracks themselves not counted)",
+        "",
+        *memory(memory_frames),
+        "",
+        "The cameras are fitted on at most 20,000 columns (frames x points) and every "
+        "frame is then triangulated 20,000 columns at a time: what the robust path holds "
+        "beyond its output is bounded, and the ratio falls as the recording grows.",
     ]
     text = "\n".join(sections)
     print(text)

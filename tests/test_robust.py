@@ -403,3 +403,25 @@ def test_two_view_error_the_pair_cannot_see_is_caught_across_gaps(motion, side):
     assert kept.withheld is not None and not kept.withheld[t, p]
     truth = point_error(kept.points3d, sim.points3d, allow_reflection=True).transform
     assert np.linalg.norm(truth(kept.points3d)[t, p] - sim.points3d[t, p]) < 0.03
+
+
+def test_the_closed_form_eigenvalue_range_is_lapacks():
+    from mvfactor.factorization import symmetric_eigenvalue_range
+
+    rng = np.random.default_rng(0)
+    square = rng.standard_normal((2000, 3, 3))
+    wide = rng.standard_normal((200, 2, 3))  # two views' normal matrices: nearly rank 2
+    matrices = np.concatenate(
+        [
+            square @ square.transpose(0, 2, 1),
+            np.einsum("nki,nkj->nij", wide, wide) + 1e-9 * np.eye(3),
+            np.zeros((1, 3, 3)),
+            2.0 * np.eye(3)[None],
+        ]
+    )
+    smallest, largest = symmetric_eigenvalue_range(matrices)
+    expected = np.linalg.eigvalsh(matrices)
+    scale = np.maximum(expected[:, -1], 1e-300)
+    # ~1e-13 of the largest measured; the condition test compares at 1e-8
+    np.testing.assert_array_less(np.abs(smallest - expected[:, 0]) / scale, 1e-11)
+    np.testing.assert_array_less(np.abs(largest - expected[:, -1]) / scale, 1e-11)

@@ -164,11 +164,48 @@ def triangulate_affine(
     enough = (weight > 0).sum(axis=0) >= 2
     if not enough.any():
         return points
-    eig = np.linalg.eigvalsh(normal[enough])
-    well = eig[:, 0] * MAX_TRIANGULATION_CONDITION > eig[:, -1]
+    smallest, largest = symmetric_eigenvalue_range(normal[enough])
+    well = smallest * MAX_TRIANGULATION_CONDITION > largest
     index = np.flatnonzero(enough)[well]
     points[index] = np.linalg.solve(normal[index], rhs[index][..., None])[..., 0]
     return points
+
+
+def symmetric_eigenvalue_range(matrices: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Return the smallest and largest eigenvalues of a stack of symmetric 3 x 3 matrices.
+
+    In closed form (the trigonometric solution of the characteristic cubic, Smith 1961),
+    elementwise over the stack: LAPACK's ``eigvalsh`` called matrix by matrix costs about
+    a microsecond each, which dominated the robust triangulation. The eigenvalues come
+    with an absolute error of about 1e-15 of the largest, ample for the condition test
+    (1e-8).
+
+    Parameters
+    ----------
+    matrices : (n, 3, 3) array
+        Symmetric.
+
+    Returns
+    -------
+    smallest, largest : (n,) arrays
+    """
+    a = matrices
+    q = (a[:, 0, 0] + a[:, 1, 1] + a[:, 2, 2]) / 3.0
+    off = a[:, 0, 1] ** 2 + a[:, 0, 2] ** 2 + a[:, 1, 2] ** 2
+    d0, d1, d2 = a[:, 0, 0] - q, a[:, 1, 1] - q, a[:, 2, 2] - q
+    p = np.sqrt((d0**2 + d1**2 + d2**2 + 2.0 * off) / 6.0)
+    safe = np.where(p > 0, p, 1.0)
+    # det((A - q I) / p) / 2, in [-1, 1]
+    det = (
+        d0 * (d1 * d2 - a[:, 1, 2] ** 2)
+        - a[:, 0, 1] * (a[:, 0, 1] * d2 - a[:, 1, 2] * a[:, 0, 2])
+        + a[:, 0, 2] * (a[:, 0, 1] * a[:, 1, 2] - d1 * a[:, 0, 2])
+    )
+    r = np.clip(det / (2.0 * safe**3), -1.0, 1.0)
+    phi = np.arccos(r) / 3.0
+    largest = q + 2.0 * p * np.cos(phi)
+    smallest = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return smallest, largest
 
 
 def _distance2(block: FloatArray, motion: FloatArray, points: FloatArray) -> FloatArray:

@@ -1,9 +1,11 @@
 """Memory limits: refuse work that cannot fit, and say what to do instead.
 
 An in-memory reconstruction needs a multiple of its input's size (measured with
-``tracemalloc``: about 0.2 times the tracks for complete tracks through the Gram route,
-about 11 times for tracks with gaps or confidence through the robust path, whose
-bundle adjustment and triangulation hold every column). Rather than let the operating
+``tracemalloc``: about 0.2 times the tracks for complete tracks through the Gram route;
+for tracks with gaps or confidence through the robust path, a bounded part -- its bundle
+adjustment sees at most 20,000 columns, and the points are triangulated 20,000 columns
+at a time -- plus the output, 2.9 times 6 x 20,000 x 25 tracks of 46 MiB;
+``benchmarks/bench_missing.py`` measures it). Rather than let the operating
 system kill the process halfway, :func:`require_memory` compares that estimate with the
 memory available now and raises an :class:`~mvfactor.errors.InputError` that points to
 the Dask backend (``--backend dask`` with tracks in zarr), which works block by block.
@@ -15,11 +17,23 @@ import os
 
 from mvfactor.errors import InputError
 
-__all__ = ["PEAK_FACTOR_COMPLETE", "PEAK_FACTOR_ROBUST", "available_memory", "require_memory"]
+__all__ = [
+    "PEAK_FACTOR_COMPLETE",
+    "PEAK_FACTOR_OTHER",
+    "PEAK_FACTOR_ROBUST",
+    "ROBUST_FIXED_BYTES",
+    "available_memory",
+    "require_memory",
+]
 
-#: Peak memory of a reconstruction over the size of its tracks (see the module docstring).
+#: Peak memory of a reconstruction over the size of its tracks (see the module docstring):
+#: the plain Algorithm S on complete tracks; the robust Algorithm S, beyond its bounded
+#: part (ROBUST_FIXED_BYTES); the other paths (Algorithm R, pinhole cameras), not
+#: re-measured since the robust path was bounded.
 PEAK_FACTOR_COMPLETE = 1.0
-PEAK_FACTOR_ROBUST = 12.0
+PEAK_FACTOR_ROBUST = 3.0
+ROBUST_FIXED_BYTES = 160 * 2**20
+PEAK_FACTOR_OTHER = 12.0
 #: Keep this much of the available memory for everything else.
 HEADROOM = 0.8
 DASK_HINT = (

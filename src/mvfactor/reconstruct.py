@@ -555,7 +555,13 @@ def _require_memory(
 
     Returns True for the plain Algorithm S (complete tracks, affine cameras).
     """
-    from mvfactor.limits import PEAK_FACTOR_COMPLETE, PEAK_FACTOR_ROBUST, require_memory
+    from mvfactor.limits import (
+        PEAK_FACTOR_COMPLETE,
+        PEAK_FACTOR_OTHER,
+        PEAK_FACTOR_ROBUST,
+        ROBUST_FIXED_BYTES,
+        require_memory,
+    )
 
     plain = (
         tracks.is_complete
@@ -565,10 +571,16 @@ def _require_memory(
         and robust is not True
         and (tracks.confidence is None or bool(np.nanmin(tracks.confidence, initial=1.0) >= 1))
     )
-    factor = PEAK_FACTOR_COMPLETE if plain else PEAK_FACTOR_ROBUST
+    affine_s = algorithm == "S" and camera in AFFINE_MODELS and not calibrated
+    if plain:
+        needed = PEAK_FACTOR_COMPLETE * tracks.xy.nbytes
+    elif affine_s:  # the robust Algorithm S
+        needed = ROBUST_FIXED_BYTES + PEAK_FACTOR_ROBUST * tracks.xy.nbytes
+    else:
+        needed = PEAK_FACTOR_OTHER * tracks.xy.nbytes
     n_views, n_frames, n_points, _ = tracks.xy.shape
     require_memory(
-        factor * tracks.xy.nbytes,
+        needed,
         f"Reconstructing {n_views} views x {n_frames:,} frames x {n_points} points in memory",
     )
     return plain
