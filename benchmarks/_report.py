@@ -46,8 +46,14 @@ def machine_description() -> str:
         blas = f"{info.get('name')} {info.get('version')}"
     except Exception:  # noqa: BLE001 - descriptive only
         pass
+    threads = [
+        f"{name}={os.environ[name]}"
+        for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+        if name in os.environ
+    ]
+    threading = f", BLAS threads limited ({', '.join(threads)})" if threads else ""
     return (
-        f"{model}, {os.cpu_count()} cores, "
+        f"{model}, {os.cpu_count()} cores{threading}, "
         f"{os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GiB; "
         f"{platform.system()} {platform.machine()}; Python {platform.python_version()}, "
         f"numpy {np.__version__} ({blas})"
