@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.people.detections import Detections
 from mvfactor.simulate import (
     POINT_NAMES,
     SKELETON_EDGES,
@@ -78,9 +79,11 @@ __all__ = [
     "SEGMENTS",
     "TURN_PERIOD",
     "LabSimulation",
+    "PeopleSimulation",
     "lab_motion",
     "lab_points",
     "simulate_lab",
+    "simulate_people",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -920,6 +923,344 @@ def simulate_lab(
         centre=centre,
         missing=removed,
         outlier=outlier,
+    )
+
+
+# ------------------------------------------------------------------------- people
+
+#: Statures (metres) of the simulated people, in order: distinct enough (4 % apart or
+#: more) for their segment lengths to tell them apart.
+PEOPLE_HEIGHTS = (1.62, 1.78, 1.70, 1.88, 1.55)
+
+#: Radius (metres) of a body as an occluder: a keypoint is hidden behind another
+#: person when its image is within this radius (seen at the occluder's depth) of the
+#: image of one of the occluder's bones.
+BODY_RADIUS = 0.12
+
+
+@dataclass(frozen=True, eq=False)
+class PeopleSimulation:
+    """A simulated recording of several people walking through each other's sight lines.
+
+    Attributes
+    ----------
+    detections : Detections
+        What per-camera detectors give: ``xy`` (n_views, n_frames, n_people, n_points,
+        2) pixels, the slots of each frame in a random order, NaN where a keypoint is
+        not detected (hidden by another person, outside the image, missing) and in
+        empty slots; confidences as :func:`simulate_lab`'s; ``identity`` -1 or each
+        camera's own 2-D tracks (see :func:`simulate_people`).
+    points3d : (n_people, n_frames, n_points, 3) array
+        The true positions, world metres (Z up), NaN while a person is away.
+    cameras : tuple of CalibratedCamera
+        The true cameras, in the order of the views.
+    slot_person : (n_views, n_frames, n_people) int array
+        The truth of the slots: which person (0-based, the index of ``points3d``) each
+        slot holds, -1 for an empty slot.
+    present : (n_people, n_frames) bool array
+        True while the person is in the scene.
+    hidden : (n_views, n_people, n_frames, n_points) bool array
+        True where the keypoint is hidden behind another person in that camera.
+    heights : (n_people,) array
+        The statures, metres.
+    """
+
+    detections: Detections
+    points3d: FloatArray
+    cameras: tuple[CalibratedCamera, ...]
+    slot_person: NDArray[np.int64]
+    present: BoolArray
+    hidden: BoolArray
+    heights: FloatArray
+
+    def person_slots(self, person: int) -> NDArray[np.int64]:
+        """(n_views, n_frames): the slot holding ``person`` (0-based), -1 where none."""
+        hit = self.slot_person == person
+        return np.where(hit.any(axis=-1), hit.argmax(axis=-1), -1).astype(np.int64)
+
+    def person_tracks(self, person: int) -> Tracks:
+        """The true detections of one person (0-based), as ordinary tracks."""
+        return self.detections.slot_tracks(self.person_slots(person))
+
+
+def _walk_paths(
+    n_people: int, n_frames: int, fps: float, amplitude: float, rng: np.random.Generator
+) -> FloatArray:
+    """(n_people, n_frames, 2) floor positions: back and forth along lines that cross.
+
+    Person p walks along the direction ``pi p / n_people`` (plus a little jitter),
+    through a point within 0.3 m of the centre, ``amplitude`` metres either way, one
+    return trip every 8-12 s, each from their own phase.
+    """
+    time = np.arange(n_frames) / fps
+    paths = np.empty((n_people, n_frames, 2))
+    for p in range(n_people):
+        angle = math.pi * p / n_people + rng.uniform(-0.15, 0.15)
+        direction = np.array([math.cos(angle), math.sin(angle)])
+        across = np.array([-direction[1], direction[0]])
+        offset = rng.uniform(-0.3, 0.3)
+        period = rng.uniform(8.0, 12.0)
+        phase = rng.uniform(0.0, 2.0 * math.pi)
+        along = amplitude * np.sin(2.0 * math.pi * time / period + phase)
+        paths[p] = along[:, None] * direction + offset * across
+    return paths
+
+
+def _hidden_by_others(
+    pixels: FloatArray, depth: FloatArray, focal: float, present: BoolArray
+) -> BoolArray:
+    """(n_people, n_frames, n_points) bool: hidden behind another person in one camera.
+
+    ``pixels`` (n_people, n_frames, n_points, 2), ``depth`` (n_people, n_frames,
+    n_points) metres along the viewing direction. A keypoint is hidden when the image of
+    a bone of a nearer person (pelvis nearer by 0.1 m or more) passes within
+    :data:`BODY_RADIUS` of it, at that person's depth.
+    """
+    n_people = pixels.shape[0]
+    edges = np.array(SKELETON_EDGES)
+    hidden = np.zeros(pixels.shape[:3], dtype=bool)
+    pelvis = _INDEX["pelvis"]
+    for q in range(n_people):
+        a = pixels[q][:, edges[:, 0]]  # (T, E, 2)
+        b = pixels[q][:, edges[:, 1]]
+        ab = b - a
+        length2 = np.maximum(np.einsum("tec,tec->te", ab, ab), 1e-12)
+        radius = focal * BODY_RADIUS / depth[q, :, pelvis]  # (T,)
+        for p in range(n_people):
+            if p == q:
+                continue
+            x = pixels[p]  # (T, K, 2)
+            ax = x[:, :, None, :] - a[:, None]  # (T, K, E, 2)
+            s = np.clip(np.einsum("tkec,tec->tke", ax, ab) / length2[:, None], 0.0, 1.0)
+            gap = ax - s[..., None] * ab[:, None]
+            distance = np.sqrt(np.einsum("tkec,tkec->tke", gap, gap).min(axis=-1))
+            behind = depth[p] > depth[q, :, pelvis][:, None] + 0.1
+            hit = (distance < radius[:, None]) & behind & present[q][:, None]
+            hidden[p] |= hit
+    return hidden
+
+
+def simulate_people(
+    n_people: int = 3,
+    *,
+    n_views: int = 4,
+    n_points: int = 15,
+    n_frames: int = 600,
+    fps: float = 30.0,
+    distance: float = 8.0,
+    focal: float = 1400.0,
+    image_size: tuple[int, int] = (1920, 1088),
+    amplitude: float = 1.5,
+    k1_max: float = 0.02,
+    noise_px: float = 1.0,
+    missing: float = 0.05,
+    block_frames: int = 10,
+    outliers: float = 0.01,
+    outlier_px: tuple[float, float] = (40.0, 200.0),
+    identities: str = "tracks",
+    switches: int = 1,
+    away: tuple[tuple[int, int, int], ...] = (),
+    seed: int = 0,
+) -> PeopleSimulation:
+    """Simulate several people walking through each other's lines of sight in the lab.
+
+    Each person (statures :data:`PEOPLE_HEIGHTS`, in order) performs the in-place script
+    of :func:`lab_motion` (person p starting ``4 p`` seconds into it, so they do
+    different things) while walking back and forth along a straight line through the
+    middle of the room, ``amplitude`` metres either way; the lines cross near the centre
+    at angles spread over half a turn, so the people pass in front of each other in
+    every camera. The cameras are :func:`simulate_lab`'s, placed all around at about
+    ``distance`` from the centre.
+
+    The damage, in order: a keypoint is **hidden** when another, nearer person's body
+    covers it in that camera (:data:`BODY_RADIUS` around the image of each bone);
+    keypoints outside an image are not detected; then Gaussian noise of ``noise_px``,
+    ``missing`` of the detections removed in blocks of ``block_frames`` frames, and
+    ``outliers`` moved by U(``outlier_px``) pixels (confidence U(0.2, 0.6) instead of
+    U(0.7, 1)). A person with no keypoint left in a camera and frame has no detection
+    there. The detections of each frame fill its slots in a random order.
+
+    Parameters
+    ----------
+    n_people : int
+        1 to 5.
+    n_views, n_points, n_frames, fps, focal, k1_max, noise_px, missing, block_frames, \
+outliers, outlier_px
+        As :func:`simulate_lab` (``n_points`` 15 to 100).
+    distance : float
+        Nominal distance of the cameras from the centre, metres.
+    image_size : (int, int)
+        ``(width, height)`` pixels (landscape by default: people walk sideways).
+    amplitude : float
+        How far each person walks either way from the middle of their line, metres.
+    identities : {"tracks", "none"}
+        ``"tracks"``: ``identity`` holds realistic 2-D tracks of each camera: a new track
+        number whenever a person comes back into that camera after a frame without a
+        detection, and ``switches`` identity switches per camera (from a random frame on,
+        two people present exchange their track numbers). ``"none"``: -1 everywhere.
+    switches : int
+        Identity switches per camera with ``identities="tracks"``.
+    away : tuple of (person, first, stop)
+        Person (0-based) absent from the scene in frames ``first .. stop - 1`` (seen by
+        no camera): leaving and coming back.
+    seed : int
+        Non-negative seed: same arguments, the same result.
+
+    Returns
+    -------
+    PeopleSimulation
+        The detections and the truth (3-D per person, which slot is whom).
+
+    Raises
+    ------
+    InputError
+        For a bad argument.
+    """
+    n_people = _count(n_people, "n_people", 1, len(PEOPLE_HEIGHTS))
+    n_views = _count(n_views, "n_views", 2, MAX_VIEWS)
+    n_points = _count(n_points, "n_points", MIN_POINTS, MAX_POINTS)
+    n_frames = _count(n_frames, "n_frames", 1, 10**7)
+    fps = _positive(fps, "fps")
+    distance = _positive(distance, "distance")
+    focal = _positive(focal, "focal")
+    width, image_height = _image_size(image_size)
+    amplitude = _non_negative(amplitude, "amplitude")
+    k1_max = _non_negative(k1_max, "k1_max")
+    noise_px = _non_negative(noise_px, "noise_px")
+    missing = _fraction(missing, "missing")
+    block_frames = _count(block_frames, "block_frames", 1, 10**7)
+    outliers = _fraction(outliers, "outliers")
+    low, high = _outlier_px(outlier_px)
+    if identities not in ("tracks", "none"):
+        raise InputError(f"Expected `identities` 'tracks' or 'none', got {identities!r}.")
+    switches = _count(switches, "switches", 0, 10**6)
+    seed = _seed(seed)
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(7)]
+    camera_rng, path_rng, noise_rng, missing_rng, outlier_rng, confidence_rng, slot_rng = rngs
+
+    present = np.ones((n_people, n_frames), dtype=bool)
+    for entry in away:
+        try:
+            person, first, stop = (int(v) for v in entry)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"Expected each of `away` to be (person, first, stop), got {entry!r}."
+            ) from None
+        if not 0 <= person < n_people or not 0 <= first <= stop <= n_frames:
+            raise InputError(
+                f"Expected `away` entries with a person in 0..{n_people - 1} and frames "
+                f"within 0..{n_frames}, got {entry!r}."
+            )
+        present[person, first:stop] = False
+
+    heights = np.array(PEOPLE_HEIGHTS[:n_people])
+    paths = _walk_paths(n_people, n_frames, fps, amplitude, path_rng)
+    points3d = np.empty((n_people, n_frames, n_points, 3))
+    for p in range(n_people):
+        points3d[p] = _lab_motion(n_frames, fps, n_points, float(heights[p]), 4.0 * p)
+        points3d[p, ..., :2] += paths[p][:, None, :]
+    centre = np.array([0.0, 0.0, CENTRE_HEIGHT * float(heights.mean())])
+    cameras = _place_cameras(
+        camera_rng, n_views, centre, distance, focal, 0.15, 30.0, k1_max, (width, image_height)
+    )
+    names, _ = lab_points(n_points)
+
+    # (V, P, T, K, 2) clean pixels, their depths, what each camera can see
+    clean = np.stack([camera.project(points3d) for camera in cameras])
+    depth = np.stack(
+        [
+            points3d @ camera.rotation_matrix[2] + camera.translation[2]
+            for camera in cameras
+        ]
+    )
+    hidden = np.stack(
+        [
+            _hidden_by_others(clean[v], depth[v], float(camera.matrix[0, 0]), present)
+            for v, camera in enumerate(cameras)
+        ]
+    )
+    inside = (
+        (clean >= 0.0).all(axis=-1)
+        & (clean < np.array([width, image_height])).all(axis=-1)
+        & (depth > 0.1)
+    )
+    seen = inside & ~hidden & present[None, :, :, None]
+
+    # the usual damage, on (V, T, P * K)
+    layout = (n_views, n_frames, n_people * n_points)
+    xy = clean + noise_px * noise_rng.standard_normal(clean.shape)
+    flat_xy = np.moveaxis(xy, 1, 2).reshape(*layout, 2)
+    removed = _occlusions(missing_rng, layout, missing, block_frames)
+    flat_seen = np.moveaxis(seen, 1, 2).reshape(layout) & ~removed
+    candidates = np.flatnonzero(flat_seen)
+    n_outliers = round(outliers * candidates.size)
+    chosen = outlier_rng.choice(candidates, size=n_outliers, replace=False)
+    outlier = np.zeros(layout, dtype=bool)
+    outlier.flat[chosen] = True
+    size = outlier_rng.uniform(low, high, n_outliers)
+    angle = outlier_rng.uniform(0.0, 2.0 * np.pi, n_outliers)
+    moved = flat_xy.reshape(-1, 2)
+    moved[chosen] += size[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    confidence = np.where(
+        outlier,
+        confidence_rng.uniform(*OUTLIER_CONFIDENCE, size=layout),
+        confidence_rng.uniform(*INLIER_CONFIDENCE, size=layout),
+    )
+    flat_xy[~flat_seen] = np.nan
+    confidence[~flat_seen] = np.nan
+    by_person_xy = flat_xy.reshape(n_views, n_frames, n_people, n_points, 2)
+    by_person_conf = confidence.reshape(n_views, n_frames, n_people, n_points)
+    detected = flat_seen.reshape(n_views, n_frames, n_people, n_points).any(axis=-1)
+
+    # each camera's 2-D tracks: a new number after every frame without a detection
+    track = np.full((n_views, n_frames, n_people), -1, dtype=np.int64)
+    if identities == "tracks":
+        for v in range(n_views):
+            counter = 0
+            for p in range(n_people):
+                starts = detected[v, :, p] & ~np.concatenate([[False], detected[v, :-1, p]])
+                numbers = counter + np.cumsum(starts) - 1
+                counter += int(starts.sum())
+                track[v, :, p] = np.where(detected[v, :, p], numbers, -1)
+            for _ in range(switches if n_people > 1 else 0):
+                frame = int(slot_rng.integers(n_frames // 4, max(n_frames // 4 + 1, n_frames)))
+                a, b = slot_rng.choice(n_people, size=2, replace=False)
+                tail = track[v, frame:, a].copy()
+                track[v, frame:, a] = track[v, frame:, b]
+                track[v, frame:, b] = tail
+
+    # shuffle the detections of every camera and frame into the slots
+    out_xy = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
+    out_conf = np.full((n_views, n_frames, n_people, n_points), np.nan)
+    out_identity = np.full((n_views, n_frames, n_people), -1, dtype=np.int64)
+    slot_person = np.full((n_views, n_frames, n_people), -1, dtype=np.int64)
+    order = np.argsort(slot_rng.random((n_views, n_frames, n_people)), axis=-1)
+    for v in range(n_views):
+        for t in range(n_frames):
+            people = order[v, t][detected[v, t, order[v, t]]]
+            count = people.size
+            out_xy[v, t, :count] = by_person_xy[v, t, people]
+            out_conf[v, t, :count] = by_person_conf[v, t, people]
+            out_identity[v, t, :count] = track[v, t, people]
+            slot_person[v, t, :count] = people
+    truth = points3d.copy()
+    truth[~present] = np.nan
+    detections = Detections(
+        out_xy,
+        out_conf,
+        out_identity,
+        views=tuple(camera.name for camera in cameras),
+        points=names,
+        fps=fps,
+    )
+    return PeopleSimulation(
+        detections=detections,
+        points3d=truth,
+        cameras=cameras,
+        slot_person=slot_person,
+        present=present,
+        hidden=hidden,
+        heights=heights,
     )
 
 

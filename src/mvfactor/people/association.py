@@ -1,0 +1,492 @@
+"""Every person, associated across cameras and over time, without a calibration.
+
+:func:`associate_people` turns :class:`~mvfactor.people.Detections` (any number of
+people per camera, in any order) into one :class:`~mvfactor.Tracks` holding every
+person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
+:func:`mvfactor.reconstruct.reconstruct`: the calibration then uses all people at once.
+
+1. **Seed** (:mod:`mvfactor.people.epipolar`): per camera the 2-D track
+   (:mod:`mvfactor.people.tracklets`) that together form the person most consistent
+   across cameras, by epipolar geometry; the cameras are calibrated on that person alone
+   (:func:`~mvfactor.reconstruct.reconstruct` with ``camera``).
+2. **Per frame**, with those cameras: every person followed so far is predicted (their
+   last 3-D keypoints moved by their recent velocity) and projected into every camera;
+   each camera's detections are assigned to them by
+   :func:`scipy.optimize.linear_sum_assignment` on the confidence-weighted median
+   keypoint distance, gated at :data:`GATE` of the person's size in that image. The
+   assigned detections are triangulated, and a camera whose detection then reprojects
+   beyond the gate is dropped (when three or more see the person). Detections left
+   over start new people when they are consistent (triangulated, every one within the
+   gate) in at least :data:`NEW_PERSON_VIEWS` cameras (two when there are only two):
+   two cameras alone cannot tell a person from a "ghost" where the epipolar lines of
+   two people cross.
+3. **Identities over time** (:mod:`mvfactor.people.identities`): pieces of one person
+   are joined by 3-D continuity, or, after a longer absence, by body proportions; a
+   returning person not clearly recognised gets a new number. People are numbered
+   from 1 in order of first appearance; pieces of fewer than :data:`MIN_FRAMES` frames
+   are dropped as spurious.
+
+Triangulation is the project's: :func:`mvfactor.factorization.triangulate_affine` for
+affine cameras, :func:`mvfactor.triangulation.triangulate` for pinhole ones.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+from mvfactor.cameras import AffineCamera, motion_matrix
+from mvfactor.errors import InputError
+from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.people.detections import Detections
+from mvfactor.people.epipolar import EPIPOLAR_TOLERANCE, Seed, choose_seed
+from mvfactor.people.identities import Piece, join_pieces
+from mvfactor.people.layout import person_points
+from mvfactor.people.tracklets import detection_sizes, tracklets
+from mvfactor.tracks import Tracks
+
+__all__ = ["GATE", "MIN_FRAMES", "NEW_PERSON_VIEWS", "Association", "associate_people"]
+
+FloatArray = NDArray[np.float64]
+
+#: A detection is assigned to a predicted person when its median keypoint distance to
+#: the prediction is within this fraction of the person's size in that image.
+GATE = 0.15
+
+#: Cameras that must agree on a group of unassigned detections to start a new person.
+NEW_PERSON_VIEWS = 3
+
+#: People (after joining) followed for fewer frames are dropped as spurious.
+MIN_FRAMES = 5
+
+#: Followed people not seen for more than this many frames are no longer predicted.
+MAX_GAP = 10
+
+
+@dataclass(frozen=True, eq=False)
+class Association:
+    """Every person's detections, associated across cameras and over time.
+
+    Attributes
+    ----------
+    tracks : Tracks
+        ``(n_views, n_frames, n_people * n_points, 2)`` pixels: every person's keypoints,
+        person-major, labelled ``"N:keypoint"``; NaN where a person is not detected.
+    people : tuple of int
+        The person numbers, from 1, in order of first appearance.
+    assignment : (n_views, n_frames, n_slots) int array
+        The person each detection was given to, 0 for none.
+    present : (n_people, n_frames) bool array
+        Frames where the person was triangulated (seen by two or more cameras).
+    seed : Seed
+        The person the cameras were calibrated on first.
+    seed_reconstruction : Reconstruction
+        That calibration.
+    """
+
+    tracks: Tracks
+    people: tuple[int, ...]
+    assignment: NDArray[np.int64]
+    present: NDArray[np.bool_]
+    seed: Seed
+    seed_reconstruction: Any
+
+    def summary(self) -> dict[str, Any]:
+        """Return what ``summary.json`` -> ``people`` holds, JSON-ready."""
+        n_points = self.tracks.n_points // max(len(self.people), 1)
+        observed = self.tracks.observed.reshape(
+            self.tracks.n_views, self.tracks.n_frames, len(self.people), n_points
+        )
+        frames = self.tracks.frames
+        listed = []
+        for index, person in enumerate(self.people):
+            present = self.present[index]
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], present.astype(int), [0]])))
+            ranges = [
+                [int(frames[a]), int(frames[b - 1])]
+                for a, b in zip(edges[::2], edges[1::2], strict=True)
+            ]
+            listed.append(
+                {
+                    "person": person,
+                    "frames_present": int(present.sum()),
+                    "frame_ranges": ranges,
+                    "detections": int(np.count_nonzero(self.assignment == person)),
+                    "observations": int(observed[:, :, index].sum()),
+                    "points_seen_by_2_views": int((observed[:, :, index].sum(axis=0) >= 2).sum()),
+                }
+            )
+        return {
+            "n_people": len(self.people),
+            "people": listed,
+            "seed": self.seed.to_dict(self.tracks.views),
+            "new_person_views": NEW_PERSON_VIEWS,
+            "returning_people": "re-identified by body proportions when clear, "
+            "otherwise given a new number",
+        }
+
+
+class _Geometry:
+    """Projection and triangulation with the seed's cameras (affine or pinhole)."""
+
+    def __init__(self, cameras: tuple[Any, ...]) -> None:
+        self.cameras = cameras
+        self.affine = all(isinstance(c, AffineCamera) for c in cameras)
+        if self.affine:
+            self.motion = motion_matrix(list(cameras))
+            self.offsets = np.stack([c.offset for c in cameras])
+
+    def project(self, points: FloatArray) -> FloatArray:
+        """(..., 3) -> (n_views, ..., 2) pixels."""
+        if self.affine:
+            return np.stack([c.project(points) for c in self.cameras])
+        return np.stack([c.project(points) for c in self.cameras])
+
+    def triangulate(self, xy: FloatArray, weights: FloatArray) -> FloatArray:
+        """(n_views, n, 2) pixels (NaN not seen), (n_views, n) weights -> (n, 3)."""
+        if self.affine:
+            from mvfactor.factorization import triangulate_affine
+
+            centred = xy - self.offsets[:, None, :]
+            rows = np.concatenate([centred[..., 0], centred[..., 1]])
+            observed = ~np.isnan(xy[..., 0])
+            return triangulate_affine(self.motion, rows, observed, weights)
+        from mvfactor.triangulation import triangulate
+
+        calibrated = [c for c in self.cameras if isinstance(c, CalibratedCamera)]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out = triangulate(xy[:, None], calibrated, np.clip(weights, 0, 1)[:, None])
+        return np.asarray(out[0], dtype=np.float64)
+
+
+def _weighted_median(distance: FloatArray, weight: FloatArray) -> FloatArray:
+    """Weighted median along the last axis (NaN distances and 0 weights left out)."""
+    weight = np.where(np.isnan(distance), 0.0, weight)
+    filled = np.where(np.isnan(distance), np.inf, distance)
+    order = np.argsort(filled, axis=-1)
+    d = np.take_along_axis(filled, order, axis=-1)
+    w = np.take_along_axis(weight, order, axis=-1)
+    cumulative = np.cumsum(w, axis=-1)
+    total = cumulative[..., -1:]
+    index = np.argmax(cumulative >= 0.5 * total, axis=-1)
+    out = np.take_along_axis(d, index[..., None], axis=-1)[..., 0]
+    return np.where((total[..., 0] > 0) & ((weight > 0).sum(axis=-1) >= 3), out, np.inf)
+
+
+@dataclass
+class _Followed:
+    piece: int
+    points: FloatArray  # (K, 3) last known position of each keypoint
+    last: int
+    velocity: FloatArray  # (3,) per frame
+
+
+def _centroid(points: FloatArray) -> FloatArray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.asarray(np.nanmedian(points, axis=0), dtype=np.float64)
+
+
+def _size3d(points: FloatArray) -> float:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        extent = np.nanmax(points, axis=0) - np.nanmin(points, axis=0)
+    return float(np.linalg.norm(np.nan_to_num(extent)))
+
+
+def associate_people(
+    detections: Detections,
+    *,
+    camera: str = "weak-perspective",
+    image_size: tuple[int, int] | None = None,
+    min_confidence: float = 0.0,
+    epipolar_tolerance: float = EPIPOLAR_TOLERANCE,
+    reconstruct_options: Mapping[str, Any] | None = None,
+) -> Association:
+    """Associate every person's detections across cameras and over time, calibration-free.
+
+    Parameters
+    ----------
+    detections : Detections
+        Several people per camera, in any order (see :class:`Detections`).
+    camera : str
+        The camera model the cameras are calibrated with on the seed person
+        (:func:`mvfactor.reconstruct.reconstruct`'s ``camera``).
+    image_size : (width, height), optional
+        For ``camera="perspective"``, as :func:`~mvfactor.reconstruct.reconstruct`.
+    min_confidence : float
+        Detections below it count as not seen, everywhere.
+    epipolar_tolerance : float
+        The largest relative epipolar residual of the best matching pair of 2-D tracks
+        (:data:`~mvfactor.people.epipolar.EPIPOLAR_TOLERANCE`).
+    reconstruct_options : mapping, optional
+        Further arguments of :func:`~mvfactor.reconstruct.reconstruct` for the seed's
+        calibration.
+
+    Returns
+    -------
+    Association
+        The associated tracks (reconstruct them for the 3-D of everyone), the people
+        and what each detection was given to.
+
+    Raises
+    ------
+    InputError
+        No person consistent across cameras (the message says why), fewer than two
+        views, or a bad argument.
+    """
+    from mvfactor.reconstruct import reconstruct
+
+    if not isinstance(detections, Detections):
+        raise InputError(f"Expected `detections` to be Detections, got {type(detections)}.")
+    if detections.n_views < 2:
+        raise InputError(
+            f"Expected at least 2 views, got {detections.n_views}: one camera cannot see depth."
+        )
+    if not 0.0 <= min_confidence <= 1.0:
+        raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
+    xy = detections.xy
+    confidence = detections.confidence
+    if confidence is not None and min_confidence > 0:
+        low = confidence < min_confidence
+        xy = xy.copy()
+        xy[low] = np.nan
+    weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
+
+    labels = tracklets(xy, detections.identity)
+    seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
+    masked = Detections(xy, confidence, views=detections.views, points=detections.points)
+    seed_tracks = masked.slot_tracks(seed.slots)
+    options = dict(reconstruct_options or {})
+    if image_size is not None:
+        options["image_size"] = image_size
+    seed_fit = reconstruct(seed_tracks, camera=camera, **options)
+    geometry = _Geometry(seed_fit.cameras)
+
+    assignment, pieces, piece_present = _follow(xy, weight, geometry, detections.points)
+    owner = join_pieces(pieces)
+    # people: owners with enough frames, numbered by first appearance
+    frames_of: dict[int, NDArray[np.bool_]] = {}
+    for index, who in enumerate(owner):
+        frames_of[who] = frames_of.get(who, np.zeros(detections.n_frames, dtype=bool)) | (
+            piece_present[index]
+        )
+    kept = [who for who in sorted(frames_of, key=lambda w: pieces[w].first)]
+    kept = [who for who in kept if frames_of[who].sum() >= MIN_FRAMES]
+    number = {who: n for n, who in enumerate(kept, start=1)}
+    piece_number = np.array([number.get(owner[i], 0) for i in range(len(pieces))] + [0])
+    final = np.where(assignment >= 0, piece_number[assignment], 0)
+
+    n_views, n_frames, n_slots, n_points = xy.shape[:4]
+    n_people = len(kept)
+    out = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
+    out_conf = None if confidence is None else np.full(out.shape[:4], np.nan)
+    v, t, s = np.nonzero(final > 0)
+    p = final[v, t, s] - 1
+    out[v, t, p] = xy[v, t, s]
+    if out_conf is not None and confidence is not None:
+        out_conf[v, t, p] = confidence[v, t, s]
+        out_conf[np.isnan(out[..., 0])] = np.nan
+    people = tuple(range(1, n_people + 1))
+    tracks = Tracks(
+        out.reshape(n_views, n_frames, n_people * n_points, 2),
+        None if out_conf is None else out_conf.reshape(n_views, n_frames, -1),
+        views=detections.views,
+        points=person_points(people, detections.points),
+        frames=detections.frames,
+        fps=detections.fps,
+    )
+    present = np.stack([frames_of[who] for who in kept]) if kept else np.zeros((0, n_frames), bool)
+    return Association(
+        tracks=tracks,
+        people=people,
+        assignment=final.astype(np.int64),
+        present=present,
+        seed=seed,
+        seed_reconstruction=seed_fit,
+    )
+
+
+def _follow(
+    xy: FloatArray, weight: FloatArray, geometry: _Geometry, names: tuple[str, ...]
+) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]]]:
+    """The per-frame association: (n_views, n_frames, n_slots) piece of each detection."""
+    from mvfactor.skeletons import skeleton_for
+
+    n_views, n_frames, n_slots, n_points = xy.shape[:4]
+    _, bones = skeleton_for(names)
+    assignment = np.full((n_views, n_frames, n_slots), -1, dtype=np.int64)
+    pieces: list[Piece] = []
+    present: list[NDArray[np.bool_]] = []
+    followed: list[_Followed] = []
+    sizes = detection_sizes(xy)  # (V, T, S)
+    new_views = min(NEW_PERSON_VIEWS, n_views)
+    bone_index = np.array(bones, dtype=np.intp).reshape(-1, 2)
+    for t in range(n_frames):
+        frame_xy = xy[:, t]  # (V, S, K, 2)
+        frame_w = weight[:, t]
+        detected = frame_w.sum(axis=-1) > 0  # (V, S)
+        followed = [f for f in followed if t - f.last <= MAX_GAP]
+        taken = np.zeros((n_views, n_slots), dtype=bool)
+        chosen = np.full((len(followed), n_views), -1, dtype=np.int64)
+        if followed:
+            predicted = np.stack([f.points + f.velocity * (t - f.last) for f in followed])
+            projected = geometry.project(predicted)  # (V, A, K, 2)
+            gate = GATE * detection_sizes(projected)  # (V, A)
+            for v in range(n_views):
+                slots = np.flatnonzero(detected[v])
+                if slots.size == 0:
+                    continue
+                d = np.linalg.norm(projected[v][:, None] - frame_xy[v, slots][None], axis=-1)
+                cost = _weighted_median(d, np.broadcast_to(frame_w[v, slots][None], d.shape))
+                big = np.where(cost <= gate[v][:, None], cost, 1e12)
+                rows, cols = linear_sum_assignment(big)
+                for r, c in zip(rows, cols, strict=True):
+                    if big[r, c] < 1e12:
+                        chosen[r, v] = slots[c]
+                        taken[v, slots[c]] = True
+            points3d = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
+            # drop a camera that disagrees with the others, when 3+ see the person
+            reprojected = geometry.project(points3d)
+            for a in range(len(followed)):
+                views = np.flatnonzero(chosen[a] >= 0)
+                if views.size < 3:
+                    continue
+                errors = []
+                for v in views:
+                    d = np.linalg.norm(reprojected[v, a] - frame_xy[v, chosen[a, v]], axis=-1)
+                    errors.append(
+                        float(_weighted_median(d[None], frame_w[v, chosen[a, v]][None])[0])
+                    )
+                worst = int(np.argmax(errors))
+                limit = GATE * float(sizes[views[worst], t, chosen[a, views[worst]]])
+                if errors[worst] > limit:
+                    taken[views[worst], chosen[a, views[worst]]] = False
+                    chosen[a, views[worst]] = -1
+            points3d = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
+            for a, f in enumerate(followed):
+                views = np.flatnonzero(chosen[a] >= 0)
+                if views.size < 2 or np.isnan(points3d[a, :, 0]).all():
+                    for v in views:
+                        taken[v, chosen[a, v]] = False
+                    continue
+                _update(f, points3d[a], t, pieces, present, bone_index)
+                assignment[views, t, chosen[a, views]] = f.piece
+        # leftovers: new people
+        for group, points in _new_groups(geometry, frame_xy, frame_w, detected & ~taken, new_views):
+            piece = Piece(t, t, _centroid(points), _centroid(points), _size3d(points))
+            pieces.append(piece)
+            present.append(np.zeros(n_frames, dtype=bool))
+            f = _Followed(len(pieces) - 1, points.copy(), t, np.zeros(3))
+            _update(f, points, t, pieces, present, bone_index)
+            followed.append(f)
+            for v, slot in group:
+                assignment[v, t, slot] = f.piece
+    return assignment, pieces, present
+
+
+def _update(
+    f: _Followed,
+    points: FloatArray,
+    t: int,
+    pieces: list[Piece],
+    present: list[NDArray[np.bool_]],
+    bones: NDArray[np.intp],
+) -> None:
+    piece = pieces[f.piece]
+    centre = _centroid(points)
+    if t > f.last and np.isfinite(centre).all():
+        step = (centre - piece.last_centroid) / (t - f.last)
+        f.velocity = 0.5 * f.velocity + 0.5 * np.nan_to_num(step)
+    seen = ~np.isnan(points[:, 0])
+    f.points = np.where(seen[:, None], points, f.points)
+    f.last = t
+    piece.last = t
+    if np.isfinite(centre).all():
+        piece.last_centroid = centre
+    piece.size = max(piece.size, _size3d(points))
+    if bones.size and len(piece.lengths) < 400:
+        piece.lengths.append(np.linalg.norm(points[bones[:, 0]] - points[bones[:, 1]], axis=-1))
+    present[f.piece][t] = True
+
+
+def _triangulate_chosen(
+    geometry: _Geometry, frame_xy: FloatArray, frame_w: FloatArray, chosen: NDArray[np.int64]
+) -> FloatArray:
+    """(A, K, 3) the people of ``chosen`` (A, V) slots, triangulated together."""
+    n_people, n_views = chosen.shape
+    n_points = frame_xy.shape[2]
+    xy = np.full((n_views, n_people, n_points, 2), np.nan)
+    w = np.zeros((n_views, n_people, n_points))
+    a, v = np.nonzero(chosen >= 0)
+    xy[v, a] = frame_xy[v, chosen[a, v]]
+    w[v, a] = frame_w[v, chosen[a, v]]
+    xy[w <= 0] = np.nan
+    out = geometry.triangulate(xy.reshape(n_views, -1, 2), w.reshape(n_views, -1))
+    return out.reshape(n_people, n_points, 3)
+
+
+def _new_groups(
+    geometry: _Geometry,
+    frame_xy: FloatArray,
+    frame_w: FloatArray,
+    free: NDArray[np.bool_],
+    min_views: int,
+) -> list[tuple[list[tuple[int, int]], FloatArray]]:
+    """Groups of free detections (one per camera) consistent in ``min_views`` cameras."""
+    n_views = frame_xy.shape[0]
+    free = free.copy()
+    groups = []
+    while True:
+        candidates = [(v, s) for v in range(n_views) for s in np.flatnonzero(free[v])]
+        pairs = [
+            (a, b) for i, a in enumerate(candidates) for b in candidates[i + 1 :] if a[0] != b[0]
+        ]
+        if not pairs or len({v for v, _ in candidates}) < min_views:
+            return groups
+        chosen = np.full((len(pairs), n_views), -1, dtype=np.int64)
+        for index, ((va, sa), (vb, sb)) in enumerate(pairs):
+            chosen[index, va], chosen[index, vb] = sa, sb
+        points = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
+        projected = geometry.project(points)  # (V, n_pairs, K, 2)
+        gate = GATE * detection_sizes(projected)  # (V, n_pairs)
+        best: tuple[int, float, list[tuple[int, int]]] | None = None
+        for index, (first, second) in enumerate(pairs):
+            group = [first, second]
+            costs = []
+            for v, s in group:
+                d = np.linalg.norm(projected[v, index] - frame_xy[v, s], axis=-1)
+                costs.append(float(_weighted_median(d[None], frame_w[v, s][None])[0]))
+            if max(costs) > gate[group[0][0], index] or max(costs) > gate[group[1][0], index]:
+                continue
+            for v in range(n_views):
+                if v in (first[0], second[0]):
+                    continue
+                slots = np.flatnonzero(free[v])
+                if slots.size == 0:
+                    continue
+                d = np.linalg.norm(projected[v, index][None] - frame_xy[v, slots], axis=-1)
+                cost = _weighted_median(d, frame_w[v, slots])
+                k = int(np.argmin(cost))
+                if cost[k] <= gate[v, index]:
+                    group.append((v, int(slots[k])))
+                    costs.append(float(cost[k]))
+            key = (len(group), -float(np.mean(costs)))
+            if best is None or key > (best[0], best[1]):
+                best = (len(group), -float(np.mean(costs)), group)
+        if best is None or best[0] < min_views:
+            return groups
+        group = best[2]
+        mine = np.full((1, n_views), -1, dtype=np.int64)
+        for v, s in group:
+            mine[0, v] = s
+            free[v, s] = False
+        groups.append((group, _triangulate_chosen(geometry, frame_xy, frame_w, mine)[0]))

@@ -1,0 +1,116 @@
+"""Each camera's own 2-D tracks of the people it sees (within one camera, over time).
+
+A detector gives, per camera and frame, detections in any order (:class:`Detections`
+slots). Before anything is associated across cameras, the detections of each camera are
+linked over time into *tracklets*: the camera's own identity of a detection when the
+reader gave one (``Detections.identity``), otherwise by 2-D continuity: each frame's
+detections are matched to the tracklets of the frames just before by
+:func:`scipy.optimize.linear_sum_assignment` on the median distance between their
+keypoints, a detection farther than :data:`LINK_GATE` of its own size from every
+tracklet starting a new one. A tracklet means "the same person" only as far as the
+camera's tracker (or the continuity) can tell: it may switch at a crossing; the
+association across cameras (:mod:`mvfactor.people.association`) does not rely on it
+beyond choosing the calibration's seed.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import linear_sum_assignment
+
+__all__ = ["LINK_GATE", "detection_sizes", "tracklets"]
+
+FloatArray = NDArray[np.float64]
+
+#: Largest median keypoint displacement between consecutive frames for a detection to
+#: continue a tracklet, as a fraction of the detection's size (its bounding-box diagonal).
+LINK_GATE = 0.2
+
+#: A tracklet not continued for more than this many frames ends.
+LINK_FRAMES = 2
+
+
+def detection_sizes(xy: FloatArray) -> FloatArray:
+    """Bounding-box diagonal of each detection, pixels (NaN for an empty slot).
+
+    Parameters
+    ----------
+    xy : (..., n_points, 2) array
+        Keypoints, pixels, NaN where not detected.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        extent = np.nanmax(xy, axis=-2) - np.nanmin(xy, axis=-2)
+    return np.asarray(np.hypot(extent[..., 0], extent[..., 1]), dtype=np.float64)
+
+
+def _median_distance(a: FloatArray, b: FloatArray) -> FloatArray:
+    """(n, 2-D...) median over keypoints of |a - b| where both are seen: (na, nb)."""
+    d = np.hypot(*(a[:, None] - b[None]).transpose(3, 0, 1, 2))  # (na, nb, K)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.asarray(np.nanmedian(d, axis=-1), dtype=np.float64)
+
+
+def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Return each camera's tracklet of every detection.
+
+    Parameters
+    ----------
+    xy : (n_views, n_frames, n_slots, n_points, 2) array
+        Detections, pixels, NaN where not detected (after any confidence threshold).
+    identity : (n_views, n_frames, n_slots) int array
+        The camera's own track of each detection, -1 when unknown.
+
+    Returns
+    -------
+    (n_views, n_frames, n_slots) int64 array
+        Tracklet numbers, from 0 within each camera, -1 for an empty slot. A known
+        identity is kept as its own tracklet; detections of unknown identity are linked
+        by 2-D continuity (see the module description) into further tracklets.
+    """
+    n_views, n_frames, n_slots = xy.shape[:3]
+    present = ~np.isnan(xy[..., 0]).all(axis=-1)
+    out = np.full((n_views, n_frames, n_slots), -1, dtype=np.int64)
+    sizes = detection_sizes(xy)
+    for v in range(n_views):
+        known = present[v] & (identity[v] >= 0)
+        _, numbered = np.unique(identity[v][known], return_inverse=True)
+        out[v][known] = numbered
+        counter = int(numbered.max()) + 1 if numbered.size else 0
+        unknown = present[v] & ~known
+        if not unknown.any():
+            continue
+        # open tracklets: number, last keypoints, last frame
+        numbers: list[int] = []
+        last: list[FloatArray] = []
+        when: list[int] = []
+        for t in np.flatnonzero(unknown.any(axis=-1)):
+            slots = np.flatnonzero(unknown[t])
+            alive = [i for i, f in enumerate(when) if t - f <= LINK_FRAMES]
+            matched: dict[int, int] = {}
+            if alive:
+                cost = _median_distance(np.stack([last[i] for i in alive]), xy[v, t, slots])
+                gate = LINK_GATE * sizes[v, t, slots]
+                big = np.where(np.isfinite(cost) & (cost <= gate[None]), cost, 1e12)
+                rows, cols = linear_sum_assignment(big)
+                for r, c in zip(rows, cols, strict=True):
+                    if big[r, c] < 1e12:
+                        matched[int(c)] = alive[int(r)]
+            for c, slot in enumerate(slots):
+                if c in matched:
+                    i = matched[c]
+                else:
+                    numbers.append(counter)
+                    last.append(xy[v, t, slot])
+                    when.append(int(t))
+                    counter += 1
+                    i = len(numbers) - 1
+                seen = ~np.isnan(xy[v, t, slot, :, 0])
+                last[i] = np.where(seen[:, None], xy[v, t, slot], last[i])
+                when[i] = int(t)
+                out[v, t, slot] = numbers[i]
+    return out
