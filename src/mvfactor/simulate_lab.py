@@ -1168,10 +1168,7 @@ outliers, outlier_px
     # (V, P, T, K, 2) clean pixels, their depths, what each camera can see
     clean = np.stack([camera.project(points3d) for camera in cameras])
     depth = np.stack(
-        [
-            points3d @ camera.rotation_matrix[2] + camera.translation[2]
-            for camera in cameras
-        ]
+        [points3d @ camera.rotation_matrix[2] + camera.translation[2] for camera in cameras]
     )
     hidden = np.stack(
         [

@@ -276,8 +276,8 @@ def associate_people(
     # people: owners with enough frames, numbered by first appearance
     frames_of: dict[int, NDArray[np.bool_]] = {}
     for index, who in enumerate(owner):
-        frames_of[who] = frames_of.get(who, np.zeros(detections.n_frames, dtype=bool)) | (
-            piece_present[index]
+        frames_of[who] = (
+            frames_of.get(who, np.zeros(detections.n_frames, dtype=bool)) | (piece_present[index])
         )
     kept = [who for who in sorted(frames_of, key=lambda w: pieces[w].first)]
     kept = [who for who in kept if frames_of[who].sum() >= MIN_FRAMES]
@@ -381,7 +381,9 @@ def _follow(
                 _update(f, points3d[a], t, pieces, present, bone_index)
                 assignment[views, t, chosen[a, views]] = f.piece
         # leftovers: new people
-        for group, points in _new_groups(geometry, frame_xy, frame_w, detected & ~taken, new_views):
+        for group, points in _new_groups(
+            geometry, frame_xy, frame_w, detected & ~taken, new_views
+        ):
             piece = Piece(t, t, _centroid(points), _centroid(points), _size3d(points))
             pieces.append(piece)
             present.append(np.zeros(n_frames, dtype=bool))

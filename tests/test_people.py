@@ -1,0 +1,150 @@
+"""Tests of mvfactor.people: every person associated across cameras and over time.
+
+Every expectation is the simulator's ground truth (which slot holds whom, the true 3-D
+of each person), or that person reconstructed alone from the same detections.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from mvfactor.alignment import align_similarity
+from mvfactor.errors import InputError
+from mvfactor.people import Association, Detections, associate_people, split_person_point
+from mvfactor.reconstruct import reconstruct
+from mvfactor.simulate_lab import PeopleSimulation, simulate_people
+
+SIZE = (1920, 1088)
+PERSPECTIVE = {"accept_poor_calibration": True}
+
+
+def _associate(sim: PeopleSimulation) -> Association:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return associate_people(
+            sim.detections,
+            camera="perspective",
+            image_size=SIZE,
+            reconstruct_options=PERSPECTIVE,
+        )
+
+
+def _reconstruct(tracks):  # type: ignore[no-untyped-def]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return reconstruct(tracks, camera="perspective", image_size=SIZE, **PERSPECTIVE)
+
+
+def _mapping(sim: PeopleSimulation, association: Association) -> dict[int, int]:
+    """Estimated person -> the true person (0-based) holding most of its detections."""
+    out = {}
+    for person in association.people:
+        truth = sim.slot_person[association.assignment == person]
+        values, counts = np.unique(truth, return_counts=True)
+        out[person] = int(values[np.argmax(counts)])
+    return out
+
+
+def _switches(sim: PeopleSimulation, association: Association) -> int:
+    """Detections given to a person whose majority is someone else (0 if none)."""
+    mapping = _mapping(sim, association)
+    wrong = 0
+    for person, truth in mapping.items():
+        wrong += int(np.count_nonzero(sim.slot_person[association.assignment == person] != truth))
+    return wrong
+
+
+def _coverage(sim: PeopleSimulation, association: Association, truth: int) -> float:
+    """Of the (frame, keypoint) pairs the truth has in 2+ cameras, those associated."""
+    n_points = sim.detections.n_points
+    expected = sim.person_tracks(truth).observed.sum(axis=0) >= 2
+    best = 0.0
+    for person, who in _mapping(sim, association).items():
+        if who != truth:
+            continue
+        columns = slice((person - 1) * n_points, person * n_points)
+        got = association.tracks.observed[:, :, columns].sum(axis=0) >= 2
+        best = max(best, float((got & expected).sum() / expected.sum()))
+    return best
+
+
+@pytest.fixture(scope="module")
+def three() -> tuple[PeopleSimulation, Association]:
+    sim = simulate_people(3, n_frames=200, seed=1)
+    return sim, _associate(sim)
+
+
+def test_three_people_no_switch_full_coverage(three) -> None:  # type: ignore[no-untyped-def]
+    sim, association = three
+    assert len(association.people) == 3
+    assert sorted(_mapping(sim, association).values()) == [0, 1, 2]
+    assert _switches(sim, association) == 0
+    for truth in range(3):
+        assert _coverage(sim, association, truth) >= 0.95
+    labels = association.tracks.points
+    assert {split_person_point(label)[0] for label in labels} == {1, 2, 3}
+    summary = association.summary()
+    assert [p["person"] for p in summary["people"]] == [1, 2, 3]
+    assert all(p["frames_present"] >= 190 for p in summary["people"])
+
+
+def test_three_people_error_within_alone(three) -> None:  # type: ignore[no-untyped-def]
+    sim, association = three
+    together = _reconstruct(association.tracks)
+    n_points = sim.detections.n_points
+    mapping = _mapping(sim, association)
+    estimated = together.points3d.reshape(sim.detections.n_frames, -1, n_points, 3)
+    truth_all = np.stack([sim.points3d[mapping[p]] for p in association.people], axis=1)
+    transform = align_similarity(estimated, truth_all)
+    aligned = transform(estimated)
+    for index, person in enumerate(association.people):
+        truth = sim.points3d[mapping[person]]
+        error = np.nanmean(np.linalg.norm(aligned[:, index] - truth, axis=-1))
+        alone = _reconstruct(sim.person_tracks(mapping[person])).points3d
+        alone_aligned = align_similarity(alone, truth)(alone)
+        alone_error = np.nanmean(np.linalg.norm(alone_aligned - truth, axis=-1))
+        assert error <= 1.2 * alone_error, (person, error, alone_error)
+
+
+def test_leaving_and_coming_back() -> None:
+    sim = simulate_people(2, n_frames=200, away=((1, 70, 130),), switches=0, seed=2)
+    association = _associate(sim)
+    assert _switches(sim, association) == 0
+    mapping = _mapping(sim, association)
+    # the returning person is re-identified by body proportions: the same number
+    assert sorted(mapping.values()) == [0, 1]
+    back = [p for p, who in mapping.items() if who == 1][0]
+    present = association.present[association.people.index(back)]
+    assert not present[75:125].any()
+    assert present[:65].mean() > 0.9 and present[135:].mean() > 0.9
+
+
+def test_one_person_is_the_single_subject_path() -> None:
+    sim = simulate_people(1, n_frames=150, seed=3)
+    association = _associate(sim)
+    assert association.people == (1,)
+    alone = sim.person_tracks(0)
+    np.testing.assert_array_equal(association.tracks.xy, alone.xy)
+    assert association.tracks.points == tuple(f"1:{name}" for name in alone.points)
+
+
+def test_no_person_consistent_across_cameras() -> None:
+    sim = simulate_people(2, n_frames=150, n_views=2, switches=0, seed=4)
+    # camera 2 keeps only person 1, camera 1 only person 0: nobody is in both
+    xy = sim.detections.xy.copy()
+    xy[0][sim.slot_person[0] == 1] = np.nan
+    xy[1][sim.slot_person[1] == 0] = np.nan
+    detections = Detections(xy, views=sim.detections.views, points=sim.detections.points)
+    with pytest.raises(InputError, match="No person is consistent across cameras"):
+        associate_people(detections)
+
+
+def test_bad_inputs() -> None:
+    with pytest.raises(InputError, match="Detections"):
+        associate_people(np.zeros((2, 3, 1, 15, 2)))  # type: ignore[arg-type]
+    sim = simulate_people(2, n_frames=30, seed=5)
+    with pytest.raises(InputError, match="min_confidence"):
+        associate_people(sim.detections, min_confidence=2.0)
