@@ -979,7 +979,7 @@ class PeopleSimulation:
         return np.where(hit.any(axis=-1), hit.argmax(axis=-1), -1).astype(np.int64)
 
     def person_tracks(self, person: int) -> Tracks:
-        """The true detections of one person (0-based), as ordinary tracks."""
+        """Return the true detections of one person (0-based), as ordinary tracks."""
         return self.detections.slot_tracks(self.person_slots(person))
 
 
@@ -1207,7 +1207,9 @@ outliers, outlier_px
     confidence[~flat_seen] = np.nan
     by_person_xy = flat_xy.reshape(n_views, n_frames, n_people, n_points, 2)
     by_person_conf = confidence.reshape(n_views, n_frames, n_people, n_points)
-    detected = flat_seen.reshape(n_views, n_frames, n_people, n_points).any(axis=-1)
+    detected = np.asarray(
+        flat_seen.reshape(n_views, n_frames, n_people, n_points).any(axis=-1), dtype=bool
+    )
 
     # each camera's 2-D tracks: a new number after every frame without a detection
     track = np.full((n_views, n_frames, n_people), -1, dtype=np.int64)

@@ -261,7 +261,10 @@ def associate_people(
     weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
 
-    labels = tracklets(xy, detections.identity)
+    identity = detections.identity
+    if identity is None:  # Detections always sets it; for the type checker
+        identity = np.full(xy.shape[:3], -1, dtype=np.int64)
+    labels = tracklets(xy, identity)
     seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
     masked = Detections(xy, confidence, views=detections.views, points=detections.points)
     seed_tracks = masked.slot_tracks(seed.slots)
@@ -318,7 +321,7 @@ def associate_people(
 def _follow(
     xy: FloatArray, weight: FloatArray, geometry: _Geometry, names: tuple[str, ...]
 ) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]]]:
-    """The per-frame association: (n_views, n_frames, n_slots) piece of each detection."""
+    """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none."""
     from mvfactor.skeletons import skeleton_for
 
     n_views, n_frames, n_slots, n_points = xy.shape[:4]
@@ -361,10 +364,10 @@ def _follow(
                 if views.size < 3:
                     continue
                 errors = []
-                for v in views:
-                    d = np.linalg.norm(reprojected[v, a] - frame_xy[v, chosen[a, v]], axis=-1)
+                for w in views.tolist():
+                    d = np.linalg.norm(reprojected[w, a] - frame_xy[w, chosen[a, w]], axis=-1)
                     errors.append(
-                        float(_weighted_median(d[None], frame_w[v, chosen[a, v]][None])[0])
+                        float(_weighted_median(d[None], frame_w[w, chosen[a, w]][None])[0])
                     )
                 worst = int(np.argmax(errors))
                 limit = GATE * float(sizes[views[worst], t, chosen[a, views[worst]]])
@@ -375,8 +378,8 @@ def _follow(
             for a, f in enumerate(followed):
                 views = np.flatnonzero(chosen[a] >= 0)
                 if views.size < 2 or np.isnan(points3d[a, :, 0]).all():
-                    for v in views:
-                        taken[v, chosen[a, v]] = False
+                    for w in views.tolist():
+                        taken[w, chosen[a, w]] = False
                     continue
                 _update(f, points3d[a], t, pieces, present, bone_index)
                 assignment[views, t, chosen[a, views]] = f.piece
@@ -423,7 +426,7 @@ def _update(
 def _triangulate_chosen(
     geometry: _Geometry, frame_xy: FloatArray, frame_w: FloatArray, chosen: NDArray[np.int64]
 ) -> FloatArray:
-    """(A, K, 3) the people of ``chosen`` (A, V) slots, triangulated together."""
+    """Triangulate the people of ``chosen`` (A, V) slots together: (A, K, 3)."""
     n_people, n_views = chosen.shape
     n_points = frame_xy.shape[2]
     xy = np.full((n_views, n_people, n_points, 2), np.nan)
@@ -443,12 +446,12 @@ def _new_groups(
     free: NDArray[np.bool_],
     min_views: int,
 ) -> list[tuple[list[tuple[int, int]], FloatArray]]:
-    """Groups of free detections (one per camera) consistent in ``min_views`` cameras."""
+    """Return groups of free detections (one per camera) consistent in ``min_views`` views."""
     n_views = frame_xy.shape[0]
     free = free.copy()
-    groups = []
+    groups: list[tuple[list[tuple[int, int]], FloatArray]] = []
     while True:
-        candidates = [(v, s) for v in range(n_views) for s in np.flatnonzero(free[v])]
+        candidates = [(v, int(s)) for v in range(n_views) for s in np.flatnonzero(free[v])]
         pairs = [
             (a, b) for i, a in enumerate(candidates) for b in candidates[i + 1 :] if a[0] != b[0]
         ]

@@ -4,8 +4,9 @@ Without cameras nothing says which detection in one camera is which in another, 
 the images of one person in two cameras obey an epipolar geometry, and those of two
 different people do not. :func:`epipolar_residual` fits a fundamental matrix to the
 shared keypoints of two tracklets over the frames they share, by RANSAC
-(OpenCV's ``findFundamentalMat``, robust to outliers), and returns the median Sampson distance, relative to the
-person's size in the images. A true match fits to the noise level (about 1 px, 0.25 %
+(OpenCV's ``findFundamentalMat``, robust to outliers), and returns a high quantile over
+frames of the median Sampson distance, relative to the person's size in the images.
+A true match fits to the noise level (about 1 px, 0.25 %
 of the size, on the simulated lab); two different people do not (1-5 % of the size,
 measured on the same). The affine fundamental matrix (a linear total least squares fit)
 was tried first and rejected: people walking over a few metres at 4-8 m from the

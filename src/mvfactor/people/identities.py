@@ -91,9 +91,9 @@ def join_pieces(pieces: list[Piece]) -> list[int]:
             scores = sorted(
                 (_difference(_proportions_of(pieces, owner, p), mine), p) for p, _ in free
             )
-            if scores and scores[0][0] <= PROPORTION_TOLERANCE:
-                if len(scores) == 1 or scores[1][0] > 1.5 * scores[0][0]:
-                    chosen = scores[0][1]
+            clear = len(scores) == 1 or (len(scores) > 1 and scores[1][0] > 1.5 * scores[0][0])
+            if scores and scores[0][0] <= PROPORTION_TOLERANCE and clear:
+                chosen = scores[0][1]
         person = index if chosen is None else chosen
         owner[index] = person
         ends[person] = piece

@@ -73,7 +73,7 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
         by 2-D continuity (see the module description) into further tracklets.
     """
     n_views, n_frames, n_slots = xy.shape[:3]
-    present = ~np.isnan(xy[..., 0]).all(axis=-1)
+    present = np.asarray(~np.isnan(xy[..., 0]).all(axis=-1), dtype=bool)
     out = np.full((n_views, n_frames, n_slots), -1, dtype=np.int64)
     sizes = detection_sizes(xy)
     for v in range(n_views):
