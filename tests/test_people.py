@@ -16,6 +16,7 @@ from mvfactor.errors import InputError
 from mvfactor.people import Association, Detections, associate_people, split_person_point
 from mvfactor.reconstruct import reconstruct
 from mvfactor.simulate_lab import PeopleSimulation, simulate_people
+from mvfactor.triangulation import triangulate
 
 SIZE = (1920, 1088)
 PERSPECTIVE = {"accept_poor_calibration": True}
@@ -91,15 +92,31 @@ def test_three_people_no_switch_full_coverage(three) -> None:  # type: ignore[no
     assert all(p["frames_present"] >= 190 for p in summary["people"])
 
 
-def test_three_people_error_within_alone(three) -> None:  # type: ignore[no-untyped-def]
+def test_three_people_error_within_alone_true_cameras(three) -> None:  # type: ignore[no-untyped-def]
+    """With the true cameras: the association loses nothing against the person alone."""
     sim, association = three
+    n_points = sim.detections.n_points
+    together = triangulate(association.tracks, sim.cameras)
+    together = together.reshape(sim.detections.n_frames, -1, n_points, 3)
+    for index, (person, who) in enumerate(_mapping(sim, association).items()):
+        truth = sim.points3d[who]
+        error = np.nanmean(np.linalg.norm(together[:, index] - truth, axis=-1))
+        alone = triangulate(sim.person_tracks(who), sim.cameras)
+        alone_error = np.nanmean(np.linalg.norm(alone - truth, axis=-1))
+        assert error <= 1.2 * alone_error, (person, error, alone_error)
+
+
+def test_self_calibrated_on_everyone_within_alone() -> None:
+    """Self-calibrated on everyone at once: each within 1.2x of that person alone."""
+    sim = simulate_people(2, n_frames=120, seed=6)
+    association = _associate(sim)
     together = _reconstruct(association.tracks)
     n_points = sim.detections.n_points
     mapping = _mapping(sim, association)
+    assert sorted(mapping.values()) == [0, 1]
     estimated = together.points3d.reshape(sim.detections.n_frames, -1, n_points, 3)
     truth_all = np.stack([sim.points3d[mapping[p]] for p in association.people], axis=1)
-    transform = align_similarity(estimated, truth_all)
-    aligned = transform(estimated)
+    aligned = align_similarity(estimated, truth_all)(estimated)
     for index, person in enumerate(association.people):
         truth = sim.points3d[mapping[person]]
         error = np.nanmean(np.linalg.norm(aligned[:, index] - truth, axis=-1))

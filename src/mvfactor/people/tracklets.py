@@ -81,6 +81,7 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
         _, numbered = np.unique(identity[v][known], return_inverse=True)
         out[v][known] = numbered
         counter = int(numbered.max()) + 1 if numbered.size else 0
+        counter = _split_jumps(xy[v], out[v], sizes[v], counter)
         unknown = present[v] & ~known
         if not unknown.any():
             continue
@@ -114,3 +115,32 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
                 when[i] = int(t)
                 out[v, t, slot] = numbers[i]
     return out
+
+
+def _split_jumps(
+    xy: FloatArray, labels: NDArray[np.int64], sizes: FloatArray, counter: int
+) -> int:
+    """Split a camera's known tracks where they jump (an identity switch); in place.
+
+    ``xy`` (n_frames, n_slots, n_points, 2), ``labels`` (n_frames, n_slots) of one camera.
+    Where a track's median keypoint displacement from its previous detection exceeds
+    :data:`LINK_GATE` of the detection's size, the rest of it becomes a new track.
+    Returns the next free track number.
+    """
+    for number in np.unique(labels[labels >= 0]):
+        frames, slots = np.nonzero(labels == number)
+        if frames.size < 2:
+            continue
+        order = np.argsort(frames, kind="stable")
+        frames, slots = frames[order], slots[order]
+        points = xy[frames, slots]  # (n, K, 2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            step = np.nanmedian(np.hypot(*(points[1:] - points[:-1]).transpose(2, 0, 1)), axis=1)
+        gap = frames[1:] - frames[:-1]
+        jump = step > LINK_GATE * sizes[frames[1:], slots[1:]] * np.maximum(gap, 1)
+        for k in np.flatnonzero(jump):
+            rest = slice(k + 1, None)
+            labels[frames[rest], slots[rest]] = counter
+            counter += 1
+    return counter
