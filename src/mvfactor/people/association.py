@@ -59,6 +59,10 @@ FloatArray = NDArray[np.float64]
 #: the prediction is within this fraction of the person's size in that image.
 GATE = 0.15
 
+#: A group of unassigned detections is one new person when each reprojects within this
+#: fraction of the person's size (no prediction to allow for: the noise level).
+NEW_GATE = 0.08
+
 #: Cameras that must agree on a group of unassigned detections to start a new person.
 NEW_PERSON_VIEWS = 3
 
@@ -189,9 +193,11 @@ class _Followed:
 
 
 def _centroid(points: FloatArray) -> FloatArray:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return np.asarray(np.nanmedian(points, axis=0), dtype=np.float64)
+    """(K, 3) -> (3,): the mean of the keypoints seen (NaN without any)."""
+    seen = ~np.isnan(points[:, 0])
+    if not seen.any():
+        return np.full(3, np.nan)
+    return np.asarray(points[seen].mean(axis=0), dtype=np.float64)
 
 
 def _size3d(points: FloatArray) -> float:
@@ -330,7 +336,6 @@ def _follow(
     pieces: list[Piece] = []
     present: list[NDArray[np.bool_]] = []
     followed: list[_Followed] = []
-    sizes = detection_sizes(xy)  # (V, T, S)
     new_views = min(NEW_PERSON_VIEWS, n_views)
     bone_index = np.array(bones, dtype=np.intp).reshape(-1, 2)
     for t in range(n_frames):
@@ -370,7 +375,9 @@ def _follow(
                         float(_weighted_median(d[None], frame_w[w, chosen[a, w]][None])[0])
                     )
                 worst = int(np.argmax(errors))
-                limit = GATE * float(sizes[views[worst], t, chosen[a, views[worst]]])
+                # the person's size in that image as projected, not the detection's (a
+                # partly hidden person's detection is smaller)
+                limit = GATE * float(detection_sizes(reprojected[views[worst], a]))
                 if errors[worst] > limit:
                     taken[views[worst], chosen[a, views[worst]]] = False
                     chosen[a, views[worst]] = -1
@@ -408,9 +415,14 @@ def _update(
 ) -> None:
     piece = pieces[f.piece]
     centre = _centroid(points)
-    if t > f.last and np.isfinite(centre).all():
-        step = (centre - piece.last_centroid) / (t - f.last)
-        f.velocity = 0.5 * f.velocity + 0.5 * np.nan_to_num(step)
+    if t > f.last:
+        # the median displacement of the keypoints seen then and now: the centroid of the
+        # keypoints seen would jump when some are hidden
+        moved = points - f.points
+        seen_both = ~np.isnan(moved[:, 0])
+        if seen_both.sum() >= 3:
+            step = np.median(moved[seen_both], axis=0) / (t - f.last)
+            f.velocity = 0.5 * f.velocity + 0.5 * step
     seen = ~np.isnan(points[:, 0])
     f.points = np.where(seen[:, None], points, f.points)
     f.last = t
@@ -462,7 +474,7 @@ def _new_groups(
             chosen[index, va], chosen[index, vb] = sa, sb
         points = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
         projected = geometry.project(points)  # (V, n_pairs, K, 2)
-        gate = GATE * detection_sizes(projected)  # (V, n_pairs)
+        gate = NEW_GATE * detection_sizes(projected)  # (V, n_pairs)
         best: tuple[int, float, list[tuple[int, int]]] | None = None
         for index, (first, second) in enumerate(pairs):
             group = [first, second]
@@ -493,5 +505,18 @@ def _new_groups(
         mine = np.full((1, n_views), -1, dtype=np.int64)
         for v, s in group:
             mine[0, v] = s
+        points = _triangulate_chosen(geometry, frame_xy, frame_w, mine)[0]
+        # every member must agree with the group's own triangulation
+        reprojected = geometry.project(points)
+        limits = NEW_GATE * detection_sizes(reprojected)
+        agree = []
+        for v, s in group:
+            d = np.linalg.norm(reprojected[v] - frame_xy[v, s], axis=-1)
+            agree.append(float(_weighted_median(d[None], frame_w[v, s][None])[0]) <= limits[v])
+        if not all(agree):
+            # not a person: leave the pair that started it out of later searches
+            free[group[0][0], group[0][1]] = False
+            continue
+        for v, s in group:
             free[v, s] = False
-        groups.append((group, _triangulate_chosen(geometry, frame_xy, frame_w, mine)[0]))
+        groups.append((group, points))

@@ -14,10 +14,11 @@ cameras depart from the affine model by as much as two different people do.
 
 :func:`choose_seed` takes, per camera, the tracklet (:mod:`mvfactor.people.tracklets`)
 that together form the most consistent person: it starts from each of the best
-matching pairs of tracklets and adds, camera by camera, the tracklet that matches all
-those chosen so far best, within :data:`RELATIVE_LIMIT` times the best pair's residual
-(and at most the absolute tolerance), and keeps the choice that covers the most
-cameras, then the most frames seen by two or more of them.
+matching pairs of tracklets, on the frames they share, and adds, camera by camera, the
+tracklet that matches both of the pair best on those frames, within
+:data:`RELATIVE_LIMIT` times the best pair's residual (and at most the absolute
+tolerance), and keeps the choice that covers the most cameras, then the most frames
+every one of them sees (what the factorization starts from), then the most frames.
 """
 
 from __future__ import annotations
@@ -224,7 +225,7 @@ def choose_seed(
     limit = min(tolerance, RELATIVE_LIMIT * best)
     residual, (a, i, b, j) = pairs[0]
     empty = np.zeros(xy.shape[1], dtype=bool)
-    chosen_best = ((0, 0), {a: i, b: j}, {f"{views[a]}-{views[b]}": residual}, empty)
+    chosen_best = ((0, 0, 0), {a: i, b: j}, {f"{views[a]}-{views[b]}": residual}, empty)
     for residual, (a, i, b, j) in pairs[:STARTS]:
         if residual > limit:
             break
@@ -252,10 +253,13 @@ def choose_seed(
                 r, k = min(options)
                 chosen[c] = k
                 residuals[f"{views[c]}-seed"] = r
-        quality = (len(chosen), int(window.sum()))
+        seen = np.stack([(candidates[v][k][2] >= 0) & window for v, k in chosen.items()])
+        # the most cameras, then the most frames every one of them sees (the complete
+        # columns the factorization starts from), then the most frames
+        quality = (len(chosen), int(seen.all(axis=0).sum()), int(window.sum()))
         if quality > chosen_best[0]:
             chosen_best = (quality, chosen, residuals, window)
-    (_, frames), chosen, residuals, window = chosen_best
+    (_, _, frames), chosen, residuals, window = chosen_best
     missing = [views[v] for v in range(n_views) if v not in chosen]
     if missing:
         raise InputError(
