@@ -165,3 +165,51 @@ def test_bad_inputs() -> None:
     sim = simulate_people(2, n_frames=30, seed=5)
     with pytest.raises(InputError, match="min_confidence"):
         associate_people(sim.detections, min_confidence=2.0)
+
+
+TRIAL = "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+
+
+def _demo_detections(folder):  # type: ignore[no-untyped-def]
+    """The demo's OpenPose folders as Detections (the reader's internals; no public
+    multi-person reader yet)."""
+    from mvfactor.io.keypoints import KEYPOINT_SETS
+    from mvfactor.io.openpose import _read_camera, _ValueCount
+
+    cameras = [
+        _read_camera(folder / f"cam0{i}_json", _ValueCount(None, "BODY_25B"), [])
+        for i in range(1, 5)
+    ]
+    n_frames = min(len(c.people) for c in cameras)
+    n_slots = max(p.shape[0] for c in cameras for p in c.people[:n_frames])
+    xy = np.full((4, n_frames, n_slots, 25, 2), np.nan)
+    confidence = np.full((4, n_frames, n_slots, 25), np.nan)
+    for v, camera in enumerate(cameras):
+        for t, people in enumerate(camera.people[:n_frames]):
+            if people.size:
+                xy[v, t, : people.shape[0]] = people[..., :2]
+                confidence[v, t, : people.shape[0]] = people[..., 2]
+    return Detections(
+        xy,
+        np.clip(confidence, 0.0, 1.0),
+        views=tuple(c.name for c in cameras),
+        points=KEYPOINT_SETS["BODY_25B"],
+    )
+
+
+def test_pose2sim_demo_subject_and_bystander(shared_data) -> None:  # type: ignore[no-untyped-def]
+    """The raw demo (subject + a bystander seen by cam01 and cam02 only): both come out."""
+    raw = _demo_detections(shared_data / TRIAL / "pose")
+    subject = _demo_detections(shared_data / TRIAL / "pose-associated").xy[:, :, 0]
+    association = associate_people(raw, min_confidence=0.3, new_person_views=2)
+    assert association.people == (1, 2)
+    n_points = raw.n_points
+    ours = association.tracks.xy[:, :, :n_points]
+    seen = ~np.isnan(ours[..., 0])
+    same = seen & np.isclose(ours, subject, atol=1e-9).all(axis=-1)
+    # person 1 is Pose2Sim's associated subject, detection for detection
+    assert same.sum() >= 0.99 * seen.sum()
+    # person 2 is someone else, seen by two cameras in most frames
+    other = association.tracks.xy[:, :, n_points:]
+    assert not (np.isclose(other, subject, atol=1e-9).all(axis=-1)).any()
+    assert association.present[1].sum() >= 90

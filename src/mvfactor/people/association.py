@@ -214,6 +214,7 @@ def associate_people(
     image_size: tuple[int, int] | None = None,
     min_confidence: float = 0.0,
     epipolar_tolerance: float = EPIPOLAR_TOLERANCE,
+    new_person_views: int = NEW_PERSON_VIEWS,
     reconstruct_options: Mapping[str, Any] | None = None,
 ) -> Association:
     """Associate every person's detections across cameras and over time, calibration-free.
@@ -232,6 +233,11 @@ def associate_people(
     epipolar_tolerance : float
         The largest relative epipolar residual of the best matching pair of 2-D tracks
         (:data:`~mvfactor.people.epipolar.EPIPOLAR_TOLERANCE`).
+    new_person_views : int
+        Cameras that must agree on unassigned detections to start a new person
+        (:data:`NEW_PERSON_VIEWS`; at most the number of cameras). 2 also finds people
+        only two cameras see, at the risk of "ghosts" where two people's epipolar
+        lines cross.
     reconstruct_options : mapping, optional
         Further arguments of :func:`~mvfactor.reconstruct.reconstruct` for the seed's
         calibration.
@@ -256,6 +262,10 @@ def associate_people(
         raise InputError(
             f"Expected at least 2 views, got {detections.n_views}: one camera cannot see depth."
         )
+    if isinstance(new_person_views, bool) or not isinstance(new_person_views, int):
+        raise InputError(f"Expected `new_person_views` an integer, got {new_person_views!r}.")
+    if new_person_views < 2:
+        raise InputError(f"Expected `new_person_views` of at least 2, got {new_person_views}.")
     if not 0.0 <= min_confidence <= 1.0:
         raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
     xy = detections.xy
@@ -280,7 +290,9 @@ def associate_people(
     seed_fit = reconstruct(seed_tracks, camera=camera, **options)
     geometry = _Geometry(seed_fit.cameras)
 
-    assignment, pieces, piece_present = _follow(xy, weight, geometry, detections.points)
+    assignment, pieces, piece_present = _follow(
+        xy, weight, geometry, detections.points, min(new_person_views, detections.n_views)
+    )
     owner = join_pieces(pieces)
     # people: owners with enough frames, numbered by first appearance
     frames_of: dict[int, NDArray[np.bool_]] = {}
@@ -325,7 +337,11 @@ def associate_people(
 
 
 def _follow(
-    xy: FloatArray, weight: FloatArray, geometry: _Geometry, names: tuple[str, ...]
+    xy: FloatArray,
+    weight: FloatArray,
+    geometry: _Geometry,
+    names: tuple[str, ...],
+    new_views: int,
 ) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]]]:
     """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none."""
     from mvfactor.skeletons import skeleton_for
@@ -336,7 +352,6 @@ def _follow(
     pieces: list[Piece] = []
     present: list[NDArray[np.bool_]] = []
     followed: list[_Followed] = []
-    new_views = min(NEW_PERSON_VIEWS, n_views)
     bone_index = np.array(bones, dtype=np.intp).reshape(-1, 2)
     for t in range(n_frames):
         frame_xy = xy[:, t]  # (V, S, K, 2)
