@@ -13,7 +13,8 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    last 3-D keypoints moved by their recent velocity) and projected into every camera;
    each camera's detections are assigned to them by
    :func:`scipy.optimize.linear_sum_assignment` on the confidence-weighted median
-   keypoint distance, gated at :data:`GATE` of the person's size in that image. The
+   keypoint distance, gated at :data:`GATE` of the person's size in that image
+   (:data:`GATE_AFFINE` with affine cameras). The
    assigned detections are triangulated, and a camera whose detection then reprojects
    beyond the gate is dropped (when three or more see the person). Detections left
    over start new people when they are consistent (triangulated, every one within the
@@ -51,7 +52,16 @@ from mvfactor.people.layout import person_points
 from mvfactor.people.tracklets import detection_sizes, tracklets
 from mvfactor.tracks import Tracks
 
-__all__ = ["GATE", "MIN_FRAMES", "NEW_PERSON_VIEWS", "Association", "associate_people"]
+__all__ = [
+    "GATE",
+    "GATE_AFFINE",
+    "MIN_FRAMES",
+    "NEW_GATE",
+    "NEW_GATE_AFFINE",
+    "NEW_PERSON_VIEWS",
+    "Association",
+    "associate_people",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -62,6 +72,12 @@ GATE = 0.15
 #: A group of unassigned detections is one new person when each reprojects within this
 #: fraction of the person's size (no prediction to allow for: the noise level).
 NEW_GATE = 0.08
+
+#: :data:`GATE` and :data:`NEW_GATE` with affine cameras (``camera="weak-perspective"``
+#: or ``"orthographic"``), whose model misfits people walking over a few metres by 5-10 %
+#: of their size (measured on :func:`~mvfactor.simulate_lab.simulate_people` at 12-20 m).
+GATE_AFFINE = 0.25
+NEW_GATE_AFFINE = 0.15
 
 #: Cameras that must agree on a group of unassigned detections to start a new person.
 NEW_PERSON_VIEWS = 3
@@ -142,6 +158,10 @@ class _Geometry:
     def __init__(self, cameras: tuple[Any, ...]) -> None:
         self.cameras = cameras
         self.affine = all(isinstance(c, AffineCamera) for c in cameras)
+        # the affine models misfit people walking over metres: wider gates
+        self.gate, self.new_gate = (
+            (GATE_AFFINE, NEW_GATE_AFFINE) if self.affine else (GATE, NEW_GATE)
+        )
         if self.affine:
             self.motion = motion_matrix(list(cameras))
             self.offsets = np.stack([c.offset for c in cameras])
@@ -363,7 +383,7 @@ def _follow(
         if followed:
             predicted = np.stack([f.points + f.velocity * (t - f.last) for f in followed])
             projected = geometry.project(predicted)  # (V, A, K, 2)
-            gate = GATE * detection_sizes(projected)  # (V, A)
+            gate = geometry.gate * detection_sizes(projected)  # (V, A)
             for v in range(n_views):
                 slots = np.flatnonzero(detected[v])
                 if slots.size == 0:
@@ -392,7 +412,7 @@ def _follow(
                 worst = int(np.argmax(errors))
                 # the person's size in that image as projected, not the detection's (a
                 # partly hidden person's detection is smaller)
-                limit = GATE * float(detection_sizes(reprojected[views[worst], a]))
+                limit = geometry.gate * float(detection_sizes(reprojected[views[worst], a]))
                 if errors[worst] > limit:
                     taken[views[worst], chosen[a, views[worst]]] = False
                     chosen[a, views[worst]] = -1
@@ -489,7 +509,7 @@ def _new_groups(
             chosen[index, va], chosen[index, vb] = sa, sb
         points = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
         projected = geometry.project(points)  # (V, n_pairs, K, 2)
-        gate = NEW_GATE * detection_sizes(projected)  # (V, n_pairs)
+        gate = geometry.new_gate * detection_sizes(projected)  # (V, n_pairs)
         best: tuple[int, float, list[tuple[int, int]]] | None = None
         for index, (first, second) in enumerate(pairs):
             group = [first, second]
@@ -523,7 +543,7 @@ def _new_groups(
         points = _triangulate_chosen(geometry, frame_xy, frame_w, mine)[0]
         # every member must agree with the group's own triangulation
         reprojected = geometry.project(points)
-        limits = NEW_GATE * detection_sizes(reprojected)
+        limits = geometry.new_gate * detection_sizes(reprojected)
         agree = []
         for v, s in group:
             d = np.linalg.norm(reprojected[v] - frame_xy[v, s], axis=-1)

@@ -17,6 +17,7 @@ ended before they began:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,10 +49,11 @@ class Piece:
         """Median segment lengths over the frames, or None without any."""
         if not self.lengths:
             return None
-        with np.errstate(all="ignore"):
-            stacked = np.stack(self.lengths)
-            if np.isnan(stacked).all():
-                return None
+        stacked = np.stack(self.lengths)
+        if np.isnan(stacked).all():
+            return None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a bone never seen: NaN
             return np.asarray(np.nanmedian(stacked, axis=0), dtype=np.float64)
 
 
