@@ -15,6 +15,7 @@ from mvfactor.alignment import align_similarity
 from mvfactor.errors import InputError
 from mvfactor.people import Association, Detections, associate_people, split_person_point
 from mvfactor.reconstruct import reconstruct
+from mvfactor.simulate import POINT_NAMES
 from mvfactor.simulate_lab import PeopleSimulation, simulate_people
 from mvfactor.triangulation import triangulate
 
@@ -165,6 +166,52 @@ def test_bad_inputs() -> None:
     sim = simulate_people(2, n_frames=30, seed=5)
     with pytest.raises(InputError, match="min_confidence"):
         associate_people(sim.detections, min_confidence=2.0)
+
+
+# ------------------------------------------------------------------ the simulator
+
+
+def test_simulator_truth_matches_the_detections() -> None:
+    sim = simulate_people(3, n_frames=60, noise_px=0.0, outliers=0.0, missing=0.0, seed=8)
+    d = sim.detections
+    for v, camera in enumerate(sim.cameras):
+        for t in (0, 30, 59):
+            for slot in range(d.n_slots):
+                who = sim.slot_person[v, t, slot]
+                if who < 0:
+                    assert np.isnan(d.xy[v, t, slot]).all()
+                    continue
+                seen = ~np.isnan(d.xy[v, t, slot, :, 0])
+                expected = camera.project(sim.points3d[who, t])
+                np.testing.assert_allclose(d.xy[v, t, slot][seen], expected[seen], atol=1e-9)
+                # a keypoint missing without noise or gaps is hidden (or off the image)
+                hidden = sim.hidden[v, who, t]
+                assert not (seen & hidden).any()
+
+
+def test_simulator_hidden_keypoints_are_behind_someone() -> None:
+    sim = simulate_people(3, n_frames=60, seed=9)
+    for v, camera in enumerate(sim.cameras):
+        rotation, translation = camera.rotation_matrix, camera.translation
+        depth = sim.points3d @ rotation[2] + translation[2]  # (P, T, K)
+        pelvis = depth[:, :, POINT_NAMES.index("pelvis")]
+        who, t, k = np.nonzero(sim.hidden[v])
+        # some other person's pelvis is nearer the camera by 0.1 m or more
+        nearer = (pelvis[:, t] < depth[who, t, k] - 0.1) & (np.arange(3)[:, None] != who)
+        assert nearer.any(axis=0).all()
+    assert sim.hidden.any()
+
+
+def test_simulator_away_and_identities() -> None:
+    sim = simulate_people(2, n_frames=80, away=((0, 20, 40),), identities="none", seed=10)
+    assert not (sim.slot_person[:, 20:40] == 0).any()
+    assert (sim.slot_person[:, :20] == 0).any() and (sim.slot_person[:, 40:] == 0).any()
+    assert np.isnan(sim.points3d[0, 20:40]).all()
+    assert (sim.detections.identity == -1).all()
+    with pytest.raises(InputError, match="away"):
+        simulate_people(2, n_frames=10, away=((5, 0, 3),))
+    with pytest.raises(InputError, match="identities"):
+        simulate_people(2, n_frames=10, identities="some")
 
 
 TRIAL = "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
