@@ -260,3 +260,16 @@ def test_pose2sim_demo_subject_and_bystander(shared_data) -> None:  # type: igno
     other = association.tracks.xy[:, :, n_points:]
     assert not (np.isclose(other, subject, atol=1e-9).all(axis=-1)).any()
     assert association.present[1].sum() >= 90
+
+
+def test_given_cameras_a_second_pass() -> None:
+    """With cameras given (here the true ones) no seed is calibrated: every person still."""
+    sim = simulate_people(4, n_frames=120, seed=11)
+    association = associate_people(sim.detections, cameras=sim.cameras)
+    assert association.seed is None and association.summary()["seed"] is None
+    assert sorted(_mapping(sim, association).values()) == [0, 1, 2, 3]
+    assert _switches(sim, association) == 0
+    for truth in range(4):
+        assert _coverage(sim, association, truth) >= 0.95
+    with pytest.raises(InputError, match="cameras"):
+        associate_people(sim.detections, cameras=sim.cameras[:2])

@@ -34,7 +34,7 @@ affine cameras, :func:`mvfactor.triangulation.triangulate` for pinhole ones.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -104,9 +104,9 @@ class Association:
         The person each detection was given to, 0 for none.
     present : (n_people, n_frames) bool array
         Frames where the person was triangulated (seen by two or more cameras).
-    seed : Seed
-        The person the cameras were calibrated on first.
-    seed_reconstruction : Reconstruction
+    seed : Seed or None
+        The person the cameras were calibrated on first (None when cameras were given).
+    seed_reconstruction : Reconstruction or None
         That calibration.
     """
 
@@ -114,7 +114,7 @@ class Association:
     people: tuple[int, ...]
     assignment: NDArray[np.int64]
     present: NDArray[np.bool_]
-    seed: Seed
+    seed: Seed | None
     seed_reconstruction: Any
 
     def summary(self) -> dict[str, Any]:
@@ -145,7 +145,7 @@ class Association:
         return {
             "n_people": len(self.people),
             "people": listed,
-            "seed": self.seed.to_dict(self.tracks.views),
+            "seed": None if self.seed is None else self.seed.to_dict(self.tracks.views),
             "new_person_views": NEW_PERSON_VIEWS,
             "returning_people": "re-identified by body proportions when clear, "
             "otherwise given a new number",
@@ -236,6 +236,7 @@ def associate_people(
     epipolar_tolerance: float = EPIPOLAR_TOLERANCE,
     new_person_views: int = NEW_PERSON_VIEWS,
     reconstruct_options: Mapping[str, Any] | None = None,
+    cameras: Sequence[Any] | None = None,
 ) -> Association:
     """Associate every person's detections across cameras and over time, calibration-free.
 
@@ -261,6 +262,11 @@ def associate_people(
     reconstruct_options : mapping, optional
         Further arguments of :func:`~mvfactor.reconstruct.reconstruct` for the seed's
         calibration.
+    cameras : sequence of AffineCamera or CalibratedCamera, optional
+        Cameras to associate with instead of calibrating on a seed (e.g. those of
+        everyone reconstructed from a first association: a second pass); ``camera``,
+        ``image_size``, ``epipolar_tolerance`` and ``reconstruct_options`` are then
+        not used.
 
     Returns
     -------
@@ -297,18 +303,29 @@ def associate_people(
     weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
 
-    identity = detections.identity
-    if identity is None:  # Detections always sets it; for the type checker
-        identity = np.full(xy.shape[:3], -1, dtype=np.int64)
-    labels = tracklets(xy, identity)
-    seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
-    masked = Detections(xy, confidence, views=detections.views, points=detections.points)
-    seed_tracks = masked.slot_tracks(seed.slots)
-    options = dict(reconstruct_options or {})
-    if image_size is not None:
-        options["image_size"] = image_size
-    seed_fit = reconstruct(seed_tracks, camera=camera, **options)
-    geometry = _Geometry(seed_fit.cameras)
+    seed: Seed | None = None
+    seed_fit = None
+    if cameras is None:
+        identity = detections.identity
+        if identity is None:  # Detections always sets it; for the type checker
+            identity = np.full(xy.shape[:3], -1, dtype=np.int64)
+        labels = tracklets(xy, identity)
+        seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
+        masked = Detections(xy, confidence, views=detections.views, points=detections.points)
+        seed_tracks = masked.slot_tracks(seed.slots)
+        options = dict(reconstruct_options or {})
+        if image_size is not None:
+            options["image_size"] = image_size
+        seed_fit = reconstruct(seed_tracks, camera=camera, **options)
+        cameras = seed_fit.cameras
+    elif len(cameras) != detections.n_views or not all(
+        isinstance(c, AffineCamera | CalibratedCamera) for c in cameras
+    ):
+        raise InputError(
+            f"Expected `cameras` to be {detections.n_views} AffineCamera or CalibratedCamera "
+            f"(one per view, e.g. a Reconstruction's), got {len(cameras)}."
+        )
+    geometry = _Geometry(tuple(cameras))
 
     assignment, pieces, piece_present = _follow(
         xy, weight, geometry, detections.points, min(new_person_views, detections.n_views)
