@@ -273,3 +273,12 @@ def test_given_cameras_a_second_pass() -> None:
         assert _coverage(sim, association, truth) >= 0.95
     with pytest.raises(InputError, match="cameras"):
         associate_people(sim.detections, cameras=sim.cameras[:2])
+
+
+def test_min_confidence_without_confidences_warns() -> None:
+    from mvfactor.errors import InputWarning
+
+    sim = simulate_people(2, n_frames=60, seed=12)
+    bare = Detections(sim.detections.xy, views=sim.detections.views)
+    with pytest.warns(InputWarning, match="no confidence"):
+        associate_people(bare, min_confidence=0.5, cameras=sim.cameras)

@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from mvfactor.cameras import AffineCamera, motion_matrix
-from mvfactor.errors import InputError
+from mvfactor.errors import InputError, InputWarning
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.people.detections import Detections
 from mvfactor.people.epipolar import EPIPOLAR_TOLERANCE, Seed, choose_seed
@@ -296,6 +296,13 @@ def associate_people(
         raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
     xy = detections.xy
     confidence = detections.confidence
+    if confidence is None and min_confidence > 0.0:
+        warnings.warn(
+            f"min_confidence {min_confidence} does nothing: the detections have no "
+            "confidence values.",
+            InputWarning,
+            stacklevel=2,
+        )
     if confidence is not None and min_confidence > 0:
         low = confidence < min_confidence
         xy = xy.copy()
