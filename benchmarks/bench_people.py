@@ -34,20 +34,28 @@ SIZE = (1920, 1088)
 OPTIONS = {"accept_poor_calibration": True}
 
 
-def _associate(sim):  # type: ignore[no-untyped-def]
+def _associate(sim, camera: str = "perspective"):  # type: ignore[no-untyped-def]
+    if camera != "perspective":
+        return associate_people(sim.detections, camera=camera)
     return associate_people(
         sim.detections, camera="perspective", image_size=SIZE, reconstruct_options=OPTIONS
     )
 
 
-def _reconstruct(tracks):  # type: ignore[no-untyped-def]
+def _reconstruct(tracks, camera: str = "perspective"):  # type: ignore[no-untyped-def]
+    if camera != "perspective":
+        return reconstruct(tracks, camera=camera)
     return reconstruct(tracks, camera="perspective", image_size=SIZE, **OPTIONS)
 
 
-def quality(n_people: int, n_frames: int, seed: int) -> dict[str, float]:
-    sim = simulate_people(n_people, n_frames=n_frames, seed=seed)
+def quality(
+    n_people: int, n_frames: int, seed: int, camera: str = "perspective", distance: float = 8.0
+) -> dict[str, float]:
+    sim = simulate_people(
+        n_people, n_frames=n_frames, seed=seed, distance=distance, focal=1400 * distance / 8
+    )
     start = time.perf_counter()
-    association = _associate(sim)
+    association = _associate(sim, camera)
     seconds = time.perf_counter() - start
     mapping = {}
     wrong = 0
@@ -67,17 +75,18 @@ def quality(n_people: int, n_frames: int, seed: int) -> dict[str, float]:
                 got = association.tracks.observed[:, :, cols].sum(axis=0) >= 2
                 best = max(best, float((got & expected).sum() / expected.sum()))
         coverage.append(best)
-    together = _reconstruct(association.tracks).points3d.reshape(n_frames, -1, n_points, 3)
+    together = _reconstruct(association.tracks, camera).points3d
+    together = together.reshape(n_frames, -1, n_points, 3)
     truth_all = np.stack([sim.points3d[mapping[p]] for p in association.people], axis=1)
-    aligned = align_similarity(together, truth_all)(together)
+    mirror = camera != "perspective"  # an affine reconstruction's mirror is undetermined
+    aligned = align_similarity(together, truth_all, allow_reflection=mirror)(together)
     ratios, errors = [], []
     for index, person in enumerate(association.people):
         truth = sim.points3d[mapping[person]]
         error = float(np.nanmean(np.linalg.norm(aligned[:, index] - truth, axis=-1)))
-        alone = _reconstruct(sim.person_tracks(mapping[person])).points3d
-        alone_error = float(
-            np.nanmean(np.linalg.norm(align_similarity(alone, truth)(alone) - truth, axis=-1))
-        )
+        alone = _reconstruct(sim.person_tracks(mapping[person]), camera).points3d
+        transform = align_similarity(alone, truth, allow_reflection=mirror)
+        alone_error = float(np.nanmean(np.linalg.norm(transform(alone) - truth, axis=-1)))
         errors.append(1000 * error)
         ratios.append(error / alone_error)
     return {
@@ -122,6 +131,25 @@ def main() -> None:
             f"| {n_people} | {frames} | {r['people_found']} | {r['wrong']} | "
             f"{100 * r['coverage']:.1f} % | {r['error_mm']:.1f} | {r['worst_ratio']:.2f} | "
             f"{r['seconds']:.1f} |"
+        )
+        print(line, flush=True)
+        lines.append(line)
+    lines += [
+        "",
+        "The default camera model, weak perspective (affine), on the same scene: people "
+        "walking +-1.5 m at 8 m from the cameras misfit it, and it mixes people up; at "
+        '16 m (focal lengths doubled) less so. Use `camera="perspective"` for people '
+        "walking about a room.",
+        "",
+        "| people | frames | cameras at | found | wrong detections | worst coverage | "
+        "mean 3-D error (mm) | worst error / alone |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for distance in (8.0, 16.0):
+        r = quality(3, frames, seed=3, camera="weak-perspective", distance=distance)
+        line = (
+            f"| 3 | {frames} | {distance:.0f} m | {r['people_found']} | {r['wrong']} | "
+            f"{100 * r['coverage']:.1f} % | {r['error_mm']:.1f} | {r['worst_ratio']:.2f} |"
         )
         print(line, flush=True)
         lines.append(line)

@@ -14,21 +14,34 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    each camera's detections are assigned to them by
    :func:`scipy.optimize.linear_sum_assignment` on the confidence-weighted median
    keypoint distance, gated at :data:`GATE` of the person's size in that image
-   (:data:`GATE_AFFINE` with affine cameras). The
-   assigned detections are triangulated, and a camera whose detection then reprojects
-   beyond the gate is dropped (when three or more see the person). Detections left
-   over start new people when they are consistent (triangulated, every one within the
-   gate) in at least :data:`NEW_PERSON_VIEWS` cameras (two when there are only two):
-   two cameras alone cannot tell a person from a "ghost" where the epipolar lines of
-   two people cross.
+   (:data:`GATE_AFFINE` with affine cameras). The assigned detections are
+   triangulated, and a camera whose detection then reprojects beyond the gate is
+   dropped (when three or more see the person). Detections left over start new people
+   when they are consistent (triangulated together, every one within
+   :data:`NEW_GATE` of the size) in at least ``new_person_views`` cameras
+   (:data:`NEW_PERSON_VIEWS` = 3 by default, two when there are only two): two
+   cameras alone cannot tell a person from a "ghost" where the epipolar lines of two
+   people cross. Measured: with 2, the Pose2Sim demo's bystander (seen by two of its
+   four cameras) comes out; with 3, only the subject.
 3. **Identities over time** (:mod:`mvfactor.people.identities`): pieces of one person
    are joined by 3-D continuity, or, after a longer absence, by body proportions; a
    returning person not clearly recognised gets a new number. People are numbered
    from 1 in order of first appearance; pieces of fewer than :data:`MIN_FRAMES` frames
    are dropped as spurious.
 
+4. **Re-calibration on everyone** is the caller's: reconstruct ``Association.tracks``.
+   A second association pass with those cameras (``cameras=``) raised the worst
+   person's coverage from 99.4 to 99.8 % (5 simulated people, perspective) and from 88
+   to 96 % (3 people, weak perspective), with no switch either way; it costs one more
+   pass (no calibration), and is left to the caller.
+
 Triangulation is the project's: :func:`mvfactor.factorization.triangulate_affine` for
 affine cameras, :func:`mvfactor.triangulation.triangulate` for pinhole ones.
+
+The camera model matters: people walking over metres a few metres from the cameras
+misfit the affine models by 5-10 % of their size, and ``camera="weak-perspective"``
+then gives some detections to the wrong person (BENCHMARKS.md, section ``people``);
+``camera="perspective"`` gave none in every simulated case measured.
 """
 
 from __future__ import annotations
