@@ -282,3 +282,13 @@ def test_min_confidence_without_confidences_warns() -> None:
     bare = Detections(sim.detections.xy, views=sim.detections.views)
     with pytest.warns(InputWarning, match="no confidence"):
         associate_people(bare, min_confidence=0.5, cameras=sim.cameras)
+
+
+def test_without_camera_tracks() -> None:
+    """No 2-D tracks from the cameras (identity -1): the seed links detections itself."""
+    sim = simulate_people(3, n_frames=150, identities="none", seed=13)
+    association = _associate(sim)
+    assert sorted(_mapping(sim, association).values()) == [0, 1, 2]
+    assert _switches(sim, association) == 0
+    for truth in range(3):
+        assert _coverage(sim, association, truth) >= 0.95
