@@ -689,3 +689,19 @@ def test_write_points3d_dispatcher_with_people(tmp_path):
     assert (tmp_path / "p.csv").read_text().startswith("person,frame,point,x,y,z\n")
     with pytest.raises(InputError, match="holds one person"):
         write_points3d(tmp_path / "p.trc", points, people=True)
+
+
+def test_a_person_file_reads_person_major_whatever_the_row_order(tmp_path):
+    # a CSV has rows only for reconstructed points: person 2's "b" first shows at frame 1,
+    # person 1 never has "c"; every person still gets every keypoint, in one order
+    path = tmp_path / "p.csv"
+    path.write_text(
+        "person,frame,point,x,y,z\n"
+        "1,0,a,1,1,1\n1,0,b,2,2,2\n2,0,a,3,3,3\n2,0,c,4,4,4\n2,1,b,5,5,5\n1,1,a,6,6,6\n"
+    )
+    points = read_points3d_csv(path)
+    assert points.points == ("1:a", "1:b", "1:c", "2:a", "2:b", "2:c")
+    expected = np.full((2, 6, 3), np.nan)
+    expected[0, 0], expected[0, 1], expected[0, 3], expected[0, 5] = 1, 2, 3, 4
+    expected[1, 4], expected[1, 0] = 5, 6
+    np.testing.assert_array_equal(points.xyz, expected)

@@ -307,6 +307,15 @@ def _read_inputs(
 )
 @_input_options
 @click.option(
+    "--people",
+    type=click.Choice(["one", "all"]),
+    default="one",
+    show_default=True,
+    help="one: follow one subject (--person, --individual); all: every person or animal, "
+    "associated across cameras and over time without a calibration (points3d.csv gains a "
+    "`person` column; TRC/C3D one file per person). Works best with --camera perspective.",
+)
+@click.option(
     "--output-format",
     "output_formats",
     type=click.Choice(EXPORT_FORMATS),
@@ -472,6 +481,7 @@ def reconstruct(
     individual: str | None,
     frame_offsets: tuple[str, ...],
     fps: float | None,
+    people: str,
     output_formats: tuple[str, ...],
     report: bool,
     image_sizes: tuple[tuple[int, int], ...],
@@ -571,7 +581,34 @@ def reconstruct(
         return
     if scheduler is not None or chunk_frames is not None:
         raise click.UsageError("--scheduler and --chunk-frames apply to --backend dask only.")
-    tracks = _read_inputs(inputs, input_format, keypoints, person, individual, frame_offsets, fps)
+    association = None
+    if people == "all":
+        if person is not None or individual is not None:
+            raise click.UsageError(
+                "--person and --individual choose one subject; not with --people all."
+            )
+        calibration_options = dict(
+            distortion=distortion,
+            shared_intrinsics=shared_intrinsics,
+            refine_principal_point=refine_principal_point,
+            intrinsics=known,
+            refine_aspect=refine_aspect,
+            refine_skew=refine_skew,
+        )
+        association, tracks = _associate(
+            inputs,
+            (input_format, keypoints, frame_offsets, fps),
+            camera,
+            image_sizes,
+            min_confidence,
+            cameras,
+            calibration_options if camera == "perspective" else {},
+            label,
+        )
+    else:
+        tracks = _read_inputs(
+            inputs, input_format, keypoints, person, individual, frame_offsets, fps
+        )
     size = _image_size(image_sizes, tracks.n_views)
     try:
         result = run(
@@ -589,6 +626,8 @@ def reconstruct(
             refine_aspect=refine_aspect,
             refine_skew=refine_skew,
         )
+        if association is not None:
+            result = dataclasses.replace(result, people=association.people)
         result = to_world(
             result, up, up_axis, known_length=known_length, subject_height=subject_height
         )
@@ -605,9 +644,11 @@ def reconstruct(
                 "input": {
                     "paths": [str(p.resolve()) for p in inputs],
                     **_reading(input_format, keypoints, person, individual, frame_offsets, fps),
+                    "people": people,
                 },
                 "min_confidence": min_confidence,
                 "postprocessing": postprocessing,
+                **({} if association is None else {"association": association.summary()}),
             },
             exports=exports,
             units=units,
@@ -630,6 +671,69 @@ def reconstruct(
     if result.calibration is not None:
         _echo_calibration_verdict(result.calibration)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
+
+
+def _associate(
+    inputs: tuple[Path, ...],
+    reading: tuple[str, str | None, tuple[str, ...], float | None],
+    camera: str,
+    image_sizes: tuple[tuple[int, int], ...],
+    min_confidence: float,
+    cameras: Any,
+    calibration_options: dict[str, Any],
+    label: Path,
+) -> tuple[Any, Tracks]:
+    """--people all: every person read, associated across cameras and over time.
+
+    With the given cameras (--calibration) the association uses them; otherwise it
+    calibrates on the most consistent person first, then associates again with the
+    cameras of everyone reconstructed together (a second pass, which finds the people the
+    first cameras placed poorly).
+    """
+    from mvfactor.io import read_detections
+    from mvfactor.io.multiview import parse_frame_offsets
+    from mvfactor.people import associate_people
+    from mvfactor.reconstruct import reconstruct as run
+
+    input_format, keypoints, frame_offsets, fps = reading
+    detections = read_detections(
+        list(inputs),
+        input_format,
+        keypoints=keypoints,
+        frame_offsets=parse_frame_offsets(frame_offsets),
+        fps=fps,
+    )
+    size = _image_size(image_sizes, detections.n_views)
+    # the cameras of the association only place people: the final reconstruction's
+    # quality gate judges the calibration
+    options = {**calibration_options, "accept_poor_calibration": True}
+    try:
+        if cameras is not None:
+            association = associate_people(
+                detections, cameras=cameras, min_confidence=min_confidence
+            )
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # the final reconstruction warns, once
+                first = associate_people(
+                    detections,
+                    camera=camera,
+                    image_size=size,
+                    min_confidence=min_confidence,
+                    reconstruct_options=options,
+                )
+                everyone = run(first.tracks, camera=camera, image_size=size, **options)
+            association = associate_people(
+                detections, cameras=everyone.cameras, min_confidence=min_confidence
+            )
+    except MvfactorError as exc:
+        raise type(exc)(f"{label}: {exc}") from None
+    people = ", ".join(
+        f"{item['person']} in {item['frames_present']} frames"
+        for item in association.summary()["people"]
+    )
+    click.echo(f"People: {len(association.people)} found ({people}).")
+    return association, association.tracks
 
 
 def _echo_calibration_verdict(calibration: dict[str, Any]) -> None:

@@ -419,7 +419,34 @@ def read_points3d_csv(path: PathLike) -> Points3D:
     xyz[np.searchsorted(frame_numbers, frame_array), np.asarray(points, dtype=np.intp)] = (
         np.asarray(values, dtype=np.float64)
     )
-    return Points3D(xyz=xyz, frames=frame_numbers, points=tuple(point_index))
+    labels = tuple(point_index)
+    if i_person is not None:
+        xyz, labels = _person_major(xyz, labels)
+    return Points3D(xyz=xyz, frames=frame_numbers, points=labels)
+
+
+def _person_major(
+    xyz: NDArray[np.float64], labels: tuple[str, ...]
+) -> tuple[NDArray[np.float64], tuple[str, ...]]:
+    """Reorder a person file's points person-major, every person the same keypoints.
+
+    A CSV row exists only for a reconstructed point, so the order of first appearance
+    differs between people (a keypoint person 2 lacks in its first frames comes later):
+    the persons go in increasing order, each with every keypoint any person has, in the
+    order they first appear in the file (all-NaN where that person never has it).
+    """
+    from mvfactor.people.layout import person_points, split_person_point
+
+    split = [split_person_point(label) for label in labels]
+    people = sorted({person for person, _ in split})
+    keypoints = tuple(dict.fromkeys(keypoint for _, keypoint in split))
+    ordered = person_points(people, keypoints)
+    column = {label: k for k, label in enumerate(labels)}
+    out = np.full((xyz.shape[0], len(ordered), 3), np.nan)
+    for k, label in enumerate(ordered):
+        if label in column:
+            out[:, k] = xyz[:, column[label]]
+    return out, ordered
 
 
 def _person_label(text: str, keypoint: str, where: str) -> str:

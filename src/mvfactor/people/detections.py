@@ -143,7 +143,7 @@ class Detections:
     @property
     def present(self) -> NDArray[np.bool_]:
         """(n_views, n_frames, n_slots) bool: True where the slot holds a detection."""
-        return ~np.isnan(self.xy[..., 0]).all(axis=-1)
+        return np.asarray(~np.isnan(self.xy[..., 0]).all(axis=-1), dtype=bool)
 
     def slot_tracks(self, slots: ArrayLike) -> Tracks:
         """Return the tracks of one chosen detection per camera and frame.
