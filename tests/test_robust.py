@@ -425,3 +425,25 @@ def test_the_closed_form_eigenvalue_range_is_lapacks():
     # ~1e-13 of the largest measured; the condition test compares at 1e-8
     np.testing.assert_array_less(np.abs(smallest - expected[:, 0]) / scale, 1e-11)
     np.testing.assert_array_less(np.abs(largest - expected[:, -1]) / scale, 1e-11)
+
+
+def test_no_point_beyond_ten_of_its_own_sigmas_on_a_recorded_motion(shared_data):
+    # Pose2Sim's 3-D of its demo played back through simulated cameras, damaged as the
+    # issue says, confidence uninformative (all 1): seed 1 returned a point 233 mm off
+    # (43 of its own sigmas), its good view rejected and the wrong pair kept
+    from bench_missing import GROSS_SIGMAS, REPLAYED, own_sigma_mm, recording
+
+    sim = recording(REPLAYED, 1)
+    damage = damage_tracks(
+        sim.tracks, 0.3, 0.05, block="mixed", seed=1, confidence="uninformative"
+    )
+    result = reconstruct(damage.tracks, robust=True)
+    wanted = seen_by(damage.tracks) >= 2
+    points = np.where(wanted[..., None], result.points3d, np.nan)
+    error = 1e3 * point_error(points, sim.points3d, allow_reflection=True).per_point
+    used = np.isin(result.observation_status, (USED, DOWN_WEIGHTED))
+    own = own_sigma_mm(sim.cameras, used)
+    assert not np.any(error > GROSS_SIGMAS * own)
+    # and not by withholding what is good: 94.4% returned on this seed (the benchmark's
+    # target, 95%, is the mean over ten)
+    assert np.mean(np.isfinite(points[wanted][:, 0])) >= 0.93

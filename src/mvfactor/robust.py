@@ -118,6 +118,10 @@ JUMP_GAP_SLACK = 2.0
 #: step the cameras are within 0.0013 deg and 1.3e-5 in scale of where 200 steps take
 #: them, far below what the noise leaves (0.1 deg).
 BUNDLE_FTOL = 1e-6
+#: A three-view point whose rejection the geometry cannot confirm keeps its two views only
+#: when the rejected one is below this fraction of their confidence (0.1 against 1: a
+#: detector's clear doubt; 0.3 is a common detection threshold, not a doubt).
+TRUSTED_REJECTION = 0.2
 #: Every frame's points are triangulated this many columns (frames x points) at a time.
 BLOCK_COLUMNS = 20_000
 #: The cameras are refined on at most this many columns (frames x points), spread evenly.
@@ -528,6 +532,9 @@ def _classify(
     xy_flat = xy.reshape(n_views, -1, 2)
     seen = ~np.isnan(xy_flat[..., 0])
     robust_weight = _rescue_by_leaving_one_out(
+        rotations, scales, offsets, xy, seen, weight, robust_weight, sigma
+    )
+    robust_weight = _drop_ambiguous_pairs(
         rotations, scales, offsets, xy, seen, weight, robust_weight, sigma
     )
     points = _triangulate(rotations, scales, offsets, xy_flat, seen, weight * robust_weight)
@@ -1092,6 +1099,62 @@ def _rescue_by_leaving_one_out(
     columns = index[rescued]
     updated[:, columns] = np.where(seen[:, columns], 1.0, updated[:, columns])
     updated[best_view[rescued], columns] = 0.0
+    return updated
+
+
+def _drop_ambiguous_pairs(
+    rotations: FloatArray,
+    scales: FloatArray,
+    offsets: FloatArray,
+    xy: FloatArray,
+    seen: BoolArray,
+    weight: FloatArray,
+    robust_weight: FloatArray,
+    sigma: float,
+) -> FloatArray:
+    """Empty the three-view points whose rejected view could as well be another one.
+
+    Three views see a point, one is rejected and the other two agree. But an error along
+    a pair's epipolar direction is invisible to that pair: when leaving out another of the
+    three views leaves a pair that agrees too, the data cannot tell which view was wrong,
+    and the point kept could be the wrong one (measured: 233 mm off, the good view
+    rejected, with uninformative confidences). Such points are emptied, to be withheld,
+    unless the rejected view's confidence is below ``TRUSTED_REJECTION`` times that of
+    the views kept: then the confidence decides, as the reweighting did.
+    """
+    n_views = seen.shape[0]
+    xy_flat = xy.reshape(n_views, -1, 2)
+    accepted = (robust_weight > 0) & seen
+    rejected = seen & ~accepted
+    # a rejected view far less confident than those kept is taken to be the wrong one
+    kept_weight = np.min(np.where(accepted, weight, np.inf), axis=0)
+    rejected_weight = np.max(np.where(rejected, weight, 0.0), axis=0)
+    candidates = (
+        (seen.sum(axis=0) == 3)
+        & (accepted.sum(axis=0) == 2)
+        & (rejected_weight >= TRUSTED_REJECTION * kept_weight)
+    )
+    if not candidates.any():
+        return robust_weight
+    index = np.flatnonzero(candidates)
+    n_agreeing = np.zeros(index.size, dtype=int)
+    for left_out in range(n_views):
+        trial = np.where(seen[:, index], 1.0, 0.0)
+        trial[left_out] = 0.0
+        points = _triangulate(
+            rotations, scales, offsets, xy_flat[:, index], seen[:, index], weight[:, index] * trial
+        )
+        distance = _standardised(
+            np.linalg.norm(
+                _project(rotations, scales, offsets, points) - xy_flat[:, index], axis=-1
+            ),
+            weight[:, index] * trial,
+        )
+        worst = np.nanmax(np.where(trial > 0, distance, 0.0), axis=0)
+        worst = np.where(np.isfinite(points[:, 0]), worst, np.inf)
+        n_agreeing += (worst <= REJECT * sigma) & seen[left_out, index]
+    updated = robust_weight.copy()
+    updated[:, index[n_agreeing > 1]] = 0.0
     return updated
 
 
