@@ -1077,29 +1077,46 @@ def _rescue_by_leaving_one_out(
     if not candidates.any():
         return robust_weight
     index = np.flatnonzero(candidates)
-    best_view = np.full(index.size, -1)
-    n_agreeing = np.zeros(index.size, dtype=int)
-    for left_out in range(n_views):
-        trial = np.where(seen[:, index], 1.0, 0.0)
-        trial[left_out] = 0.0
-        points = _triangulate(
-            rotations, scales, offsets, xy_flat[:, index], seen[:, index], weight[:, index] * trial
-        )
-        projected = _project(rotations, scales, offsets, points)
-        distance = _standardised(
-            np.linalg.norm(projected - xy_flat[:, index], axis=-1), weight[:, index] * trial
-        )
-        worst = np.nanmax(np.where(trial > 0, distance, 0.0), axis=0)
-        worst = np.where(np.isfinite(points[:, 0]), worst, np.inf)
-        agrees = (worst <= REJECT * sigma) & seen[left_out, index]
-        n_agreeing += agrees
-        best_view[agrees] = left_out
+    n_agreeing, best_view = _leave_one_out(
+        (rotations, scales, offsets), xy_flat[:, index], seen[:, index], weight[:, index], sigma
+    )
     rescued = n_agreeing == 1
     updated = robust_weight.copy()
     columns = index[rescued]
     updated[:, columns] = np.where(seen[:, columns], 1.0, updated[:, columns])
     updated[best_view[rescued], columns] = 0.0
     return updated
+
+
+def _leave_one_out(
+    cameras: tuple[FloatArray, FloatArray, FloatArray],
+    xy: FloatArray,
+    seen: BoolArray,
+    weight: FloatArray,
+    sigma: float,
+) -> tuple[NDArray[np.int_], NDArray[np.int_]]:
+    """For (F, n) observations: how many single views, left out, leave views that agree.
+
+    Returns, per column, the number of such views and the last one found (-1 for none).
+    The views left agree when every one reprojects within ``REJECT * sigma`` (standardised)
+    of the point they triangulate.
+    """
+    rotations, scales, offsets = cameras
+    n_views, n_columns = seen.shape
+    best_view = np.full(n_columns, -1)
+    n_agreeing = np.zeros(n_columns, dtype=int)
+    for left_out in range(n_views):
+        trial = np.where(seen, 1.0, 0.0)
+        trial[left_out] = 0.0
+        points = _triangulate(rotations, scales, offsets, xy, seen, weight * trial)
+        projected = _project(rotations, scales, offsets, points)
+        distance = _standardised(np.linalg.norm(projected - xy, axis=-1), weight * trial)
+        worst = np.nanmax(np.where(trial > 0, distance, 0.0), axis=0)
+        worst = np.where(np.isfinite(points[:, 0]), worst, np.inf)
+        agrees = (worst <= REJECT * sigma) & seen[left_out]
+        n_agreeing += agrees
+        best_view[agrees] = left_out
+    return n_agreeing, best_view
 
 
 def _drop_ambiguous_pairs(
@@ -1137,22 +1154,9 @@ def _drop_ambiguous_pairs(
     if not candidates.any():
         return robust_weight
     index = np.flatnonzero(candidates)
-    n_agreeing = np.zeros(index.size, dtype=int)
-    for left_out in range(n_views):
-        trial = np.where(seen[:, index], 1.0, 0.0)
-        trial[left_out] = 0.0
-        points = _triangulate(
-            rotations, scales, offsets, xy_flat[:, index], seen[:, index], weight[:, index] * trial
-        )
-        distance = _standardised(
-            np.linalg.norm(
-                _project(rotations, scales, offsets, points) - xy_flat[:, index], axis=-1
-            ),
-            weight[:, index] * trial,
-        )
-        worst = np.nanmax(np.where(trial > 0, distance, 0.0), axis=0)
-        worst = np.where(np.isfinite(points[:, 0]), worst, np.inf)
-        n_agreeing += (worst <= REJECT * sigma) & seen[left_out, index]
+    n_agreeing, _ = _leave_one_out(
+        (rotations, scales, offsets), xy_flat[:, index], seen[:, index], weight[:, index], sigma
+    )
     updated = robust_weight.copy()
     updated[:, index[n_agreeing > 1]] = 0.0
     return updated
