@@ -164,6 +164,101 @@ def demo(out: Path, repeats: int, noise: float, seed: int) -> None:
     run_demo(out, repeats=repeats, noise_px=noise, seed=seed, echo=click.echo)
 
 
+def _parse_fps(ctx: click.Context, _param: click.Parameter, values: tuple[str, ...]) -> Any:
+    """--fps HZ (every camera) and/or VIEW=HZ (one camera): the plain rate, or None.
+
+    The per-camera rates go to ``ctx.meta["mvfactor.fps_views"]`` (read by
+    :func:`_read_synchronised`).
+    """
+    plain: float | None = None
+    per_view: dict[str, float] = {}
+    for item in values:
+        view, sep, number = item.rpartition("=")
+        try:
+            rate = float(number if sep else item)
+        except ValueError:
+            rate = float("nan")
+        if not (rate > 0 and rate < float("inf")) or (sep and not view):
+            raise click.BadParameter(
+                f"{item!r}: expected a positive frame rate HZ or VIEW=HZ, e.g. 60 or cam2=30."
+            )
+        if not sep:
+            if plain is not None:
+                raise click.BadParameter("a plain rate HZ is given twice.")
+            plain = rate
+        elif view in per_view:
+            raise click.BadParameter(f"view {view!r} is given twice.")
+        else:
+            per_view[view] = rate
+    ctx.meta["mvfactor.fps_views"] = per_view
+    if per_view and plain is None and len(set(per_view.values())) == 1:
+        return None
+    return plain
+
+
+_sync_option = click.option(
+    "--sync",
+    "sync",
+    type=click.Choice(["none", "auto"]),
+    default="none",
+    show_default=True,
+    help="auto: estimate each camera's time offset from the keypoints (whole frames by "
+    "motion-signal cross-correlation and rank-3 consistency, then sub-frame jointly with "
+    "the cameras), before anything else; --frame-offset VIEW=N keeps VIEW's by hand. "
+    "summary.json: sync.",
+)
+
+
+def _read_synchronised(
+    inputs: tuple[Path, ...],
+    read: tuple[Any, ...],
+    sync: str,
+    *,
+    camera: str,
+    image_size: Any,
+    min_confidence: float,
+) -> tuple[Tracks, dict[str, Any] | None]:
+    """Read the tracks; resample per-camera frame rates; with --sync auto, synchronise.
+
+    Returns the tracks on the first camera's clock and the ``sync`` entry of
+    summary.json (None without --sync auto).
+    """
+    from mvfactor.io.multiview import keep_every_frame, parse_frame_offsets
+
+    rates = click.get_current_context().meta.get("mvfactor.fps_views", {})
+    if sync == "none" and not rates:
+        return _read_inputs(inputs, *read), None
+    import numpy as np
+
+    from mvfactor.sync import apply_offsets, estimate_offsets, resample_rates
+
+    with keep_every_frame():
+        tracks = _read_inputs(inputs, *read)
+    if rates:
+        tracks = resample_rates(tracks, rates)
+    if sync == "none":
+        return apply_offsets(tracks, {}), None
+    by_hand = parse_frame_offsets(read[4])
+    estimate = estimate_offsets(
+        tracks,
+        fixed={view: 0.0 for view in by_hand},  # applied already, when read
+        camera=camera,
+        image_size=image_size,
+        min_confidence=min_confidence,
+    )
+    summary = estimate.summary()
+    summary["offsets_frames"].update({view: float(n) for view, n in by_hand.items()})
+    summary["by_hand"] = sorted(by_hand)
+    summary["signals_before"] = np.round(estimate.signals_before, 3).tolist()
+    summary["signals_after"] = np.round(estimate.signals_after, 3).tolist()
+    offsets = ", ".join(
+        f"{view} {value:+.2f} (+-{summary['uncertainty_frames'][view]:.2f})"
+        for view, value in summary["offsets_frames"].items()
+    )
+    click.echo(f"Sync: time offsets in frames (add to each camera's frame numbers): {offsets}.")
+    return apply_offsets(tracks, estimate.offsets_frames), summary
+
+
 def _input_options(function: Any) -> Any:
     """Add the options that say how to read 2-D tracks (reconstruct and convert)."""
     options = [
@@ -198,7 +293,12 @@ def _input_options(function: Any) -> Any:
             help="Add N to VIEW's frame numbers (N > 0: it started N frames late). Repeatable.",
         ),
         click.option(
-            "--fps", type=click.FloatRange(min=0.0, min_open=True), help="Frame rate, Hz."
+            "--fps",
+            multiple=True,
+            metavar="HZ|VIEW=HZ",
+            callback=_parse_fps,
+            help="Frame rate, Hz: HZ for every camera, or VIEW=HZ per camera (repeatable; "
+            "cameras at other rates are resampled onto the first camera's clock).",
         ),
     ]
     for option in reversed(options):
@@ -459,6 +559,7 @@ def _read_inputs(
     metavar="N",
     help="Dask backend: frames per block (default: the zarr store's chunks, or 10000).",
 )
+@_sync_option
 def reconstruct(
     inputs: tuple[Path, ...],
     out: Path,
@@ -494,6 +595,7 @@ def reconstruct(
     backend: str,
     scheduler: str | None,
     chunk_frames: int | None,
+    sync: str,
 ) -> None:
     """Reconstruct 3-D points and cameras from the 2-D tracks in INPUT.
 
@@ -546,6 +648,10 @@ def reconstruct(
             "--known-length": known_length,
             "--subject-height": subject_height,
         }
+        numpy_only["--sync auto"] = sync != "none"
+        numpy_only["--fps VIEW=HZ"] = bool(
+            click.get_current_context().meta.get("mvfactor.fps_views")
+        )
         given = [name for name, value in numpy_only.items() if value]
         if given:
             raise click.UsageError(f"{', '.join(given)}: not with --backend dask.")
@@ -571,7 +677,18 @@ def reconstruct(
         return
     if scheduler is not None or chunk_frames is not None:
         raise click.UsageError("--scheduler and --chunk-frames apply to --backend dask only.")
-    tracks = _read_inputs(inputs, input_format, keypoints, person, individual, frame_offsets, fps)
+    read = (input_format, keypoints, person, individual, frame_offsets, fps)
+    try:
+        tracks, synced = _read_synchronised(
+            inputs,
+            read,
+            sync,
+            camera=camera,
+            image_size=_image_size(image_sizes),
+            min_confidence=min_confidence,
+        )
+    except MvfactorError as exc:
+        raise type(exc)(f"{label}: {exc}") from None
     size = _image_size(image_sizes, tracks.n_views)
     try:
         result = run(
@@ -608,6 +725,7 @@ def reconstruct(
                 },
                 "min_confidence": min_confidence,
                 "postprocessing": postprocessing,
+                **({"sync": synced} if synced is not None else {}),
             },
             exports=exports,
             units=units,
@@ -692,6 +810,7 @@ def _echo_calibration_verdict(calibration: dict[str, Any]) -> None:
     help="Output folder: calibration.toml, summary.json, cameras.json, points3d.csv "
     "(created; an existing one is replaced only with --overwrite).",
 )
+@_sync_option
 def calibrate(
     inputs: tuple[Path, ...],
     trial_groups: tuple[str, ...],
@@ -717,6 +836,7 @@ def calibrate(
     up_axis: str,
     known_length: tuple[str, str, float] | None,
     subject_height: float | None,
+    sync: str,
 ) -> None:
     """Calibrate the cameras once from several trials (recordings) of the same cameras.
 
@@ -749,15 +869,23 @@ def calibrate(
     known = _read_intrinsics(intrinsics, "perspective", None)
     labels = [str(g[0]) if len(g) == 1 else os.pathsep.join(map(str, g)) for g in groups]
     trials = []
+    synced: dict[str, Any] = {}
+    read = (input_format, keypoints, person, individual, frame_offsets, fps)
     for label, group in zip(labels, groups, strict=True):
         try:
-            trials.append(
-                _read_inputs(
-                    group, input_format, keypoints, person, individual, frame_offsets, fps
-                )
+            tracks, entry = _read_synchronised(
+                group,
+                read,
+                sync,
+                camera="perspective",
+                image_size=_image_size(image_sizes),
+                min_confidence=min_confidence,
             )
         except MvfactorError as exc:
             raise type(exc)(f"{label}: {exc}") from None
+        trials.append(tracks)
+        if entry is not None:
+            synced[label] = entry
     size = _image_size(image_sizes, trials[0].n_views)
     calibration = run(
         trials,
@@ -791,6 +919,7 @@ def calibrate(
                     input_format, keypoints, person, individual, frame_offsets, fps
                 ),
                 "min_confidence": min_confidence,
+                **({"sync": synced} if synced else {}),
             },
         )
         if report:

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,12 +27,33 @@ from mvfactor.tracks import Tracks
 __all__ = [
     "ViewTracks",
     "as_paths",
+    "keep_every_frame",
     "parse_frame_offsets",
     "stack_views",
     "view_names_from_files",
 ]
 
 FloatArray = NDArray[np.float64]
+
+# True inside keep_every_frame(): stack_views keeps every frame of every camera.
+_EVERY_FRAME: ContextVar[bool] = ContextVar("mvfactor_every_frame", default=False)
+
+
+@contextmanager
+def keep_every_frame() -> Iterator[None]:
+    """Within this block, :func:`stack_views` keeps the frames of every camera.
+
+    The result's frames then run from the earliest to the latest frame of any camera
+    (after the offsets), NaN where a camera did not record, and nothing is trimmed:
+    what the synchronisation (:mod:`mvfactor.sync`) needs, as each camera's time span
+    is only known once its offset is; :func:`mvfactor.sync.apply_offsets` trims after.
+    Every reader goes through :func:`stack_views`, so this applies to all of them.
+    """
+    token = _EVERY_FRAME.set(True)
+    try:
+        yield
+    finally:
+        _EVERY_FRAME.reset(token)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +161,8 @@ def stack_views(
     Tracks
         Frames are the common range of all cameras (after the offsets); a frame a
         camera lacks inside that range is NaN for it. When the cameras cover
-        different ranges the result is trimmed and an :class:`InputWarning` says so.
+        different ranges the result is trimmed and an :class:`InputWarning` says so
+        (inside :func:`keep_every_frame`: all frames of all cameras, nothing trimmed).
 
     Raises
     ------
@@ -173,8 +197,9 @@ def stack_views(
     empty = [view.source for view, frames in zip(views, shifted, strict=True) if frames.size == 0]
     if empty:
         raise InputError(f"{empty[0]}: has no frames; expected at least one.")
-    first = max(int(frames.min()) for frames in shifted)
-    last = min(int(frames.max()) for frames in shifted)
+    every = _EVERY_FRAME.get()
+    first = (min if every else max)(int(frames.min()) for frames in shifted)
+    last = (max if every else min)(int(frames.max()) for frames in shifted)
     if first > last:
         ranges = ", ".join(
             f"{view.name} {int(f.min())}..{int(f.max())}"
@@ -190,7 +215,7 @@ def stack_views(
         for view, f in zip(views, shifted, strict=True)
         if int(f.min()) < first or int(f.max()) > last
     ]
-    if trimmed:
+    if trimmed and not every:
         warnings.warn(
             f"The views cover different frames; kept the {common.size} frames {first}..{last} "
             f"that all of them cover (trimmed {', '.join(trimmed)}).",

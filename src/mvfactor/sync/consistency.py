@@ -1,0 +1,107 @@
+"""Geometric consistency of two cameras at a trial time offset, without a calibration.
+
+Two affine cameras seeing the same 3-D points make the stacked image coordinates
+``[x1, y1, x2, y2]`` of every (frame, point) lie on a 3-D affine subspace of R^4 (the
+rank-3 affine model of the factorization, for two views): one linear constraint per
+correspondence, the affine epipolar constraint. When one camera's frames are paired with
+the wrong frames of the other, the correspondences are of different instants and the
+points leave that subspace by about the motion in between. The lag that fits best is the
+one of the true time offset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["pair_residual"]
+
+FloatArray = NDArray[np.float64]
+
+MIN_CORRESPONDENCES = 20
+
+
+def pair_residual(reference: FloatArray, other: FloatArray, lag: int) -> float:
+    """Median distance in pixels of two cameras' correspondences from the rank-3 model.
+
+    Parameters
+    ----------
+    reference, other : (n_frames, n_points, 2) arrays
+        Two cameras' pixels on their own clocks, NaN where not seen.
+    lag : int
+        Trial offset of ``other`` (``--frame-offset``'s sign): its frame n is paired with
+        the reference's frame n + lag.
+
+    Returns
+    -------
+    float
+        The median distance from the best-fitting 3-D affine subspace of the paired
+        ``(x1, y1, x2, y2)`` (fitted by SVD, refitted once without the correspondences
+        beyond 3 median distances, so that wrong detections do not decide). ``inf``
+        with fewer than :data:`MIN_CORRESPONDENCES` correspondences.
+    """
+    n_ref, n_other = reference.shape[0], other.shape[0]
+    start, stop = max(0, -lag), min(n_other, n_ref - lag)
+    if stop <= start:
+        return float("inf")
+    pairs = np.concatenate(
+        [reference[start + lag : stop + lag], other[start:stop]], axis=-1
+    ).reshape(-1, 4)
+    pairs = pairs[np.isfinite(pairs).all(axis=1)]
+    if pairs.shape[0] < MIN_CORRESPONDENCES:
+        return float("inf")
+    keep = np.ones(pairs.shape[0], dtype=bool)
+    distance = np.zeros(pairs.shape[0])
+    for _ in range(2):
+        chosen = pairs[keep]
+        centre = chosen.mean(axis=0)
+        _, _, vt = np.linalg.svd(chosen - centre, full_matrices=False)
+        distance = np.abs((pairs - centre) @ vt[3])
+        keep = distance <= 3.0 * np.median(distance[keep])
+        if keep.sum() < MIN_CORRESPONDENCES:
+            break
+    return float(np.median(distance))
+
+
+def joint_residual(xy: FloatArray, offsets: NDArray[np.int64]) -> float:
+    """Median distance in pixels of all cameras' correspondences from the rank-3 model.
+
+    Parameters
+    ----------
+    xy : (n_views, n_frames, n_points, 2) array
+        Every camera's pixels on its own clock, NaN where not seen.
+    offsets : (n_views,) int array
+        Trial offsets (``--frame-offset``'s sign): camera v's frame n is at the common
+        frame n + offsets[v].
+
+    Returns
+    -------
+    float
+        The median distance of the stacked ``(x_1, y_1, ..., x_V, y_V)`` of the
+        (frame, point) pairs seen by every camera from their best 3-D affine subspace
+        (SVD, refitted twice without those beyond 3 median distances); ``inf`` with
+        fewer than :data:`MIN_CORRESPONDENCES` of them or no common frame.
+    """
+    n_views, n_frames = xy.shape[:2]
+    low = int(np.max(offsets))
+    high = int(np.min(offsets)) + n_frames - 1
+    if high < low:
+        return float("inf")
+    stacked = np.concatenate(
+        [xy[v, low - offsets[v] : high - offsets[v] + 1] for v in range(n_views)], axis=-1
+    ).reshape(-1, 2 * n_views)
+    stacked = stacked[np.isfinite(stacked).all(axis=1)]
+    if stacked.shape[0] < MIN_CORRESPONDENCES:
+        return float("inf")
+    keep = np.ones(stacked.shape[0], dtype=bool)
+    distance = np.zeros(stacked.shape[0])
+    for _ in range(3):
+        centre = stacked[keep].mean(axis=0)
+        centred = stacked - centre
+        gram = centred[keep].T @ centred[keep]
+        _, vectors = np.linalg.eigh(gram)  # ascending: the last 3 span the model
+        distance = np.linalg.norm(centred @ vectors[:, :-3], axis=1)
+        keep = distance <= 3.0 * np.median(distance[keep])
+        if keep.sum() < MIN_CORRESPONDENCES:
+            break
+    return float(np.median(distance))

@@ -1,0 +1,172 @@
+"""Synchronisation from the keypoints (mvfactor.sync, --sync auto, --fps VIEW=HZ).
+
+Expectations are independent of the code: hand-computed shifts and interpolations, and
+the simulator's true delays (each camera simulated at its own start time).
+"""
+
+import json
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from mvfactor import Tracks
+from mvfactor.errors import InputError, InputWarning
+from mvfactor.io.multiview import ViewTracks, keep_every_frame, stack_views
+from mvfactor.sync import (
+    apply_offsets,
+    estimate_offsets,
+    motion_signals,
+    resample_rates,
+    whole_frame_offsets,
+)
+from mvfactor.sync._lab import unsynchronised_lab
+
+
+def ramp_tracks(n_frames=10, gap=None):
+    """Two views, one point moving x = frame number (view 0) and 10 * frame (view 1)."""
+    t = np.arange(n_frames, dtype=float)
+    xy = np.zeros((2, n_frames, 1, 2))
+    xy[0, :, 0, 0] = t
+    xy[1, :, 0, 0] = 10 * t
+    if gap is not None:
+        xy[1, gap, 0] = np.nan
+    return Tracks(xy, views=("a", "b"), points=("p",))
+
+
+def test_whole_frame_shift_copies_samples_and_trims_to_the_common_span():
+    tracks = ramp_tracks()
+    with pytest.warns(InputWarning, match="share 7 of the 10 frames"):
+        out = apply_offsets(tracks, {"b": 3})
+    # b started 3 frames late: its frame n is the reference's n + 3
+    assert out.frames.tolist() == list(range(3, 10))  # the first camera's numbering
+    np.testing.assert_array_equal(out.xy[0, :, 0, 0], np.arange(3, 10))
+    np.testing.assert_array_equal(out.xy[1, :, 0, 0], 10 * np.arange(0, 7))
+
+
+def test_fractional_shift_interpolates_and_never_bridges_a_gap():
+    tracks = ramp_tracks(gap=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        out = apply_offsets(tracks, {"b": 0.25})
+    # frame F reads b at F - 0.25: x = 10 * (F - 0.25), except next to the gap at 4
+    assert out.frames.tolist() == list(range(1, 10))
+    expected = 10 * (np.arange(1, 10) - 0.25)
+    expected[[3, 4]] = np.nan  # F = 4 and 5 need b's frame 4
+    np.testing.assert_allclose(out.xy[1, :, 0, 0], expected)
+
+
+def test_offsets_for_unknown_views_or_not_finite_are_refused():
+    with pytest.raises(InputError, match="unknown view"):
+        apply_offsets(ramp_tracks(), {"c": 1})
+    with pytest.raises(InputError, match="finite"):
+        apply_offsets(ramp_tracks(), {"b": float("nan")})
+
+
+def test_a_camera_at_half_the_rate_is_resampled_onto_the_first_cameras_clock():
+    # a at 60 Hz sees x = 60 t; b at 30 Hz sees x = 30 t (frame n at n / 30 s)
+    n = np.arange(20, dtype=float)
+    xy = np.full((2, 20, 1, 2), np.nan)
+    xy[0, :, 0] = np.stack([n, n], axis=1)  # x = frame number of a = 60 t
+    xy[1, :10, 0] = np.stack([n[:10], n[:10]], axis=1)  # x = frame number of b = 30 t
+    tracks = Tracks(xy, views=("a", "b"), points=("p",))
+    out = resample_rates(tracks, {"a": 60.0, "b": 30.0})
+    assert out.fps == 60.0
+    assert out.frames.tolist() == list(range(0, 19))  # b's last frame 9 is at a's 18
+    np.testing.assert_allclose(out.xy[1, :, 0, 0], np.arange(19) / 2)
+    with pytest.raises(InputError, match="unknown view"):
+        resample_rates(tracks, {"z": 30.0})
+
+
+def test_keep_every_frame_stacks_without_trimming():
+    def view(name, frames):
+        frames = np.asarray(frames)
+        xy = np.ones((frames.size, 1, 2))
+        return ViewTracks(name, xy, None, frames, ("p",), name)
+
+    views = [view("a", range(0, 10)), view("b", range(0, 6))]
+    with pytest.warns(InputWarning):
+        assert stack_views(views).n_frames == 6
+    with keep_every_frame():
+        every = stack_views(views)
+    assert every.frames.tolist() == list(range(10))
+    assert np.isnan(every.xy[1, 6:]).all()
+
+
+def test_motion_signals_peak_together_in_all_cameras():
+    lab, _ = unsynchronised_lab([0, 0, 0], n_frames=120, fps=50.0, seed=4)
+    signals = motion_signals(lab.tracks)
+    assert signals.shape == (3, 120)
+    corr = np.corrcoef(signals[:, 3:-3])
+    assert corr[0, 1] > 0.5 and corr[0, 2] > 0.5
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_whole_frame_offsets_are_recovered_exactly_in_the_simulated_lab(seed):
+    delays = [0, 7, 2, 12] if seed == 1 else [0, -5, 9, 3]
+    _, late = unsynchronised_lab(delays, n_frames=200, fps=50.0, seed=seed, start_time=1.0)
+    found = whole_frame_offsets(late.tracks, max_lag=15)
+    assert list(found.values()) == delays
+
+
+def test_offsets_given_by_hand_are_kept():
+    _, late = unsynchronised_lab([0, 7, 2, 12], n_frames=200, fps=50.0, seed=1, start_time=1.0)
+    estimate = estimate_offsets(late.tracks, fixed={"cam3": 2.0}, subframe=False, max_lag=15)
+    assert estimate.offsets_frames["cam2"] == 7.0 and estimate.offsets_frames["cam4"] == 12.0
+    assert estimate.fixed == ("cam3",) and estimate.uncertainty_frames["cam3"] == 0.0
+    # a value given by hand is kept even where the keypoints say otherwise
+    wrong = estimate_offsets(late.tracks, fixed={"cam3": 4.0}, subframe=False, max_lag=15)
+    assert wrong.offsets_frames["cam3"] == 4.0
+    summary = estimate.summary()
+    assert set(summary) >= {"offsets_frames", "uncertainty_frames", "method"}
+    json.dumps(summary)
+
+
+@pytest.mark.slow
+def test_subframe_offsets_within_a_tenth_of_a_frame_in_the_simulated_lab():
+    delays = [0.0, 0.35, 0.8, 0.15]
+    _, late = unsynchronised_lab(delays, n_frames=150, fps=50.0, seed=1)
+    estimate = estimate_offsets(
+        late.tracks, max_lag=3, camera="perspective", image_size=(1088, 1920)
+    )
+    found = [estimate.offsets_frames[view] for view in late.tracks.views]
+    np.testing.assert_allclose(found, delays, atol=0.1)
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "mvfactor", *args], capture_output=True, text=True, check=False
+    )
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--fps", "cam2=fast", "expected a positive frame rate"),
+        ("--fps", "-3", "expected a positive frame rate"),
+        ("--sync", "sometimes", "sometimes"),
+    ],
+)
+def test_bad_fps_or_sync_values_give_one_line_errors(tmp_path, option, value, message):
+    process = _cli("reconstruct", str(tmp_path), option, value, "-o", str(tmp_path / "out"))
+    assert process.returncode == 2
+    lines = [line for line in process.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and message in lines[0], process.stderr
+
+
+def test_cli_sync_auto_writes_the_offsets_to_summary_json(tmp_path):
+    _, late = unsynchronised_lab([0, 4, 9], n_frames=120, fps=50.0, seed=5, start_time=1.0)
+    path = tmp_path / "tracks.npz"
+    np.savez(path, tracks=late.tracks.xy)
+    process = _cli(
+        "reconstruct", str(path), "--sync", "auto", "--fps", "50", "-o", str(tmp_path / "out")
+    )
+    assert process.returncode == 0, process.stderr
+    assert "Sync: time offsets" in process.stdout
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    offsets = summary["sync"]["offsets_frames"]
+    np.testing.assert_allclose(list(offsets.values()), [0, 4, 9], atol=0.5)
+    # the output keeps the first camera's numbering: frames 9.. of it
+    assert summary["n_frames"] in (120 - 10, 120 - 9)
