@@ -228,6 +228,9 @@ def estimate_offsets(
         from mvfactor.sync.subframe import refine_delays
 
         options: dict[str, Any] = {"camera": camera, "min_confidence": min_confidence}
+        if camera == "perspective":
+            # an intermediate model: the quality gate is for the final calibration
+            options["accept_poor_calibration"] = True
         if image_size is not None:
             options["image_size"] = image_size
         offsets, sigma, _ = refine_delays(
