@@ -161,7 +161,15 @@ def test_cli_sync_auto_writes_the_offsets_to_summary_json(tmp_path):
     path = tmp_path / "tracks.npz"
     np.savez(path, tracks=late.tracks.xy)
     process = _cli(
-        "reconstruct", str(path), "--sync", "auto", "--fps", "50", "-o", str(tmp_path / "out")
+        "reconstruct",
+        str(path),
+        "--sync",
+        "auto",
+        "--fps",
+        "50",
+        "--report",
+        "-o",
+        str(tmp_path / "out"),
     )
     assert process.returncode == 0, process.stderr
     assert "Sync: time offsets" in process.stdout
@@ -170,3 +178,5 @@ def test_cli_sync_auto_writes_the_offsets_to_summary_json(tmp_path):
     np.testing.assert_allclose(list(offsets.values()), [0, 4, 9], atol=0.5)
     # the output keeps the first camera's numbering: frames 9.. of it
     assert summary["n_frames"] in (120 - 10, 120 - 9)
+    assert len(summary["sync"]["signals_before"]) == 3  # the report's plot of them
+    assert 'id="sync"' in (tmp_path / "out" / "report.html").read_text(encoding="utf-8")

@@ -249,8 +249,13 @@ def _read_synchronised(
     summary = estimate.summary()
     summary["offsets_frames"].update({view: float(n) for view, n in by_hand.items()})
     summary["by_hand"] = sorted(by_hand)
-    summary["signals_before"] = np.round(estimate.signals_before, 3).tolist()
-    summary["signals_after"] = np.round(estimate.signals_after, 3).tolist()
+    for name, signals in (
+        ("signals_before", estimate.signals_before),
+        ("signals_after", estimate.signals_after),
+    ):  # for the report's plot; null where undefined (strict JSON has no NaN)
+        summary[name] = [
+            [None if not np.isfinite(x) else round(float(x), 3) for x in row] for row in signals
+        ]
     offsets = ", ".join(
         f"{view} {value:+.2f} (+-{summary['uncertainty_frames'][view]:.2f})"
         for view, value in summary["offsets_frames"].items()

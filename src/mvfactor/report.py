@@ -336,7 +336,20 @@ def report_data(result: ResultFolder, max_frames: int = MAX_FRAMES) -> dict[str,
         "singular value of W" if summary.get("singular_values") else "median over frames"
     )
     data["counts"] = _observation_counts(summary)
+    data["sync"] = _sync_signals(summary.get("sync"))
     return data
+
+
+def _sync_signals(sync: Any) -> dict[str, Any] | None:
+    """Return the motion signals before and after --sync auto for the report, or None."""
+    if not isinstance(sync, dict) or "signals_before" not in sync:
+        return None
+    return {
+        "views": list(sync.get("offsets_frames", {})),
+        "offsets": list(sync.get("offsets_frames", {}).values()),
+        "before": sync["signals_before"],
+        "after": sync.get("signals_after"),
+    }
 
 
 def _observation_counts(summary: dict[str, Any]) -> dict[str, int] | None:
@@ -851,6 +864,19 @@ def build_report(
         ]
     if data["counts"]:
         sections += ["<h3>Observations</h3>", '<div id="counts" class="plot"></div>']
+    if data["sync"]:
+        offsets = ", ".join(
+            f"{_e(view)} {float(value):+.2f}"
+            for view, value in zip(data["sync"]["views"], data["sync"]["offsets"], strict=True)
+        )
+        sections += [
+            "<h3>Synchronisation (--sync auto)</h3>",
+            "<p class=\"help\">Each camera's motion signal (its keypoints' image speeds, "
+            "normalised per keypoint) as read (top) and after the estimated time offsets "
+            f"(bottom; frames added to each camera's numbers: {offsets}): synchronised "
+            "cameras peak together.</p>",
+            '<div id="sync" class="plot"></div>',
+        ]
     sections.append("</section>")
     sections += [
         '<section id="calibration"><h2>Cameras</h2>',

@@ -272,6 +272,24 @@
     return Plotly.newPlot("counts", traces, layout, CONFIG);
   }
 
+  function drawSync() {
+    var traces = [], S = D.sync;
+    [["before", "x", "y"], ["after", "x2", "y2"]].forEach(function (pair) {
+      var rows = S[pair[0]] || [];
+      rows.forEach(function (row, v) {
+        var x = [];
+        for (var t = 0; t < row.length; t++) x.push(t);
+        traces.push({ type: "scatter", mode: "lines", x: x, y: row, xaxis: pair[1], yaxis: pair[2],
+                      name: S.views[v] + " (" + pair[0] + ")", legendgroup: S.views[v] });
+      });
+    });
+    var layout = { height: 420, margin: { l: 60, r: 10, t: 10, b: 40 },
+                   grid: { rows: 2, columns: 1, pattern: "independent" },
+                   yaxis: { title: { text: "as read" } }, yaxis2: { title: { text: "after sync" } },
+                   xaxis2: { title: { text: "row (frame index)" } } };
+    return Plotly.newPlot("sync", traces, layout, CONFIG);
+  }
+
   /* ------------------------------------------------------------ the controls */
   var current = 0, playing = false, startIndex = 0, startTime = 0, lastImages = 0, lastCursor = 0;
   var slider = document.getElementById("frame-slider"), playButton = document.getElementById("play");
@@ -356,6 +374,7 @@
   if (D.ep) jobs.push(drawn("recovery", drawRecoveryError()));
   if (D.sv) jobs.push(drawn("singular", drawSingularValues()));
   if (D.counts) jobs.push(drawn("counts", drawCounts()));
+  if (D.sync) jobs.push(drawn("sync", drawSync()));
   Promise.all(jobs).then(function () {
     state.ready = true;
     state.resources = performance.getEntriesByType("resource").map(function (e) { return e.name; });
