@@ -1,4 +1,4 @@
-"""Benchmark: every person, associated without a calibration (mvfactor.people).
+"""The people part of ``bench_people_sync.py``: every person, associated without a calibration.
 
 Simulated lab (:func:`mvfactor.simulate_lab.simulate_people`, 4 cameras, 15 keypoints,
 30 Hz, people walking through each other's lines of sight, each camera's own 2-D tracks
@@ -9,12 +9,11 @@ each person's 3-D error (perspective self-calibration of everyone at once, one
 similarity to the truth) against that person reconstructed alone from the same
 detections; then the association's time against people and frames.
 
-    PYTHONPATH=src python benchmarks/bench_people.py [--quick] [--write BENCHMARKS.md]
+    python benchmarks/bench_people_sync.py --part people [--quick] [--write BENCHMARKS.md]
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 import warnings
@@ -24,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _report import machine_description, replace_section  # noqa: E402
+from _report import machine_description  # noqa: E402
 from mvfactor.alignment import align_similarity  # noqa: E402
 from mvfactor.people import associate_people  # noqa: E402
 from mvfactor.reconstruct import reconstruct  # noqa: E402
@@ -106,14 +105,12 @@ def timing(n_people: int, n_frames: int) -> float:
     return time.perf_counter() - start
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="fewer sizes")
-    parser.add_argument("--write", type=Path, help="put the section in this BENCHMARKS.md")
-    args = parser.parse_args()
+def people_section(quick: bool) -> str:
+    """The BENCHMARKS.md section ``people``, measured."""
     warnings.simplefilter("ignore")
     lines = [
-        "## Every person, associated without a calibration (`benchmarks/bench_people.py`)",
+        "## Every person, associated without a calibration "
+        "(`benchmarks/bench_people_sync.py --part people`)",
         "",
         f"Machine: {machine_description()}.",
         "",
@@ -124,8 +121,8 @@ def main() -> None:
         "(mm) | worst error / alone | association (s) |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    frames = 200 if args.quick else 300
-    for n_people in (2, 3) if args.quick else (2, 3, 4, 5):
+    frames = 200 if quick else 300
+    for n_people in (2, 3) if quick else (2, 3, 4, 5):
         r = quality(n_people, frames, seed=n_people)
         line = (
             f"| {n_people} | {frames} | {r['people_found']} | {r['wrong']} | "
@@ -154,15 +151,10 @@ def main() -> None:
         print(line, flush=True)
         lines.append(line)
     lines += ["", "| people | frames | association (s) |", "|---|---|---|"]
-    sizes = [(5, 250), (5, 500)] if args.quick else [(2, 1000), (5, 250), (5, 500), (5, 1000)]
+    sizes = [(5, 250), (5, 500)] if quick else [(2, 1000), (5, 250), (5, 500), (5, 1000)]
     for n_people, n_frames in sizes:
         seconds = timing(n_people, n_frames)
         line = f"| {n_people} | {n_frames} | {seconds:.1f} |"
         print(line, flush=True)
         lines.append(line)
-    if args.write:
-        replace_section(args.write, "people", "\n".join(lines))
-
-
-if __name__ == "__main__":
-    main()
+    return "\n".join(lines)
