@@ -1137,7 +1137,10 @@ def _drop_ambiguous_pairs(
     and the point kept could be the wrong one (measured: 233 mm off, the good view
     rejected, with uninformative confidences). Such points are emptied, to be withheld,
     unless the rejected view's confidence is below ``TRUSTED_REJECTION`` times that of
-    the views kept: then the confidence decides, as the reweighting did.
+    the views kept: then the confidence decides, as the reweighting did. When the three
+    views, triangulated together, all lie within the threshold, the rejection was the
+    noise's (a clean view measured against the point of the other two alone): the views
+    are taken back, with their Huber weights in that fit.
     """
     n_views = seen.shape[0]
     xy_flat = xy.reshape(n_views, -1, 2)
@@ -1154,11 +1157,21 @@ def _drop_ambiguous_pairs(
     if not candidates.any():
         return robust_weight
     index = np.flatnonzero(candidates)
-    n_agreeing, _ = _leave_one_out(
-        (rotations, scales, offsets), xy_flat[:, index], seen[:, index], weight[:, index], sigma
+    cameras = (rotations, scales, offsets)
+    sub_xy, sub_seen, sub_weight = xy_flat[:, index], seen[:, index], weight[:, index]
+    n_agreeing, _ = _leave_one_out(cameras, sub_xy, sub_seen, sub_weight, sigma)
+    # the three together within the threshold: the rejection was the noise's, undo it
+    together = _triangulate(*cameras, sub_xy, sub_seen, sub_weight)
+    distance = _standardised(
+        np.linalg.norm(_project(*cameras, together) - sub_xy, axis=-1), sub_weight
     )
+    worst = np.nanmax(np.where(sub_seen, distance, 0.0), axis=0)
+    agree = np.isfinite(together[:, 0]) & (worst <= REJECT * sigma)
     updated = robust_weight.copy()
-    updated[:, index[n_agreeing > 1]] = 0.0
+    restored = index[agree]
+    huber = _huber_weights(distance[:, agree], sigma, reject=False)
+    updated[:, restored] = np.where(seen[:, restored], huber, 0.0)
+    updated[:, index[~agree & (n_agreeing > 1)]] = 0.0
     return updated
 
 
