@@ -180,3 +180,18 @@ def test_cli_sync_auto_writes_the_offsets_to_summary_json(tmp_path):
     assert summary["n_frames"] in (120 - 10, 120 - 9)
     assert len(summary["sync"]["signals_before"]) == 3  # the report's plot of them
     assert 'id="sync"' in (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+
+
+def test_offsets_the_motion_does_not_determine_say_so(shared_data):
+    """The Pose2Sim demo's balancing trial: hardware-synchronised cameras (every offset 0),
+    a subject nearly still: the whole-frame search is 1-2 frames off, and says it cannot
+    tell (the thirds of the recording disagree), rather than reporting half a frame."""
+    from mvfactor.io import read_tracks
+
+    folder = shared_data / "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+    tracks = read_tracks(folder / "pose-associated").with_min_confidence(0.3)
+    with pytest.warns(InputWarning, match="barely determines the time offset"):
+        estimate = estimate_offsets(tracks, subframe=False)
+    for view, offset in estimate.offsets_frames.items():
+        if offset != 0:  # wrong: then its uncertainty must reach the truth, 0
+            assert abs(offset) <= estimate.uncertainty_frames[view]

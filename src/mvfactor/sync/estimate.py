@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -9,13 +10,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mvfactor.errors import InputError
+from mvfactor.errors import InputError, InputWarning
 from mvfactor.sync.consistency import joint_residual
 from mvfactor.sync.resample import _dense, apply_offsets
 from mvfactor.sync.signals import correlation_by_lag, motion_signals
 from mvfactor.tracks import Tracks
 
-__all__ = ["SyncEstimate", "estimate_offsets", "whole_frame_offsets"]
+__all__ = ["SyncEstimate", "block_lags", "estimate_offsets", "whole_frame_offsets"]
 
 FloatArray = NDArray[np.float64]
 
@@ -31,8 +32,11 @@ class SyncEstimate:
         positive when it started late), on the first camera's clock (its offset 0,
         unless given by hand).
     uncertainty_frames : dict of view name to float
-        One standard deviation of each offset in frames (0 for the first camera and
-        those given by hand; for whole-frame estimates, 0.5: the rounding).
+        How far off each offset may be, in frames (0 for the first camera and those given
+        by hand). Whole frames: the largest difference between the recording's offset and
+        those of its first, middle and last thirds alone (at least 0.5, the rounding);
+        sub-frame: one standard deviation from the cost's curvature, which covers the
+        noise only, not a camera model's misfit.
     method : str
         How they were found.
     fixed : tuple of str
@@ -116,6 +120,36 @@ def whole_frame_offsets(
         if cost < best_cost:
             best_cost, offsets = cost, found
     return {view: int(offsets[v]) for v, view in enumerate(tracks.views)}
+
+
+def block_lags(
+    xy: FloatArray, offsets: NDArray[np.int64], view: int, n_blocks: int = 3, reach: int = 3
+) -> NDArray[np.int64]:
+    """Return the best whole-frame offset of one camera in each of ``n_blocks`` stretches of time.
+
+    The common time span is cut in ``n_blocks`` equal parts; in each, the lags within
+    ``reach`` of the offset found are scored by the joint rank-3 residual of those frames
+    alone. Where the motion determines the offset, every part finds the same; where it
+    moves too little for the model's misfit and the detector's noise (a subject standing
+    nearly still), the parts disagree.
+    """
+    n_views, n_frames = xy.shape[:2]
+    low, high = int(np.max(offsets)), int(np.min(offsets)) + n_frames
+    edges = np.linspace(low, high, n_blocks + 1).round().astype(np.int64)
+    found = np.zeros(n_blocks, dtype=np.int64)
+    trials = offsets[view] + np.arange(-reach, reach + 1)
+    for b in range(n_blocks):
+        masked = xy.copy()
+        for u in range(n_views):
+            when = np.arange(n_frames) + offsets[u]  # each own frame on the common clock
+            masked[u, (when < edges[b]) | (when >= edges[b + 1])] = np.nan
+        costs = []
+        for value in trials:
+            trial = offsets.copy()
+            trial[view] = value
+            costs.append(joint_residual(masked, trial))
+        found[b] = trials[int(np.argmin(costs))] if np.isfinite(costs).any() else offsets[view]
+    return found
 
 
 def _descend(
@@ -205,6 +239,13 @@ def estimate_offsets(
     ------
     InputError
         Fewer than two cameras, or an offset given for an unknown view.
+
+    Warns
+    -----
+    InputWarning
+        When the first, middle and last thirds of the recording disagree on a camera's
+        whole-frame offset by more than a frame of standard error (:func:`block_lags`):
+        the motion barely determines it.
     """
     if tracks.n_views < 2:
         raise InputError(f"Expected at least two cameras to synchronise, got {tracks.n_views}.")
@@ -222,7 +263,28 @@ def estimate_offsets(
     offsets: dict[str, float] = {view: float(whole[view]) for view in tracks.views}
     offsets.update({view: float(value) for view, value in fixed.items()})
     estimated = [view for view in tracks.views[1:] if view not in fixed]
-    uncertainty = {view: (0.5 if view in estimated else 0.0) for view in tracks.views}
+    as_array = np.array([whole[view] for view in tracks.views], dtype=np.int64)
+    parts = {view: block_lags(seen.xy, as_array, tracks.views.index(view)) for view in estimated}
+    # how far each third of the recording puts the offset from the whole's: where the
+    # motion determines it they agree within a frame (detector noise); beyond, the
+    # offset is not known to a frame
+    spread = {view: float(np.max(np.abs(lags - whole[view]))) for view, lags in parts.items()}
+    loose = {view: parts[view] for view in estimated if spread[view] > 1}
+    if loose:
+        told = "; ".join(
+            f"{view}: {', '.join(f'{int(n):+d}' for n in lags)}" for view, lags in loose.items()
+        )
+        warnings.warn(
+            f"The motion barely determines the time offset of {', '.join(loose)}: the first, "
+            f"middle and last third of the recording give {told} frames (summary.json: "
+            "sync.uncertainty_frames). Record a clear movement every camera sees (a jump), "
+            "or give the offsets by hand (--frame-offset VIEW=N).",
+            InputWarning,
+            stacklevel=2,
+        )
+    uncertainty = {
+        view: max(0.5, spread[view]) if view in estimated else 0.0 for view in tracks.views
+    }
     method = "motion-signal cross-correlation + rank-3 affine consistency (whole frames)"
     if subframe and estimated:
         from mvfactor.sync.subframe import refine_delays
@@ -242,10 +304,6 @@ def estimate_offsets(
         )
         uncertainty = {view: float(sigma[view]) for view in tracks.views}
         method += f"; sub-frame: {camera} reprojection, robust Gauss-Newton on the delays"
-    import warnings
-
-    from mvfactor.errors import InputWarning
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InputWarning)
         after = motion_signals(apply_offsets(tracks, offsets))
