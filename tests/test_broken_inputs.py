@@ -400,7 +400,7 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
     "negative-fps": (
         nothing,
         ["reconstruct", "good.csv", "--fps", "-3", "-o", "out"],
-        ["--fps", "-3", "range"],
+        ["--fps", "-3", "positive frame rate"],
     ),
     "zero-image-size": (
         nothing,

@@ -194,8 +194,11 @@ def test_the_junction_of_two_trials_is_not_taken_for_motion(trials):
         gapped, kept = separate_trials(stacked, trial)
         separated = reconstruct(gapped, robust=True).withheld[kept]
     rate = separated[~near].mean()  # withheld per (frame, point) away from the junctions
-    assert separated[near].mean() < 2 * rate
-    assert joined[near].mean() > 2 * rate  # without the gap the junction looks like jumps
+    # what a junction adds to that rate: without the gap it looks like jumps (measured
+    # +4.4 points in 100), with the gap next to nothing (+0.6)
+    joined_excess = joined[near].mean() - rate
+    separated_excess = separated[near].mean() - rate
+    assert joined_excess > 3 * max(separated_excess, 0.005)
 
 
 def test_cli_trial_of_one_file_per_camera(shared_data, tmp_path):

@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.reconstruct import Reconstruction
+from mvfactor.robust import JUMP_WINDOW
 from mvfactor.tracks import Tracks
 
 __all__ = [
@@ -53,9 +54,9 @@ BoolArray = NDArray[np.bool_]
 FRAMES_PER_TRIAL = 150
 MAX_FRAMES = 600
 
-#: Empty frames put between two trials for the affine start, so that a temporal check
-#: looking two frames either side (the robust jump test) never spans a junction.
-TRIAL_GAP = 2
+#: Empty frames put between two trials for the affine start, so that the robust jump
+#: test, which looks JUMP_WINDOW frames either side, never spans a junction.
+TRIAL_GAP = JUMP_WINDOW
 
 
 def stack_trials(
