@@ -705,3 +705,30 @@ def test_a_person_file_reads_person_major_whatever_the_row_order(tmp_path):
     expected[0, 0], expected[0, 1], expected[0, 3], expected[0, 5] = 1, 2, 3, 4
     expected[1, 4], expected[1, 0] = 5, 6
     np.testing.assert_array_equal(points.xyz, expected)
+
+
+def test_movement_individuals_seen_in_few_frames_line_up(tmp_path):
+    # a movement file where individuals are seen only now and then (a track that starts
+    # late, another seen once and without a score): every one comes back in its frames
+    pytest.importorskip("xarray")
+    from mvfactor.io.movement import write_movement
+
+    xy = np.full((2, 6, 3, 1, 2), np.nan)
+    identity = np.full((2, 6, 3), -1)
+    for t in range(6):
+        xy[:, t, 0, 0], identity[:, t, 0] = [t, 0], 0
+    xy[0, 4:, 1, 0], identity[0, 4:, 1] = [40, 1], 7  # from frame 4 on, view 0 only
+    xy[1, 2, 2, 0], identity[1, 2, 2] = [20, 2], 9  # frame 2 of view 1 only
+    confidence = np.where(np.isnan(xy[..., 0]), np.nan, 0.5)
+    confidence[1, 2, 2] = np.nan  # a detection without a score
+    path = tmp_path / "sparse.nc"
+    write_movement(path, Detections(xy, confidence, identity, views=("a", "b"), points=("k",)))
+    d = read_detections(path)
+    np.testing.assert_array_equal(d.frames, np.arange(6))
+    got = {
+        (v, t, int(d.xy[v, t, s, 0, 0]))
+        for v, t, s in zip(*np.nonzero(d.present), strict=True)
+        if d.xy[v, t, s, 0, 0] >= 20
+    }
+    assert got == {(0, 4, 40), (0, 5, 40), (1, 2, 20)}
+    assert d.present.sum() == 12 + 3

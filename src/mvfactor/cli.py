@@ -813,9 +813,10 @@ def _associate(
     """--people all: every person read, associated across cameras and over time.
 
     With the given cameras (--calibration) the association uses them; otherwise it
-    calibrates on the most consistent person first, then associates again with the
-    cameras of everyone reconstructed together (a second pass, which finds the people the
-    first cameras placed poorly).
+    calibrates on the most consistent person first. With an affine model it then
+    associates again with the cameras of everyone reconstructed together (a second pass:
+    the worst person's coverage 88 -> 96 % for 3 people walking at 8 m, where the affine
+    model misfits the seed); pinhole cameras need no second pass.
     """
     from mvfactor.io import read_detections
     from mvfactor.io.multiview import parse_frame_offsets
@@ -849,10 +850,16 @@ def _associate(
                     min_confidence=min_confidence,
                     reconstruct_options=options,
                 )
-                everyone = run(first.tracks, camera=camera, image_size=size, **options)
-            association = associate_people(
-                detections, cameras=everyone.cameras, min_confidence=min_confidence
-            )
+                if camera == "perspective":
+                    # the seed's pinhole cameras place people well already (a second pass
+                    # raised the worst coverage 99.4 -> 99.8 % for 5 people), and a
+                    # self-calibration on everyone costs 30 s at 5 x 1,000 x 4
+                    association = first
+                else:
+                    everyone = run(first.tracks, camera=camera, image_size=size, **options)
+                    association = associate_people(
+                        detections, cameras=everyone.cameras, min_confidence=min_confidence
+                    )
     except MvfactorError as exc:
         raise type(exc)(f"{label}: {exc}") from None
     people = ", ".join(

@@ -241,10 +241,17 @@ def _every_individual(
 def _view_detections(individuals: list[ViewTracks]) -> ViewDetections:
     """One camera's views of each individual as its detections, a slot per individual."""
     first = individuals[0]
-    xy = np.stack([view.xy for view in individuals], axis=1)
-    confidence = None
-    if first.confidence is not None:
-        confidence = np.stack([view.confidence for view in individuals], axis=1)  # type: ignore[misc]
+    # an individual's frames are those where it has a time stamp; line them up on all
+    frames = np.unique(np.concatenate([view.frames for view in individuals]))
+    n_points = len(first.points)
+    xy = np.full((frames.size, len(individuals), n_points, 2), np.nan)
+    confidence = None if first.confidence is None else np.full(xy.shape[:3], np.nan)
+    for k, view in enumerate(individuals):
+        rows = np.searchsorted(frames, view.frames)
+        order = [view.points.index(p) for p in first.points]
+        xy[rows, k] = view.xy[:, order]
+        if confidence is not None and view.confidence is not None:
+            confidence[rows, k] = view.confidence[:, order]
     present = ~np.isnan(xy[..., 0]).all(axis=-1)
     identity = np.where(present, np.arange(len(individuals))[None, :], -1).astype(np.int64)
     return ViewDetections(
@@ -252,7 +259,7 @@ def _view_detections(individuals: list[ViewTracks]) -> ViewDetections:
         xy=xy,
         confidence=confidence,
         identity=identity,
-        frames=first.frames,
+        frames=frames,
         points=first.points,
         source=first.source,
     )
