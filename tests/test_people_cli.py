@@ -119,3 +119,27 @@ def test_the_raw_pose2sim_folders_give_pose2sims_association(shared_data, tmp_pa
     others = np.delete(distance, 37, axis=0)
     assert np.nanmedian(others) < 0.002
     assert np.nanpercentile(others, 99) < 0.02
+
+
+def test_evaluate_compares_the_cameras_of_several_people(two_people, tmp_path):
+    """With the true cameras given, --people all associates with them, and evaluate
+    compares cameras only: whose detection is whose is not in the folder."""
+    from mvfactor.io.calibration import write_calibration
+
+    sim, out, _ = two_people
+    truth = tmp_path / "truth.toml"
+    write_calibration(truth, sim.cameras)
+    result = tmp_path / "given"
+    done = run(
+        tmp_path, "reconstruct", str(out.parent / "two.nc"), "-o", str(result),
+        "--people", "all", "--calibration", str(truth),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "People: 2 found" in done.stdout
+    evaluated = run(tmp_path, "evaluate", str(result), "--reference-calibration", str(truth))
+    assert evaluated.returncode == 0, evaluated.stderr
+    assert "3-D: not compared (a result of several people" in evaluated.stdout
+    report = json.loads((result / "evaluation.json").read_text())
+    assert report["reference_points"] is None
+    # the cameras are the reference's own: nothing off but rounding
+    assert report["cameras"]["summary"]["max_orientation_error_deg"] < 1e-6

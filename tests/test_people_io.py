@@ -732,3 +732,17 @@ def test_movement_individuals_seen_in_few_frames_line_up(tmp_path):
     }
     assert got == {(0, 4, 40), (0, 5, 40), (1, 2, 20)}
     assert d.present.sum() == 12 + 3
+
+
+def test_each_person_has_its_own_skeleton():
+    from mvfactor.people import person_points
+    from mvfactor.simulate import POINT_NAMES
+    from mvfactor.skeletons import skeleton_for, skeleton_of_people
+
+    _, one = skeleton_for(POINT_NAMES)
+    labels = person_points((1, 2), POINT_NAMES)
+    _, both = skeleton_of_people(labels, (1, 2))
+    n = len(POINT_NAMES)
+    # person 1's bones, then the same bones among person 2's points: none across people
+    assert both == one + tuple((a + n, b + n) for a, b in one)
+    assert skeleton_of_people(POINT_NAMES, None) == skeleton_for(POINT_NAMES)

@@ -1138,6 +1138,29 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
     reference = read_calibration(reference_calibration)
     cameras = compare_calibrations(estimated, reference)
     ours = read_points3d(outdir / "points3d.csv")
+    if reference_points is None and _has_people(outdir):
+        # which detection is whose is the association's and is not in the folder: there
+        # are no "same detections" to triangulate with the reference
+        click.echo(
+            f"Cameras against {reference_calibration}, after one similarity of the world "
+            "fitted to their centres and orientations:"
+        )
+        click.echo(cameras.format_table())
+        click.echo(
+            "3-D: not compared (a result of several people; give --reference-points, a "
+            "points3d CSV with a person column, to compare it)."
+        )
+        write_json_atomic(
+            outdir / "evaluation.json",
+            to_jsonable(
+                {
+                    "reference_calibration": str(reference_calibration),
+                    "reference_points": None,
+                    "cameras": cameras.to_dict(),
+                }
+            ),
+        )
+        return
     if reference_points is not None:
         theirs = read_points3d(reference_points)
         source = str(reference_points)
@@ -1208,6 +1231,17 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
             }
         ),
     )
+
+
+def _has_people(outdir: Path) -> bool:
+    """Whether the result in ``outdir`` is of several people (``--people all``)."""
+    import json
+
+    try:
+        summary = json.loads((outdir / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and bool(summary.get("people"))
 
 
 def _exports(result: Any, asked: tuple[str, ...]) -> list[str]:

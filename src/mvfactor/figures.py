@@ -36,7 +36,7 @@ from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, atomic_write
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.result_folder import ResultFolder, read_result_folder
-from mvfactor.skeletons import skeleton_for
+from mvfactor.skeletons import skeleton_of_people
 
 __all__ = ["ANIMATIONS", "FIGURE_FORMATS", "write_figures"]
 
@@ -83,7 +83,8 @@ def _figures(result: ResultFolder) -> tuple[list[tuple[str, Any]], list[str]]:
     n_views = len(result.views)
     reprojected = result.reproject()
     observed = result.tracks.xy if result.tracks is not None else None
-    _, bones = skeleton_for(result.points, (result.summary.get("input") or {}).get("keypoints"))
+    keypoints = (result.summary.get("input") or {}).get("keypoints")
+    _, bones = skeleton_of_people(result.points, result.people, keypoints)
     columns = min(n_views, 4)
     rows = math.ceil(n_views / columns)
     fig = Figure(figsize=(3.6 * columns, 4.2 * rows), layout="constrained")
@@ -174,7 +175,8 @@ def _draw_animation(result: ResultFolder, frames: NDArray[np.intp], sink: Any, d
     from matplotlib.figure import Figure
 
     h, vertical, depth, flip = _view_axes(result)
-    _, bones = skeleton_for(result.points, (result.summary.get("input") or {}).get("keypoints"))
+    keypoints = (result.summary.get("input") or {}).get("keypoints")
+    _, bones = skeleton_of_people(result.points, result.people, keypoints)
     xyz = result.points3d
     sign = -1.0 if flip else 1.0
     fig = Figure(figsize=(7.2, 4.2), dpi=dpi, layout="constrained")

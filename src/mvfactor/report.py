@@ -55,7 +55,7 @@ from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, final_folder, to_jsonable, write_text_atomic
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.result_folder import ResultFolder, read_result_folder
-from mvfactor.skeletons import skeleton_for
+from mvfactor.skeletons import skeleton_of_people
 
 __all__ = [
     "MAX_FRAMES",
@@ -272,19 +272,7 @@ def recovery_error(result: ResultFolder, reprojected: FloatArray) -> tuple[Float
 def _skeleton(result: ResultFolder) -> tuple[str | None, tuple[tuple[int, int], ...]]:
     """Return the keypoint set and the bones of the result's points (each person's)."""
     keypoints = (result.summary.get("input") or {}).get("keypoints")
-    if result.people is None:
-        return skeleton_for(result.points, keypoints)
-    from mvfactor.people.layout import split_person_point
-
-    split = [split_person_point(label) for label in result.points]
-    set_name: str | None = None
-    bones: list[tuple[int, int]] = []
-    for person in result.people:
-        index = [j for j, (p, _) in enumerate(split) if p == person]
-        name, own = skeleton_for([split[j][1] for j in index], keypoints)
-        set_name = set_name or name
-        bones += [(index[a], index[b]) for a, b in own]
-    return set_name, tuple(bones)
+    return skeleton_of_people(result.points, result.people, keypoints)
 
 
 def _person_of(result: ResultFolder) -> list[int]:

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from mvfactor.io.keypoints import KEYPOINT_SETS
 from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
 
-__all__ = ["SKELETONS", "skeleton_for"]
+__all__ = ["SKELETONS", "skeleton_for", "skeleton_of_people"]
 
 _FACE = (("Nose", "LEye"), ("Nose", "REye"), ("LEye", "LEar"), ("REye", "REar"))
 _ARMS = (
@@ -136,3 +136,27 @@ def skeleton_for(
         )
         return name, bones
     return None, ()
+
+
+def skeleton_of_people(
+    points: Sequence[str], people: Sequence[int] | None, keypoints: str | None = None
+) -> tuple[str | None, tuple[tuple[int, int], ...]]:
+    """Return :func:`skeleton_for` of each person's points, as index pairs into ``points``.
+
+    ``people`` are the person numbers of a result of several people (points labelled
+    ``"N:keypoint"``, :mod:`mvfactor.people.layout`); None for one subject, then the same
+    as :func:`skeleton_for`.
+    """
+    if people is None:
+        return skeleton_for(points, keypoints)
+    from mvfactor.people.layout import split_person_point
+
+    split = [split_person_point(label) for label in points]
+    set_name: str | None = None
+    bones: list[tuple[int, int]] = []
+    for person in people:
+        index = [j for j, (p, _) in enumerate(split) if p == person]
+        name, own = skeleton_for([split[j][1] for j in index], keypoints)
+        set_name = set_name or name
+        bones += [(index[a], index[b]) for a, b in own]
+    return set_name, tuple(bones)
