@@ -475,15 +475,15 @@ def _reweight(
     xy_flat: FloatArray,
     seen: BoolArray,
     weight: FloatArray,
-    calibration: BoolArray | None = None,
     schedule: tuple[tuple[float, ...], bool] | None = None,
 ) -> tuple[FloatArray, tuple[float, ...], bool]:
     """Step 3's reweighting rounds; each column's weights depend on its own data only.
 
     Huber's M-estimate first (a convex problem: no early, wrong rejection), then the
     rejection of what lies beyond REJECT, then the fit without it. The robust scale of
-    each round and when to stop are decided on the ``calibration`` columns; with a
-    ``schedule`` (the sigmas and ``last_applied`` of such a run) they are replayed.
+    each round and when to stop are decided on the columns given (the calibration
+    frames'); with a ``schedule`` (the sigmas and ``last_applied`` of such a run) they are
+    replayed on any others.
     Returns the robust weights (F, n), the sigmas and whether the last round was kept.
     """
     rotations, scales, offsets = cameras
@@ -497,18 +497,14 @@ def _reweight(
             _distances(rotations, scales, offsets, points, xy_flat), weight * robust_weight
         )
         if schedule is None:
-            counted = seen & (robust_weight > 0)
-            if calibration is not None:
-                counted &= calibration[None, :]
-            sigma = _robust_sigma(distance[counted])
+            sigma = _robust_sigma(distance[seen & (robust_weight > 0)])
         else:
             sigma = schedule[0][round_]
         sigmas.append(sigma)
         updated = _huber_weights(distance, sigma, reject=rejecting)
         updated = np.where(np.isnan(distance), robust_weight, updated)
         if schedule is None:
-            mine = slice(None) if calibration is None else calibration
-            if rejecting and np.array_equal(updated[:, mine], robust_weight[:, mine]):
+            if rejecting and np.array_equal(updated, robust_weight):
                 return robust_weight, tuple(sigmas), False
         elif round_ == n_rounds - 1 and not schedule[1]:
             return robust_weight, tuple(sigmas), False
@@ -1101,22 +1097,35 @@ def _leave_one_out(
     The views left agree when every one reprojects within ``REJECT * sigma`` (standardised)
     of the point they triangulate.
     """
-    rotations, scales, offsets = cameras
     n_views, n_columns = seen.shape
     best_view = np.full(n_columns, -1)
     n_agreeing = np.zeros(n_columns, dtype=int)
     for left_out in range(n_views):
-        trial = np.where(seen, 1.0, 0.0)
-        trial[left_out] = 0.0
-        points = _triangulate(rotations, scales, offsets, xy, seen, weight * trial)
-        projected = _project(rotations, scales, offsets, points)
-        distance = _standardised(np.linalg.norm(projected - xy, axis=-1), weight * trial)
-        worst = np.nanmax(np.where(trial > 0, distance, 0.0), axis=0)
-        worst = np.where(np.isfinite(points[:, 0]), worst, np.inf)
+        trial = seen.copy()
+        trial[left_out] = False
+        _, worst = _worst_residual(cameras, xy, seen, weight * trial, trial)
         agrees = (worst <= REJECT * sigma) & seen[left_out]
         n_agreeing += agrees
         best_view[agrees] = left_out
     return n_agreeing, best_view
+
+
+def _worst_residual(
+    cameras: tuple[FloatArray, FloatArray, FloatArray],
+    xy: FloatArray,
+    seen: BoolArray,
+    weight: FloatArray,
+    counted: BoolArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Triangulate (F, n) observations with ``weight``; their standardised distances.
+
+    Returns the distances (F, n) and, per column, the largest among the ``counted``
+    views (inf where the point cannot be triangulated).
+    """
+    points = _triangulate(*cameras, xy, seen, weight)
+    distance = _standardised(np.linalg.norm(_project(*cameras, points) - xy, axis=-1), weight)
+    worst = np.nanmax(np.where(counted, distance, 0.0), axis=0)
+    return distance, np.where(np.isfinite(points[:, 0]), worst, np.inf)
 
 
 def _drop_ambiguous_pairs(
@@ -1161,12 +1170,8 @@ def _drop_ambiguous_pairs(
     sub_xy, sub_seen, sub_weight = xy_flat[:, index], seen[:, index], weight[:, index]
     n_agreeing, _ = _leave_one_out(cameras, sub_xy, sub_seen, sub_weight, sigma)
     # the three together within the threshold: the rejection was the noise's, undo it
-    together = _triangulate(*cameras, sub_xy, sub_seen, sub_weight)
-    distance = _standardised(
-        np.linalg.norm(_project(*cameras, together) - sub_xy, axis=-1), sub_weight
-    )
-    worst = np.nanmax(np.where(sub_seen, distance, 0.0), axis=0)
-    agree = np.isfinite(together[:, 0]) & (worst <= REJECT * sigma)
+    distance, worst = _worst_residual(cameras, sub_xy, sub_seen, sub_weight, sub_seen)
+    agree = worst <= REJECT * sigma
     updated = robust_weight.copy()
     restored = index[agree]
     huber = _huber_weights(distance[:, agree], sigma, reject=False)
