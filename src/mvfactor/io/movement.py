@@ -135,13 +135,7 @@ def read_movement(
             return stack_views([_sorted(view, name) for view in views], frame_offsets, fps)
         _sorted(views[0], name)  # checks that no frame is repeated
         return _join_aligned(views, fps)
-    items = list(path_or_dataset)
-    if not items:
-        raise InputError("Expected at least one dataset (one per camera), got none.")
-    loaded = [_load(item, xarray) for item in items]
-    unnamed = [k for k, (dataset, _) in enumerate(loaded) if "view" not in dataset.coords]
-    paths = [Path(item) for item in items if isinstance(item, str | os.PathLike)]
-    stems = view_names_from_files(paths) if unnamed and len(paths) == len(items) else None
+    loaded, unnamed, stems = _load_each(list(path_or_dataset), xarray)
     views = []
     rates: list[tuple[str, float | None]] = []
     for k, (dataset, name) in enumerate(loaded):
@@ -150,14 +144,7 @@ def read_movement(
             view = _renamed(view, stems[k] if stems is not None else f"view{k}")
         views.append(_sorted(view, name))
         rates.append((name, fps))
-    known = [(n, f) for n, f in rates if f is not None]
-    if any(f != known[0][1] for _, f in known):
-        listed = ", ".join(f"{n}: {f}" for n, f in known)
-        raise InputError(
-            f"The datasets have different frame rates ({listed}); expected one rate for "
-            "every camera."
-        )
-    return stack_views(views, frame_offsets, known[0][1] if known else None)
+    return stack_views(views, frame_offsets, _common_rate(rates))
 
 
 def read_movement_detections(
@@ -196,13 +183,7 @@ def read_movement_detections(
             for k in range(len(each[0]))
         ]
         return stack_view_detections(views, frame_offsets, fps)
-    items = list(path_or_dataset)
-    if not items:
-        raise InputError("Expected at least one dataset (one per camera), got none.")
-    loaded = [_load(item, xarray) for item in items]
-    unnamed = [k for k, (dataset, _) in enumerate(loaded) if "view" not in dataset.coords]
-    paths = [Path(item) for item in items if isinstance(item, str | os.PathLike)]
-    stems = view_names_from_files(paths) if unnamed and len(paths) == len(items) else None
+    loaded, unnamed, stems = _load_each(list(path_or_dataset), xarray)
     cameras: list[ViewDetections] = []
     rates: list[tuple[str, float | None]] = []
     for k, (dataset, name) in enumerate(loaded):
@@ -212,6 +193,24 @@ def read_movement_detections(
             singles = [_renamed(v, stems[k] if stems is not None else f"view{k}") for v in singles]
         cameras.append(_view_detections(singles))
         rates.append((name, fps))
+    return stack_view_detections(cameras, frame_offsets, _common_rate(rates))
+
+
+def _load_each(
+    items: list[Any], xarray: Any
+) -> tuple[list[tuple[Any, str]], list[int], list[str] | None]:
+    """Load one dataset per camera; which have no ``view`` name, and their files' names."""
+    if not items:
+        raise InputError("Expected at least one dataset (one per camera), got none.")
+    loaded = [_load(item, xarray) for item in items]
+    unnamed = [k for k, (dataset, _) in enumerate(loaded) if "view" not in dataset.coords]
+    paths = [Path(item) for item in items if isinstance(item, str | os.PathLike)]
+    stems = view_names_from_files(paths) if unnamed and len(paths) == len(items) else None
+    return loaded, unnamed, stems
+
+
+def _common_rate(rates: list[tuple[str, float | None]]) -> float | None:
+    """Return the one frame rate of the datasets that state one (None when none does)."""
     known = [(n, f) for n, f in rates if f is not None]
     if any(f != known[0][1] for _, f in known):
         listed = ", ".join(f"{n}: {f}" for n, f in known)
@@ -219,7 +218,7 @@ def read_movement_detections(
             f"The datasets have different frame rates ({listed}); expected one rate for "
             "every camera."
         )
-    return stack_view_detections(cameras, frame_offsets, known[0][1] if known else None)
+    return known[0][1] if known else None
 
 
 def _every_individual(

@@ -144,6 +144,21 @@ def parse_frame_offsets(items: Sequence[str]) -> dict[str, int]:
     return offsets
 
 
+def _same_points(views: Sequence[ViewTracks] | Sequence[ViewDetections]) -> tuple[str, ...]:
+    """Return the first view's point labels, after checking every view has the same set."""
+    points = views[0].points
+    for view in views[1:]:
+        if set(view.points) != set(points):
+            missing = [p for p in points if p not in view.points]
+            extra = [p for p in view.points if p not in points]
+            raise InputError(
+                f"{view.source}: its points differ from those of {views[0].source} "
+                f"(missing {missing}, extra {extra}); expected the same keypoints in every "
+                "view."
+            )
+    return points
+
+
 def stack_views(
     views: Sequence[ViewTracks],
     frame_offsets: Mapping[str, int] | None = None,
@@ -189,16 +204,7 @@ def stack_views(
             f"--frame-offset names unknown view(s) {', '.join(map(repr, unknown))}; "
             f"the views are {', '.join(map(repr, names))}."
         )
-    points = views[0].points
-    for view in views[1:]:
-        if set(view.points) != set(points):
-            missing = [p for p in points if p not in view.points]
-            extra = [p for p in view.points if p not in points]
-            raise InputError(
-                f"{view.source}: its points differ from those of {views[0].source} "
-                f"(missing {missing}, extra {extra}); expected the same keypoints in every "
-                "view."
-            )
+    points = _same_points(views)
     shifted = [view.frames.astype(np.int64) + offsets.get(view.name, 0) for view in views]
     empty = [view.source for view, frames in zip(views, shifted, strict=True) if frames.size == 0]
     if empty:
@@ -317,16 +323,7 @@ def stack_view_detections(
 
     if not views:
         raise InputError("Expected at least one view, got none.")
-    points = views[0].points
-    for view in views[1:]:
-        if set(view.points) != set(points):
-            missing = [p for p in points if p not in view.points]
-            extra = [p for p in view.points if p not in points]
-            raise InputError(
-                f"{view.source}: its points differ from those of {views[0].source} "
-                f"(missing {missing}, extra {extra}); expected the same keypoints in every "
-                "view."
-            )
+    points = _same_points(views)
     n_slots = max(int(view.xy.shape[1]) for view in views)
     width = max(n_slots, 1)  # stack_views needs at least one point
     n_points = len(points)
