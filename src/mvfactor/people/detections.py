@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
-from mvfactor.tracks import Tracks, _as_float_array, _given, _labels
+from mvfactor.tracks import Tracks, _as_float_array, _given
 
 __all__ = ["Detections"]
 
@@ -100,7 +100,7 @@ class Detections:
                     f"{identity.shape}."
                 )
             identity = identity.astype(np.int64)
-        # Tracks validates the labels, frames and fps the same way; borrow it on one slot.
+        # Tracks validates the labels, frames and fps the same way: it checks one slot's.
         flat = Tracks(
             xy[:, :, :1].reshape(xy.shape[0], xy.shape[1], -1, 2)
             if xy.shape[2]
@@ -114,9 +114,7 @@ class Detections:
         object.__setattr__(self, "confidence", confidence)
         object.__setattr__(self, "identity", identity)
         object.__setattr__(self, "views", flat.views)
-        object.__setattr__(
-            self, "points", _labels(_given(self.points), xy.shape[3], "point", "points")
-        )
+        object.__setattr__(self, "points", flat.points)
         object.__setattr__(self, "frames", flat.frames)
         object.__setattr__(self, "fps", flat.fps)
 
