@@ -12,9 +12,10 @@ t_f per camera -- so the affine drift of plain alternation (a sheared 3-D that s
 reprojects well, see ``NOTES.md``) cannot enter. The steps:
 
 1. **Start**: Algorithm S on the complete columns, after trimming the columns that lie far
-   off their own rank-3 subspace (beyond ``COLUMN_TRIM`` times the median residual,
-   repeated until stable: robust PCA by trimming), so that gross errors bend neither the
-   subspace nor the metric upgrade.
+   off their own rank-3 subspace (robust PCA by trimming), so that gross errors bend
+   neither the subspace nor the metric upgrade; where too few points are seen by every
+   camera (rigs around a body), from the blocks of cameras that do share complete
+   columns, tied by resection and by their shared cameras (:mod:`mvfactor.overlap`).
 2. **Refine**: a damped Newton (Levenberg-Marquardt style trust-region) bundle adjustment
    of the metric affine cameras and the points over all observations, weighted by
    confidence, with a Huber loss (``scipy.optimize.least_squares``, sparse Jacobian). This
@@ -58,12 +59,15 @@ from numpy.typing import NDArray
 from mvfactor import progress
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import InputError
-from mvfactor.factorization import (
-    AffineFit,
-    _warn_if_model_misfits,
-    algorithm_s,
-    triangulate_affine,
+from mvfactor.factorization import AffineFit, _warn_if_model_misfits
+from mvfactor.overlap.start import (
+    MIN_SIGMA_PX,
+    Bridge,
+    start_cameras,
 )
+from mvfactor.overlap.start import metric_motion as _motion
+from mvfactor.overlap.start import metric_projection as _projection
+from mvfactor.overlap.start import triangulate_metric as _triangulate
 
 __all__ = [
     "ALONE",
@@ -96,9 +100,6 @@ HUBER = 2.5
 #: Rejection threshold, in robust standard deviations (a 2-D Gaussian inlier exceeds it
 #: with probability exp(-REJECT**2 / 2), 4e-6 at 5).
 REJECT = 5.0
-#: Start: complete columns whose rank-3 residual exceeds this many times the median are
-#: trimmed (inliers, chi-distributed with 2F - 3 >= 3 degrees of freedom, stay within 3x).
-COLUMN_TRIM = 3.0
 #: A point that only two views confirm is withheld when it lies off the cubic through its
 #: neighbours in time by this many times the typical amount, and by this fraction of the
 #: body's RMS size in a frame (about 0.1 m for a 1.7 m body: the feet of a walk sampled
@@ -126,8 +127,6 @@ TRUSTED_REJECTION = 0.2
 BLOCK_COLUMNS = 20_000
 #: The cameras are refined on at most this many columns (frames x points), spread evenly.
 MAX_REFINE_COLUMNS = 20_000
-#: No detector is better than this: the robust scale is never taken below it (pixels).
-MIN_SIGMA_PX = 1e-3
 _RAYLEIGH_MEDIAN = float(np.sqrt(2.0 * np.log(2.0)))
 
 
@@ -148,43 +147,16 @@ class RobustFit:
         their observations survived rejection.
     sigma : float
         The robust standard deviation of the residuals, pixels per axis.
+    bridges : tuple of Bridge
+        Cameras the start placed through one shared camera (:class:`mvfactor.overlap.Bridge`);
+        those not ``determined`` leave a mirror and a depth undetermined.
     """
 
     fit: AffineFit
     status: NDArray[np.int8]
     withheld: BoolArray
     sigma: float
-
-
-def _outlying_columns(xy: FloatArray, rounds: int = 5) -> BoolArray:
-    """(n_frames, n_points) mask of complete columns far off the rank-3 subspace of W.
-
-    The residual of a column after projection onto the best rank-3 subspace follows a
-    chi law with 2F - 3 degrees of freedom for inliers, tightly spread: columns beyond
-    ``COLUMN_TRIM`` times the median are trimmed and the subspace found again.
-    """
-    from mvfactor.measurement import complete_columns, image_centroids
-
-    complete = complete_columns(xy)
-    w = (xy[:, complete] - image_centroids(xy)[:, None, :]).transpose(0, 2, 1)
-    w = w.reshape(2 * xy.shape[0], -1) if w.size else np.zeros((2 * xy.shape[0], 0))
-    keep = np.ones(w.shape[1], dtype=bool)
-    for _ in range(rounds):
-        if keep.sum() < 4:
-            break
-        centre = w[:, keep].mean(axis=1, keepdims=True)
-        u, _, _ = np.linalg.svd(w[:, keep] - centre, full_matrices=False)
-        residual = w - centre
-        residual -= u[:, :3] @ (u[:, :3].T @ residual)
-        norms = np.linalg.norm(residual, axis=0)
-        limit = COLUMN_TRIM * max(float(np.median(norms[keep])), MIN_SIGMA_PX)
-        updated = norms <= limit
-        if np.array_equal(updated, keep):
-            break
-        keep = updated
-    outlying = np.zeros(complete.shape, dtype=bool)
-    outlying[complete] = ~keep
-    return outlying
+    bridges: tuple[Bridge, ...] = ()
 
 
 def _robust_sigma(distances: FloatArray) -> float:
@@ -192,17 +164,6 @@ def _robust_sigma(distances: FloatArray) -> float:
     if values.size == 0:
         return MIN_SIGMA_PX
     return max(float(np.median(values)) / _RAYLEIGH_MEDIAN, MIN_SIGMA_PX)
-
-
-def _projection(rotations: FloatArray, scales: FloatArray) -> FloatArray:
-    """(F, 2, 3) affine projections s_f R_f[:2] of metric cameras."""
-    return rotations[:, :2] * scales[:, None, None]
-
-
-def _motion(rotations: FloatArray, scales: FloatArray) -> FloatArray:
-    """(2F, 3) motion matrix M of metric cameras: the x rows, then the y rows."""
-    projection = _projection(rotations, scales)
-    return np.concatenate([projection[:, 0], projection[:, 1]])
 
 
 def _project(
@@ -213,39 +174,11 @@ def _project(
     return projected + offsets[:, None]
 
 
-def _triangulate(
-    rotations: FloatArray,
-    scales: FloatArray,
-    offsets: FloatArray,
-    xy: FloatArray,
-    observed: BoolArray,
-    weights: FloatArray,
-) -> FloatArray:
-    """Weighted triangulation of (F, n, 2) observations: (n, 3), NaN where < 2 views."""
-    motion = _motion(rotations, scales)
-    centred = xy - offsets[:, None, :]
-    rows = np.concatenate([centred[..., 0], centred[..., 1]])  # (2F, n)
-    return triangulate_affine(motion, rows, observed, weights)
-
-
 def _huber_weights(distance: FloatArray, sigma: float, reject: bool = True) -> FloatArray:
     """Huber weight of each residual distance; 0 beyond REJECT when ``reject``."""
     with np.errstate(divide="ignore", invalid="ignore"):
         weight = np.where(distance <= HUBER * sigma, 1.0, HUBER * sigma / distance)
     return np.where(reject & (distance > REJECT * sigma), 0.0, weight)
-
-
-def _metric_cameras(fit: AffineFit, camera: str) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Rotations (F, 3, 3), scales (F,) and offsets (F, 2) of an AffineFit's cameras."""
-    n_views = fit.offset.shape[0]
-    i, j = fit.motion[:n_views], fit.motion[n_views:]
-    scales = 0.5 * (np.linalg.norm(i, axis=1) + np.linalg.norm(j, axis=1))
-    if camera == "orthographic":
-        scales = np.ones(n_views)
-    iu = i / np.linalg.norm(i, axis=1, keepdims=True)
-    ju = j / np.linalg.norm(j, axis=1, keepdims=True)
-    rotations = nearest_rotation(np.stack([iu, ju, np.cross(iu, ju)], axis=1))
-    return rotations, scales, fit.offset.copy()
 
 
 def _refine_columns(n_frames: int, n_points: int) -> NDArray[np.intp]:
@@ -412,6 +345,8 @@ class RobustModel:
         residual, complete columns, forced upgrade).
     n_frames : int
         Frames of the whole recording.
+    bridges : tuple of Bridge
+        Of the start (:class:`mvfactor.overlap.Bridge`).
 
     """
 
@@ -423,6 +358,7 @@ class RobustModel:
     jump_limit: float | None
     start: AffineFit
     n_frames: int
+    bridges: tuple[Bridge, ...] = ()
 
 
 def calibration_frames(n_frames: int, n_points: int) -> NDArray[np.intp]:
@@ -596,14 +532,13 @@ def fit_robust_model(
 
     # 1. Start: Algorithm S on the complete columns of the calibration frames, after
     # trimming the columns that lie off their rank-3 subspace (robust PCA by trimming),
-    # so that gross errors bend neither the subspace nor the metric upgrade.
-    start_xy = xy[:, at]
-    outlying_columns = _outlying_columns(start_xy)
-    start_xy = np.where(outlying_columns[None, :, :, None], np.nan, start_xy)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        start = algorithm_s(start_xy, camera)
-    rotations, scales, offsets = _metric_cameras(start, camera)
+    # so that gross errors bend neither the subspace nor the metric upgrade; where too
+    # few points are seen by every camera, from the blocks of cameras that share some
+    # (mvfactor.overlap.start).
+    begun = start_cameras(xy[:, at], camera)
+    start, outlying_columns = begun.fit, begun.outlying
+    start_xy = np.where(outlying_columns[None, :, :, None], np.nan, xy[:, at])
+    rotations, scales, offsets = begun.rotations, begun.scales, begun.offsets
     sigma = _robust_sigma(
         _distances(rotations, scales, offsets, start.points3d.reshape(-1, 3), start_xy)
     )
@@ -611,11 +546,19 @@ def fit_robust_model(
     seen_cal = observed_cal.reshape(n_views, -1)
     weight_cal = base_weight_cal.reshape(n_views, -1)
     set_aside = outlying_columns.reshape(1, -1) & seen_cal
-    points = _triangulate(rotations, scales, offsets, xy_cal, seen_cal, weight_cal * ~set_aside)
+    bundle_weight = weight_cal
+    if len(begun.blocks) > 1:
+        # Assembled from blocks: a camera tied in by resection may have many gross errors
+        # (the start tolerated them); the refinement sees what the start's cameras accept.
+        robust_weight, _, _ = _reweight(
+            (rotations, scales, offsets), xy_cal, seen_cal, weight_cal * ~set_aside
+        )
+        bundle_weight = weight_cal * (robust_weight > 0)
+    points = _triangulate(rotations, scales, offsets, xy_cal, seen_cal, bundle_weight * ~set_aside)
 
     # 2. Refine the cameras (and the points of the calibration frames) jointly.
     rotations, scales, offsets, _ = _bundle_adjust(
-        rotations, scales, offsets, points, xy_cal, seen_cal, weight_cal, sigma, camera
+        rotations, scales, offsets, points, xy_cal, seen_cal, bundle_weight, sigma, camera
     )
     cameras = (rotations, scales, offsets)
 
@@ -643,6 +586,7 @@ def fit_robust_model(
         jump_limit=limit,
         start=start,
         n_frames=n_frames,
+        bridges=begun.bridges,
     )
     return model, points, status, withheld
 
@@ -940,6 +884,7 @@ def finish_robust(
         status=status.reshape(n_views, n_frames, n_points),
         withheld=withheld.reshape(n_frames, n_points),
         sigma=model.sigmas[-1],
+        bridges=model.bridges,
     )
 
 
