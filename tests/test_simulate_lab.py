@@ -17,7 +17,16 @@ import pytest
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
-from mvfactor.simulate_lab import SEGMENTS, LabSimulation, lab_motion, lab_points, simulate_lab
+from mvfactor.simulate_lab import (
+    SEGMENTS,
+    LabSimulation,
+    body_sides,
+    hidden_by_own_body,
+    lab_motion,
+    lab_points,
+    ring_cameras,
+    simulate_lab,
+)
 
 P = {name: index for index, name in enumerate(POINT_NAMES)}
 SMALL = {"n_frames": 240}  # 4 s at 60 Hz: most of the squats
@@ -381,3 +390,241 @@ def test_bad_arguments_of_the_helpers_raise_input_error() -> None:
         lab_points(200)
     with pytest.raises(InputError, match="height"):
         lab_motion(10, height=-1.0)
+
+
+# ------------------------------------------------------------ ring, self-occlusion
+
+TRC = (
+    "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/pose-3d/"
+    "S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc"
+)
+
+
+@pytest.mark.parametrize("n_views", [4, 6, 8])
+@pytest.mark.parametrize("model", ["weak-perspective", "perspective", "orthographic"])
+def test_ring_cameras_stand_evenly_around_and_look_at_the_centre(n_views: int, model: str) -> None:
+    points = lab_motion(240)
+    cameras = ring_cameras(n_views, points, model, seed=3)
+    centre = points.reshape(-1, 3).mean(axis=0)
+    spread = np.linalg.norm(points.reshape(-1, 3) - centre, axis=1).max()
+    radius = max(3.0, 3.0 * spread)
+    assert [c.name for c in cameras] == [f"cam{v + 1}" for v in range(n_views)]
+    azimuths = []
+    for camera in cameras:
+        assert camera.model == model
+        assert camera.image_size == (1920, 1080)
+        assert np.allclose(camera.reference_point, centre)
+        offset = camera.position - centre
+        distance = np.linalg.norm(offset)
+        assert 0.95 * radius - 1e-9 <= distance <= 1.05 * radius + 1e-9
+        # looks at the centre, level (image x horizontal), image y down the world
+        assert camera.rotation[2] @ (-offset / distance) == pytest.approx(1.0, abs=1e-12)
+        assert abs(camera.rotation[0, 2]) < 1e-12
+        assert camera.rotation[1, 2] < 0
+        assert np.allclose(camera.rotation @ camera.rotation.T, np.eye(3), atol=1e-12)
+        # 10 deg above the centre, within the height jitter of 0.1 m
+        assert abs(offset[2] - distance * math.sin(math.radians(10.0))) <= 0.1 + 1e-9
+        azimuths.append(math.degrees(math.atan2(offset[1], offset[0])))
+    # azimuths 360 / n apart from 0 deg, each within the 5 deg jitter
+    nominal = 360.0 * np.arange(n_views) / n_views
+    deviation = (np.array(azimuths) - nominal + 180.0) % 360.0 - 180.0
+    assert np.abs(deviation).max() <= 5.0 + 1e-9
+    assert np.abs(deviation).max() > 0.5  # jittered
+    # every point inside every image, and the subject fills a sensible part of it
+    for camera in cameras:
+        uv = camera.project(points)
+        assert ((uv >= 0) & (uv < camera.image_size)).all()
+    spans = [np.ptp(c.project(points)[..., 1]) for c in cameras]
+    assert 0.6 * 1080 < max(spans) <= 0.9 * 1080 + 1e-6  # the limiting (vertical) extent
+
+
+def test_ring_cameras_are_seeded_and_the_model_only_changes_the_projection() -> None:
+    points = lab_motion(60)
+    a, b = ring_cameras(6, points, seed=1), ring_cameras(6, points, seed=1)
+    c = ring_cameras(6, points, seed=2)
+    pinhole = ring_cameras(6, points, "perspective", seed=1)
+    for one, two, other, pin in zip(a, b, c, pinhole, strict=True):
+        assert np.array_equal(one.position, two.position)
+        assert not np.array_equal(one.position, other.position)
+        assert np.array_equal(one.position, pin.position) and one.focal == pin.focal
+    # weak perspective is the first-order perspective about the centre: close on the body
+    error = max(
+        np.abs(w.project(points) - p.project(points)).max()
+        for w, p in zip(a, pinhole, strict=True)
+    )
+    assert 0.5 < error < 0.1 * 1080
+
+
+def _body(angle_deg: float = 0.0) -> tuple[np.ndarray, list[str]]:
+    """One frame of a hand-built standing body facing +X, turned by ``angle_deg`` about Z."""
+    names = ["LHip", "RHip", "LShoulder", "RShoulder", "LWrist", "RWrist", "Nose", "Neck"]
+    points = np.array(
+        [
+            [0.0, 0.1, 1.0],
+            [0.0, -0.1, 1.0],
+            [0.0, 0.2, 1.5],
+            [0.0, -0.2, 1.5],
+            [0.0, 0.3, 1.0],  # the left hand, hanging at the side
+            [0.0, -0.3, 1.0],
+            [0.1, 0.0, 1.65],
+            [0.0, 0.0, 1.55],
+        ]
+    )
+    a = math.radians(angle_deg)
+    turn = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0, 0, 1]])
+    return (points @ turn.T)[None], names
+
+
+#: Cameras 5 m from the origin at 1 m high: on the body's left, right, front and back.
+SIDES = {"left": (0.0, 5.0, 1.0), "right": (0.0, -5.0, 1.0), "front": (5.0, 0, 1.0)}
+SIDES["back"] = (-5.0, 0.0, 1.0)
+
+
+def test_a_left_hand_is_seen_from_the_left_not_from_the_right() -> None:
+    points, names = _body()
+    centres = np.array(list(SIDES.values()))
+    hidden = hidden_by_own_body(points, names, centres, margin_deg=0.0)
+    assert hidden.shape == (4, 1, len(names))
+    seen = {side: dict(zip(names, ~hidden[v, 0], strict=True)) for v, side in enumerate(SIDES)}
+    assert seen["left"]["LWrist"] and not seen["right"]["LWrist"]
+    assert seen["right"]["RWrist"] and not seen["left"]["RWrist"]
+    assert seen["front"]["Nose"] and not seen["back"]["Nose"]
+    # From the front, the hand 0.3 m to the left is seen at 90 + 3.4 deg from its normal
+    # (atan(0.3 / 5)): hidden without a margin, seen with 10 deg, hidden again with 3.
+    assert not seen["front"]["LWrist"]
+    front = centres[2:3]
+    assert not hidden_by_own_body(points, names, front, margin_deg=10.0)[
+        0, 0, names.index("LWrist")
+    ]
+    assert hidden_by_own_body(points, names, front, margin_deg=3.0)[0, 0, names.index("LWrist")]
+    assert not hidden_by_own_body(points, names, front, margin_deg=3.6)[
+        0, 0, names.index("LWrist")
+    ]
+
+
+def test_the_rule_turns_with_the_body_and_follows_the_up_axis() -> None:
+    # turned by 90 deg to the left the body faces +Y: its left is -X, the front camera
+    # now sees its right side
+    points, names = _body(90.0)
+    centres = np.array(list(SIDES.values()))
+    hidden = hidden_by_own_body(points, names, centres, margin_deg=0.0)
+    wrist, other, nose = names.index("LWrist"), names.index("RWrist"), names.index("Nose")
+    assert hidden[:, 0, wrist].tolist() == [True, True, True, False]  # seen from the back (-X)
+    assert hidden[:, 0, other].tolist() == [True, True, False, True]
+    assert hidden[:, 0, nose].tolist() == [False, True, True, True]  # from +Y
+    # the same world with Y up (OpenSim's, as the TRC): the same answer
+    yup = points[..., [1, 2, 0]]
+    again = hidden_by_own_body(yup, names, centres[:, [1, 2, 0]], 0.0, up=(0.0, 1.0, 0.0))
+    assert np.array_equal(again, hidden)
+
+
+def test_hidden_matches_the_angle_computed_by_hand_on_the_lab_body() -> None:
+    n_points = 47
+    points = lab_motion(30, n_points=n_points)[::10]
+    names, _ = lab_points(n_points)
+    cameras = ring_cameras(6, points, seed=0)
+    centres = np.stack([c.position for c in cameras])
+    hidden = hidden_by_own_body(points, names, centres, margin_deg=15.0)
+    p = {name: i for i, name in enumerate(names)}
+    for t in range(points.shape[0]):
+        left = (
+            points[t, p["left_hip"]]
+            - points[t, p["right_hip"]]
+            + points[t, p["left_shoulder"]]
+            - points[t, p["right_shoulder"]]
+        )
+        left[2] = 0.0
+        left /= np.linalg.norm(left)
+        forward = np.array([left[1], -left[0], 0.0])  # left turned 90 deg clockwise
+        for k, name in enumerate(names):
+            side = name.split("_")[0]
+            normal = {"left": left, "right": -left}.get(side, forward)
+            for v, centre in enumerate(centres):
+                towards = centre - points[t, k]
+                cosine = normal @ towards / np.linalg.norm(towards)
+                angle = math.degrees(math.acos(np.clip(cosine, -1.0, 1.0)))
+                assert hidden[v, t, k] == (angle >= 105.0), (t, name, v, angle)
+
+
+def test_body_sides_reads_simulator_openpose_and_other_names() -> None:
+    names, _ = lab_points(47)
+    sides = body_sides(names)
+    for name, side in zip(names, sides, strict=True):
+        expected = 1 if name.startswith("left_") else -1 if name.startswith("right_") else 0
+        assert side == expected, name
+    assert body_sides(
+        ["RHip", "LBigToe", "Nose", "Neck", "Head", "REye", "LSmallToe", "MidHip", "Hip"]
+    ) == (-1, 1, 0, 0, 0, -1, 1, 0, 0)
+    assert body_sides(["l_knee", "hip_R", "LeftShoulder", "leftear", "R.Wrist", "spine"]) == (
+        1,
+        -1,
+        1,
+        1,
+        -1,
+        0,
+    )
+    with pytest.raises(InputError, match="at most one side"):
+        body_sides(["left_right_knee"])
+
+
+def test_nan_points_are_hidden_and_frames_without_an_axis_hide_nothing_else() -> None:
+    points, names = _body()
+    points = np.concatenate([points, points])
+    points[0, names.index("Nose")] = np.nan
+    points[1, [names.index(n) for n in ("LHip", "RHip", "LShoulder", "RShoulder")]] = np.nan
+    hidden = hidden_by_own_body(points, names, np.array(list(SIDES.values())))
+    assert hidden[:, 0, names.index("Nose")].all()
+    assert hidden[:, 1].sum() == 4 * 4  # the four NaN reference points, nothing else
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda p, n, c: hidden_by_own_body(p[0], n, c), "points3d"),
+        (lambda p, n, c: hidden_by_own_body(p, n[:-1], c), "point_names"),
+        (lambda p, n, c: hidden_by_own_body(p, n, c[:, :2]), "camera_centres"),
+        (lambda p, n, c: hidden_by_own_body(p, n, c, 90.0), "margin_deg"),
+        (lambda p, n, c: hidden_by_own_body(p, n, c, up=(0.0, 0.0, 0.0)), "up"),
+        (lambda p, n, c: hidden_by_own_body(p, ["a"] * len(n), c), "hip or shoulder"),
+        (lambda p, n, c: ring_cameras(2, p), "n_views"),
+        (lambda p, n, c: ring_cameras(4, p, "fisheye"), "model"),
+        (lambda p, n, c: ring_cameras(4, p, radius=0.0), "radius"),
+        (lambda p, n, c: ring_cameras(4, p, radius_jitter=0.5), "radius_jitter"),
+        (lambda p, n, c: ring_cameras(4, p, elevation_deg=60.0), "elevation_deg"),
+        (lambda p, n, c: ring_cameras(4, p, height_jitter=-1.0), "height_jitter"),
+        (lambda p, n, c: ring_cameras(4, p, azimuth_jitter_deg=45.0), "azimuth_jitter_deg"),
+        (lambda p, n, c: ring_cameras(4, p, seed=-1), "seed"),
+        (lambda p, n, c: ring_cameras(4, np.full((2, 3), np.nan)), "finite point"),
+        (lambda p, n, c: ring_cameras(4, np.ones((2, 3))), "spread out"),
+    ],
+)
+def test_bad_arguments_of_the_ring_raise_input_error(call: Any, match: str) -> None:
+    points, names = _body()
+    with pytest.raises(InputError, match=match):
+        call(points, names, np.array(list(SIDES.values())))
+
+
+def test_six_ring_cameras_see_real_motion_by_sides_and_almost_nothing_by_all(
+    shared_data: Any,
+) -> None:
+    from mvfactor.io import read_points3d
+
+    trc = read_points3d(shared_data / TRC)
+    points = trc.xyz[..., [2, 0, 1]]  # Y up (OpenSim) -> Z up
+    sides = np.array(body_sides(trc.points))
+    assert np.count_nonzero(sides == 1) == np.count_nonzero(sides == -1) == 9
+    for seed in range(3):
+        cameras = ring_cameras(6, points, seed=seed)
+        hidden = hidden_by_own_body(points, trc.points, np.stack([c.position for c in cameras]))
+        views = np.count_nonzero(~hidden, axis=0)  # (frames, points)
+        # each lateral marker by about three cameras (180 + 2 * 10 deg of 360: 3.3)
+        assert 2.8 <= views[:, sides != 0].mean() <= 4.0
+        # the start of the factorization needs 4 complete columns: there are fewer
+        assert np.count_nonzero(views == 6) < 4
+        assert np.count_nonzero(views >= 2) >= 0.99 * views.size
+        # the left markers are seen by the cameras on the subject's left, not the right
+        left = ~hidden[:, :, sides == 1]
+        right = ~hidden[:, :, sides == -1]
+        facing = np.array([c.position[1] - c.reference_point[1] for c in cameras])
+        assert left[facing > 1.0].mean() > 0.9 and left[facing < -1.0].mean() < 0.1
+        assert right[facing < -1.0].mean() > 0.9 and right[facing > 1.0].mean() < 0.1

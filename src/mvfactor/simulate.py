@@ -647,10 +647,29 @@ def place_cameras(
         [across * np.cos(azimuth), across * np.sin(azimuth), rise], axis=-1
     )
 
+    return _aimed_cameras(model, positions, distance, target, world, (width, height))
+
+
+def _aimed_cameras(
+    model: str,
+    positions: FloatArray,
+    distances: FloatArray,
+    target: FloatArray,
+    world: FloatArray,
+    image_size: tuple[int, int],
+) -> tuple[SimulatedCamera, ...]:
+    """Identical level cameras at ``positions`` looking at ``target``, all seeing ``world``.
+
+    ``positions`` (n, 3) metres, ``distances`` (n,) their distances to ``target`` (the
+    depths of the affine models' reference point), ``world`` (m, 3) the points every image
+    must hold. The common focal length and the orthographic scale are the largest that
+    keep :data:`IMAGE_MARGIN` free (see :func:`place_cameras`).
+    """
+    width, height = image_size
     half = np.array([width, height], dtype=np.float64) / 2.0
     rotations = [_look_at(position, target) for position in positions]
     focal = common_scale = math.inf
-    for rotation, position, depth in zip(rotations, positions, distance, strict=True):
+    for rotation, position, depth in zip(rotations, positions, distances, strict=True):
         local = (world - position) @ rotation.T
         pinhole = local[:, :2] / local[:, 2:]  # perspective image at unit focal length
         flat = (world - target) @ rotation[:2].T  # orthographic image at unit scale
@@ -670,7 +689,7 @@ def place_cameras(
             scale=common_scale if model == "orthographic" else focal / float(depth),
         )
         for number, (rotation, position, depth) in enumerate(
-            zip(rotations, positions, distance, strict=True), start=1
+            zip(rotations, positions, distances, strict=True), start=1
         )
     )
 

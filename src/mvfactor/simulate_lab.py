@@ -28,6 +28,10 @@ modern capture session instead, to test self-calibration against a known truth:
   model), so the truth is exactly the model that produced the data.
 - **The damage**: Gaussian pixel noise, detections missing in occlusion-like blocks
   of frames, and gross outliers with a lower confidence.
+- **A ring and the body's own side** (:func:`ring_cameras`,
+  :func:`hidden_by_own_body`): identical cameras evenly around any motion (the
+  simulator's or a recorded one), and which keypoints each cannot see because they
+  are on the far side of the body, so that no point need be seen by every camera.
 
 Conventions are those of :mod:`mvfactor.simulate`: world frame in metres, Z up, X
 the subject's forward direction at the first frame, Y to its left, origin on the
@@ -44,11 +48,12 @@ spawned from ``np.random.default_rng``'s ``SeedSequence(seed)``.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
@@ -56,6 +61,8 @@ from mvfactor.people.detections import Detections
 from mvfactor.simulate import (
     POINT_NAMES,
     SKELETON_EDGES,
+    SimulatedCamera,
+    _aimed_cameras,
     _apply,
     _Body,
     _count,
@@ -63,6 +70,7 @@ from mvfactor.simulate import (
     _forward_kinematics,
     _image_size,
     _minimum_jerk,
+    _model,
     _Pose,
     _positive,
     _rotation_x,
@@ -80,8 +88,11 @@ __all__ = [
     "TURN_PERIOD",
     "LabSimulation",
     "PeopleSimulation",
+    "body_sides",
+    "hidden_by_own_body",
     "lab_motion",
     "lab_points",
+    "ring_cameras",
     "simulate_lab",
     "simulate_people",
 ]
@@ -1261,6 +1272,311 @@ outliers, outlier_px
         hidden=hidden,
         heights=heights,
     )
+
+
+# --------------------------------------------------------------------------- ring
+
+#: Default margin of :func:`hidden_by_own_body`, degrees: a keypoint on a round limb is
+#: still seen a little past the silhouette of its side.
+SIDE_MARGIN_DEG = 10.0
+
+_NAME_TOKENS = re.compile(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+")
+_SIDE_WORDS = {"l": 1, "left": 1, "r": -1, "right": -1}
+
+
+def _name_parts(name: str) -> tuple[int, list[str]]:
+    """Split a point name into its side (+1 left, -1 right, 0 none) and its other words.
+
+    Words are separated by anything not a letter or digit and by camel case:
+    ``"RBigToe"`` -> right, ``["big", "toe"]``; ``"left_hip"`` -> left, ``["hip"]``;
+    ``"l_knee"``, ``"hip_L"``, ``"LeftShoulder"`` and ``"leftear"`` have a side too.
+    """
+    side, words = 0, []
+    for token in _NAME_TOKENS.findall(name):
+        word = token.lower()
+        found = _SIDE_WORDS.get(word, 0)
+        if not found and token.islower():  # "leftear", "rightpaw"
+            for prefix in ("left", "right"):
+                if word.startswith(prefix) and len(word) > len(prefix):
+                    found, word = _SIDE_WORDS[prefix], word[len(prefix) :]
+        if found:
+            if side and found != side:
+                raise InputError(
+                    f"Expected each point name to name at most one side, got {name!r}."
+                )
+            side = found
+            if word in _SIDE_WORDS:
+                continue
+        words.append(word)
+    return side, words
+
+
+def body_sides(point_names: tuple[str, ...] | list[str]) -> tuple[int, ...]:
+    """Return the side of the body each point name is on: +1 left, -1 right, 0 midline.
+
+    A name is on a side when one of its words (split at separators and camel case) is
+    ``L``/``left`` or ``R``/``right`` (any case), or when a lowercase word starts with
+    ``left``/``right``: the simulator's ``"left_wrist"`` and ``"right_thigh_2"``,
+    OpenPose's and Pose2Sim's ``"LHip"``, ``"RBigToe"``, and ``"l_knee"``, ``"hip_R"``,
+    ``"LeftShoulder"``, ``"leftear"``. Every other name is on the midline (``"Nose"``,
+    ``"Neck"``, ``"head"``, ``"pelvis"``, ``"trunk_3"``): the rule reads names only, so
+    a midline name of a point that is not on the front of the body (a marker on the
+    back) is still taken as facing forward.
+
+    Raises
+    ------
+    InputError
+        If a name names both sides (``"left_right"``).
+    """
+    return tuple(_name_parts(str(name))[0] for name in point_names)
+
+
+def _lateral_axis(points3d: FloatArray, names: tuple[str, ...], up: FloatArray) -> FloatArray:
+    """(n_frames, 3) unit vectors from the body's right to its left, horizontal; NaN if unknown.
+
+    The mean over the hips and the shoulders, where both sides are finite, of left minus
+    right, with its component along ``up`` removed.
+    """
+    parts = [_name_parts(name) for name in names]
+    pairs = []
+    for joint in ("hip", "shoulder"):
+        left = [i for i, (side, words) in enumerate(parts) if side == 1 and words == [joint]]
+        right = [i for i, (side, words) in enumerate(parts) if side == -1 and words == [joint]]
+        if left and right:
+            pairs.append(points3d[:, left].mean(axis=1) - points3d[:, right].mean(axis=1))
+    if not pairs:
+        raise InputError(
+            "Expected a left and a right hip or shoulder among `point_names` (e.g. "
+            f"'LHip' and 'RHip', 'left_shoulder' and 'right_shoulder'), got {list(names)}."
+        )
+    differences = np.stack(pairs)  # (pairs, n_frames, 3)
+    finite = np.isfinite(differences).all(axis=-1)
+    total = np.where(finite[..., None], differences, 0.0).sum(axis=0)
+    count = finite.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lateral = total / np.where(count > 0, count, np.nan)[:, None]
+    lateral = lateral - (lateral @ up)[:, None] * up
+    norm = np.linalg.norm(lateral, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(norm > 1e-9, lateral / norm, np.nan)
+
+
+def hidden_by_own_body(
+    points3d: ArrayLike,
+    point_names: tuple[str, ...] | list[str],
+    camera_centres: ArrayLike,
+    margin_deg: float = SIDE_MARGIN_DEG,
+    *,
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0),
+) -> BoolArray:
+    """Return which keypoints each camera cannot see because the body's own side is in the way.
+
+    The rule, per frame:
+
+    - the body's **lateral axis** ``l`` is the horizontal (perpendicular to ``up``) unit
+      vector from its right to its left: the mean of left minus right over its hips and
+      its shoulders (those whose both sides are finite; names by :func:`body_sides`,
+      with ``hip`` or ``shoulder`` as their only other word: ``"LHip"``/``"RHip"``,
+      ``"left_shoulder"``/``"right_shoulder"``);
+    - its **forward axis** is ``f = l x up`` (right-handed: with Z up and the subject's
+      left along +Y, forward is +X, the convention of :mod:`mvfactor.simulate`);
+    - each keypoint's **outward normal** is ``+l`` for a point on the left side,
+      ``-l`` on the right side and ``+f`` on the midline (nose, neck, head, pelvis...),
+      by its name (:func:`body_sides`);
+    - a camera **sees** a keypoint when the angle between that normal and the
+      direction from the keypoint to the camera centre is below ``90 + margin_deg``
+      degrees; otherwise the keypoint is hidden.
+
+    With ``margin_deg = 0`` a camera sees a point of a side when it stands on that side
+    of the plane through the point perpendicular to the normal; a positive margin lets
+    it see a little around the body (limbs are round), a negative one asks for a
+    more frontal view. A ring of ``n`` cameras then sees a lateral keypoint from about
+    ``n (180 + 2 margin) / 360`` cameras (3 to 4 of 6 with the default margin) and
+    almost no keypoint from all of them. The rule knows nothing of other occluders:
+    an arm in front of the trunk, a hand behind the back, the other leg.
+
+    Parameters
+    ----------
+    points3d : (n_frames, n_points, 3) array_like
+        Keypoints in metres, in any world frame whose ``up`` is given; NaN where absent.
+    point_names : sequence of str, length n_points
+        Their names: the side of each and the hips and shoulders come from them.
+    camera_centres : (n_views, 3) array_like
+        Camera centres in the same frame (``SimulatedCamera.position``).
+    margin_deg : float
+        Degrees beyond 90 at which a point is still seen, between -90 and 90.
+    up : (3,) sequence of float
+        The vertical of the world frame (normalised here); Z up by default.
+
+    Returns
+    -------
+    (n_views, n_frames, n_points) bool array
+        True where the keypoint is hidden from the camera. A keypoint that is NaN is
+        hidden; in a frame where no hip or shoulder pair is finite (or the pair is
+        vertical) the lateral axis is unknown and only the NaN keypoints are hidden.
+
+    Raises
+    ------
+    InputError
+        For arrays of the wrong shape, a margin out of range, names that do not match
+        the points or that hold no left and right hip or shoulder.
+    """
+    points = np.asarray(points3d, dtype=np.float64)
+    if points.ndim != 3 or points.shape[-1] != 3:
+        raise InputError(
+            f"Expected `points3d` to have shape (n_frames, n_points, 3), got {points.shape}."
+        )
+    names = tuple(str(name) for name in point_names)
+    if len(names) != points.shape[1]:
+        raise InputError(
+            f"Expected one name per point in `point_names` ({points.shape[1]}), got {len(names)}."
+        )
+    centres = np.asarray(camera_centres, dtype=np.float64)
+    if centres.ndim != 2 or centres.shape[-1] != 3 or not np.isfinite(centres).all():
+        raise InputError(
+            f"Expected `camera_centres` to be finite with shape (n_views, 3), got {centres.shape}."
+        )
+    margin = _finite(margin_deg, "margin_deg")
+    if not -90.0 < margin < 90.0:
+        raise InputError(f"Expected `margin_deg` to lie between -90 and 90, got {margin}.")
+    vertical = np.asarray(up, dtype=np.float64)
+    if vertical.shape != (3,) or not np.isfinite(vertical).all() or not vertical.any():
+        raise InputError(f"Expected `up` to be a finite non-zero 3-vector, got {up!r}.")
+    vertical = vertical / np.linalg.norm(vertical)
+
+    sides = np.array(body_sides(names), dtype=np.float64)  # (K,)
+    lateral = _lateral_axis(points, names, vertical)  # (T, 3)
+    forward = np.cross(lateral, vertical)
+    normals = np.where(
+        (sides == 0)[None, :, None],
+        forward[:, None, :],
+        sides[None, :, None] * lateral[:, None, :],
+    )  # (T, K, 3)
+    towards = centres[:, None, None, :] - points[None]  # (V, T, K, 3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cosine = np.einsum("vtki,tki->vtk", towards, normals) / np.linalg.norm(towards, axis=-1)
+    unknown = np.asarray(~np.isfinite(lateral).all(axis=-1), dtype=np.bool_)  # (T,)
+    absent = np.asarray(~np.isfinite(points).all(axis=-1), dtype=np.bool_)  # (T, K)
+    seen = (cosine > -math.sin(margin * _DEG)) | unknown[None, :, None]
+    return np.asarray(~seen | absent[None], dtype=np.bool_)
+
+
+def ring_cameras(
+    n_views: int,
+    points3d: ArrayLike,
+    model: str = "weak-perspective",
+    *,
+    radius: float | None = None,
+    radius_jitter: float = 0.05,
+    elevation_deg: float = 10.0,
+    height_jitter: float = 0.1,
+    azimuth_jitter_deg: float = 5.0,
+    start_azimuth_deg: float = 0.0,
+    image_size: tuple[int, int] = (1920, 1080),
+    seed: int = 0,
+) -> tuple[SimulatedCamera, ...]:
+    """Place cameras evenly in a ring around a subject, all aimed at its centre.
+
+    The rule, before a small seeded jitter:
+
+    - the centre ``c`` is the centroid of the finite points of ``points3d`` over all
+      frames; every camera looks at it, level (image x horizontal, no roll);
+    - camera ``v`` (0-based) stands at the azimuth ``start_azimuth_deg + 360 v /
+      n_views`` degrees (seen from above, counter-clockwise from +X about ``c``: 0 in
+      front of a subject facing +X, 90 on its left), jittered by
+      U(-``azimuth_jitter_deg``, ``azimuth_jitter_deg``);
+    - at ``radius * (1 + U(-radius_jitter, radius_jitter))`` from ``c`` (default
+      radius ``max(3 m, 3 r)``, ``r`` the largest distance of a point from ``c``, as
+      :func:`mvfactor.simulate.place_cameras`), ``elevation_deg`` above ``c`` as seen from
+      it, the height then jittered by U(-``height_jitter``, ``height_jitter``) metres
+      (and kept within 0.7 of the distance above or below ``c``);
+    - the cameras are identical (:func:`mvfactor.simulate.place_cameras`' rule): the
+      largest common focal length at which the perspective and the weak-perspective
+      images of every point in every camera keep a margin of
+      :data:`mvfactor.simulate.IMAGE_MARGIN` of the half-width and half-height, so
+      the subject (or the whole walkway, for a walk) fills most of the limiting image
+      dimension of the nearest camera. The orthographic scale is the largest common
+      one with the same margin. The geometry does not depend on ``model``.
+
+    Parameters
+    ----------
+    n_views : int
+        Number of cameras, 3 to 64 (4 to 8 is the usual ring).
+    points3d : (..., 3) array_like
+        World points in metres (Z up) every camera must hold in its image, e.g. the
+        ``(n_frames, n_points, 3)`` motion; NaN entries are ignored.
+    model : {"orthographic", "weak-perspective", "perspective"}
+        The projection model of every camera.
+    radius : float, optional
+        Nominal distance of the cameras from the centre, metres.
+    radius_jitter : float
+        Relative jitter of the distances, in [0, 0.5): the weak-perspective scales
+        differ by as much.
+    elevation_deg : float
+        Nominal angle of the cameras above the centre, seen from it, -45 to 45 degrees.
+    height_jitter : float
+        Largest change of each camera's height, metres, non-negative.
+    azimuth_jitter_deg : float
+        Largest change of each azimuth, degrees, non-negative and less than half the
+        spacing ``180 / n_views`` (so the cameras keep their order).
+    start_azimuth_deg : float
+        Nominal azimuth of the first camera, degrees.
+    image_size : (int, int)
+        ``(width, height)`` of the images in pixels.
+    seed : int
+        Seed of the jitter (one stream): same arguments, the same cameras.
+
+    Returns
+    -------
+    tuple of SimulatedCamera, length n_views
+        Named ``"cam1"``, ``"cam2"``, ... in order of increasing nominal azimuth.
+
+    Raises
+    ------
+    InputError
+        For a bad argument, or ``points3d`` without a finite point or all at one place.
+    """
+    n_views = _count(n_views, "n_views", 3, MAX_VIEWS)
+    _model(model)
+    width, image_height = _image_size(image_size)
+    seed = _seed(seed)
+    world = np.asarray(points3d, dtype=np.float64)
+    if world.ndim < 1 or world.shape[-1] != 3:
+        raise InputError(f"Expected `points3d` to have shape (..., 3), got {world.shape}.")
+    world = world.reshape(-1, 3)
+    world = world[np.isfinite(world).all(axis=1)]
+    if world.size == 0:
+        raise InputError("Expected `points3d` to hold at least one finite point.")
+    target = world.mean(axis=0)
+    spread = float(np.linalg.norm(world - target, axis=1).max())
+    if spread == 0.0:
+        raise InputError("Expected `points3d` to be spread out, got all points at one place.")
+    radius = max(3.0, 3.0 * spread) if radius is None else _positive(radius, "radius")
+    radius_jitter = _fraction(radius_jitter, "radius_jitter")
+    if radius_jitter >= 0.5:
+        raise InputError(f"Expected `radius_jitter` to lie in [0, 0.5), got {radius_jitter}.")
+    elevation = _finite(elevation_deg, "elevation_deg")
+    if not -45.0 <= elevation <= 45.0:
+        raise InputError(f"Expected `elevation_deg` to lie in [-45, 45], got {elevation}.")
+    height_jitter = _non_negative(height_jitter, "height_jitter")
+    azimuth_jitter = _non_negative(azimuth_jitter_deg, "azimuth_jitter_deg")
+    if azimuth_jitter >= 180.0 / n_views:
+        raise InputError(
+            f"Expected `azimuth_jitter_deg` below half the spacing of {n_views} cameras "
+            f"({180.0 / n_views:g} deg), got {azimuth_jitter}."
+        )
+    start = _finite(start_azimuth_deg, "start_azimuth_deg")
+
+    jitter = np.random.default_rng(seed).uniform(-1.0, 1.0, size=(n_views, 3))
+    azimuth = (start + 360.0 * np.arange(n_views) / n_views + azimuth_jitter * jitter[:, 0]) * _DEG
+    distances = radius * (1.0 + radius_jitter * jitter[:, 1])
+    rise = distances * math.sin(elevation * _DEG) + height_jitter * jitter[:, 2]
+    rise = np.clip(rise, -0.7 * distances, 0.7 * distances)
+    across = np.sqrt(distances**2 - rise**2)
+    positions = target + np.stack(
+        [across * np.cos(azimuth), across * np.sin(azimuth), rise], axis=-1
+    )
+    return _aimed_cameras(model, positions, distances, target, world, (width, image_height))
 
 
 # --------------------------------------------------------------------- validation
