@@ -1,6 +1,7 @@
 """Missing and unreliable detections: the robust Algorithm S against two baselines.
 
 Run:  python benchmarks/bench_missing.py [--write BENCHMARKS.md] [--quick]
+                                          [--part self-occlusion] [--seeds N]
 
 On the simulator (sit-stand and walk, 4 weak-perspective cameras at different
 distances, 1 px noise, several seeds), the tracks are damaged by
@@ -22,11 +23,20 @@ least two views see, and the coverage: the fraction of those pairs that get a 3-
 point. Then the issue's "must show" line (30% missing, half at random and half in
 15-frame blocks, plus 5% outliers) against the same reconstruction of the undamaged
 tracks, and the time per reconstruction.
+
+**Self-occlusion** (``--part self-occlusion`` runs it alone; its own section of the
+report): rings of 4, 6 and 8 weak-perspective cameras around the replayed Pose2Sim
+motion and the simulator's walk (:func:`mvfactor.simulate_lab.ring_cameras`), each
+keypoint hidden from the cameras on the far side of the body
+(:func:`mvfactor.simulate_lab.hidden_by_own_body`), so that almost no point is seen by
+every camera. Coverage, error and time of the robust path against the same cameras
+seeing everything; a refusal is reported with its message.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import warnings
@@ -46,7 +56,9 @@ from mvfactor.errors import FactorizationError, InputError  # noqa: E402
 from mvfactor.io import read_points3d  # noqa: E402
 from mvfactor.metrics import point_error  # noqa: E402
 from mvfactor.robust import DOWN_WEIGHTED, REJECTED, USED  # noqa: E402
-from mvfactor.simulate import SimulatedCamera, place_cameras  # noqa: E402
+from mvfactor.simulate import MOTIONS as SIMULATED_MOTIONS  # noqa: E402
+from mvfactor.simulate import POINT_NAMES, SimulatedCamera, human_motion, place_cameras  # noqa: E402
+from mvfactor.simulate_lab import SIDE_MARGIN_DEG, hidden_by_own_body, ring_cameras  # noqa: E402
 from mvfactor.tracks import Tracks  # noqa: E402
 
 MOTIONS = ("sit-stand", "walk")
@@ -214,17 +226,34 @@ def recording(motion: str, seed: int, noise_px: float = NOISE_PX) -> Recording:
     if motion != REPLAYED:
         sim = simulate(motion, n_views=N_VIEWS, noise_px=noise_px, seed=seed)
         return Recording(sim.tracks, sim.points3d, sim.cameras)
-    trc = read_points3d(REPLAYED_TRC)
-    points3d = trc.xyz[..., [2, 0, 1]]  # Y up (OpenSim) -> Z up, as the simulator's
+    points3d, names, fps = replayed_motion()
     cameras = place_cameras(N_VIEWS, "weak-perspective", points=points3d, seed=seed)
+    return filmed(points3d, names, fps, cameras, noise_px, seed)
+
+
+def replayed_motion() -> tuple[FloatArray, tuple[str, ...], float | None]:
+    """:data:`REPLAYED`'s 3-D (n_frames, n_points, 3) metres, Z up; its point names and rate."""
+    trc = read_points3d(REPLAYED_TRC)
+    return trc.xyz[..., [2, 0, 1]], trc.points, trc.fps  # Y up (OpenSim) -> Z up
+
+
+def filmed(
+    points3d: FloatArray,
+    names: tuple[str, ...],
+    fps: float | None,
+    cameras: tuple[SimulatedCamera, ...],
+    noise_px: float,
+    seed: int,
+) -> Recording:
+    """The cameras' images of ``points3d`` with Gaussian noise of ``noise_px``, confidence 1."""
     xy = np.stack([camera.project(points3d) for camera in cameras])
     xy = xy + noise_px * np.random.default_rng(seed).standard_normal(xy.shape)
     tracks = Tracks(
         xy,
         np.ones(xy.shape[:3]),
         views=tuple(c.name for c in cameras),
-        points=trc.points,
-        fps=trc.fps,
+        points=names,
+        fps=fps,
     )
     return Recording(tracks, points3d, cameras)
 
@@ -304,6 +333,8 @@ class Score:
     clean_rejected: float = np.nan
     n_withheld: float = np.nan
     failed: bool = False
+    #: the refusal's type and message, when it failed
+    refusal: str = ""
     #: the largest error among the returned points, mm
     max_error_mm: float = np.nan
     #: every returned point's error, mm (after the same alignment as ``error_mm``)
@@ -388,7 +419,12 @@ def run(
             output = METHODS[name](damage.tracks)
     except (InputError, FactorizationError) as error:
         FAILURES[name, f"{type(error).__name__}: {str(error).split(' (')[0]}"] += 1
-        return Score(error_mm=np.nan, coverage=np.nan, failed=True)
+        return Score(
+            error_mm=np.nan,
+            coverage=np.nan,
+            failed=True,
+            refusal=f"{type(error).__name__}: {error}",
+        )
     return score(output, truth, damage, cameras)
 
 
@@ -707,22 +743,203 @@ def memory(n_frames: int) -> list[str]:
     return lines
 
 
+# ---------------------------------------------------------------------- self-occlusion
+
+#: Rings of cameras around the subject, and the motions they film.
+RING_VIEWS = (4, 6, 8)
+RING_MOTIONS = (REPLAYED, "walk")
+#: The issue's targets for a ring of 6 on the recorded motion: coverage, error ratio to
+#: the same cameras seeing everything, time ratio.
+RING_TARGET = (6, REPLAYED)
+RING_TARGET_COVERAGE, RING_TARGET_RATIO, RING_TARGET_TIME = 0.95, 1.5, 2.0
+
+
+def ring_motions() -> tuple[str, ...]:
+    """The self-occlusion section's motions: the replayed one only when its file is here."""
+    return tuple(m for m in RING_MOTIONS if m != REPLAYED or REPLAYED_TRC.is_file())
+
+
+def ring_recording(motion: str, n_views: int, seed: int) -> tuple[Recording, Damage]:
+    """A ring of ``n_views`` weak-perspective cameras seeing everything, and the same tracks
+    with each keypoint hidden from the cameras on the far side of the body."""
+    if motion == REPLAYED:
+        points3d, names, fps = replayed_motion()
+    else:
+        points3d, names, fps = human_motion(motion), POINT_NAMES, SIMULATED_MOTIONS[motion][1]
+    cameras = ring_cameras(n_views, points3d, "weak-perspective", seed=seed)
+    full = filmed(points3d, names, fps, cameras, NOISE_PX, seed)
+    hidden = hidden_by_own_body(points3d, names, np.stack([c.position for c in cameras]))
+    tracks = replace(
+        full.tracks,
+        xy=np.where(hidden[..., None], np.nan, full.tracks.xy),
+        confidence=np.where(hidden, np.nan, 1.0),
+    )
+    return full, Damage(tracks=tracks, removed=hidden, outlier=np.zeros_like(hidden))
+
+
+def _refused(scores: Summary) -> str:
+    """``refused: <message>`` of the first refusal, with how many seeds refused when not all."""
+    refusals = [s.refusal for s in scores.scores if s.failed]
+    some = "" if len(refusals) == len(scores.scores) else f" ({len(refusals)} of "
+    some += f"{len(scores.scores)} seeds)" if some else ""
+    return f"refused{some}: {refusals[0]}"
+
+
+def self_occlusion(seeds: list[int], repeats: int) -> list[str]:
+    """The self-occlusion section: a table per (motion, ring) and the issue's verdicts."""
+    table = [
+        "| motion | cameras | F x T x P | cameras per (frame, point) | complete columns "
+        "| pairs seen by >= 2 | all seen mm | occluded mm | ratio (range) | coverage (lowest) "
+        "| time all seen | time occluded | time ratio |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    verdicts = []
+    for motion in ring_motions():
+        for n_views in RING_VIEWS:
+            full_scores, occluded_scores, views = [], [], []
+            for seed in seeds:
+                full, damage = ring_recording(motion, n_views, seed)
+                views.append(np.count_nonzero(damage.tracks.observed, axis=0))
+                full_scores.append(run("robust", undamaged(full.tracks), full.points3d))
+                occluded_scores.append(run("robust", damage, full.points3d))
+            everything, occluded = Summary(tuple(full_scores)), Summary(tuple(occluded_scores))
+            seen = np.stack(views)  # (seeds, frames, points): cameras seeing each pair
+            f, t, p = full.tracks.xy.shape[:3]
+            cells = [
+                motion,
+                str(n_views),
+                f"{f} x {t} x {p}",
+                f"{seen.mean():.2f}",
+                f"{np.count_nonzero(seen == n_views) / len(seeds):.1f}",
+                f"{100 * np.mean(seen >= 2):.1f}%",
+                f"{everything.mean('error_mm'):.2f}",
+            ]
+            # timed on the first seed, occluded and all seen in turn, when it is not refused
+            full, damage = ring_recording(motion, n_views, seeds[0])
+            if occluded_scores[0].failed:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    (time_full,) = interleaved_medians(
+                        [partial(reconstruct, full.tracks, robust=True)], repeats
+                    )
+                time_occluded = np.nan
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    time_occluded, time_full = interleaved_medians(
+                        [
+                            partial(reconstruct, damage.tracks, robust=True),
+                            partial(reconstruct, full.tracks, robust=True),
+                        ],
+                        repeats,
+                    )
+            time_ratio = time_occluded / time_full
+            ratios = coverage = np.array([])
+            if occluded.n_failed == len(seeds):
+                cells += [_refused(occluded), "-", "-"]
+            else:
+                paired = [
+                    (o.error_mm / a.error_mm, o.coverage)
+                    for o, a in zip(occluded.scores, everything.scores, strict=True)
+                    if not (o.failed or a.failed)
+                ]
+                ratios, coverage = (np.array(v) for v in zip(*paired, strict=True))
+                note = f" ({_refused(occluded)})" if occluded.n_failed else ""
+                cells += [
+                    f"{occluded.mean('error_mm'):.2f}{note}",
+                    f"{ratios.mean():.2f} ({ratios.min():.2f}-{ratios.max():.2f})",
+                    f"{100 * coverage.mean():.1f}% ({100 * coverage.min():.1f}%)",
+                ]
+            cells += [
+                f"{1e3 * time_full:.0f} ms",
+                "-" if np.isnan(time_occluded) else f"{1e3 * time_occluded:.0f} ms",
+                "-" if np.isnan(time_ratio) else f"{time_ratio:.2f}",
+            ]
+            table.append("| " + " | ".join(cells) + " |")
+            label = f"{motion}, ring of {n_views}"
+            if (n_views, motion) == RING_TARGET:
+                label = f"**{label} (the issue's target)**"
+            if occluded.n_failed == len(seeds):
+                verdicts.append(f"- {label}: not measured, {_refused(occluded)}")
+                continue
+            checks = [
+                (
+                    f"coverage {100 * coverage.mean():.1f}% >= {100 * RING_TARGET_COVERAGE:.0f}%",
+                    coverage.mean() >= RING_TARGET_COVERAGE,
+                ),
+                (
+                    f"ratio {ratios.mean():.2f} <= {RING_TARGET_RATIO}",
+                    ratios.mean() <= RING_TARGET_RATIO,
+                ),
+                (
+                    f"time ratio {time_ratio:.2f} <= {RING_TARGET_TIME:g}",
+                    bool(time_ratio <= RING_TARGET_TIME),
+                ),
+            ]
+            met = [text for text, ok in checks if ok]
+            missed = [text for text, ok in checks if not ok]
+            missed_text = f"**missed: {', '.join(missed)}**" if missed else "missed: none"
+            refusals = f" ({_refused(occluded)})" if occluded.n_failed else ""
+            verdicts.append(f"- {label}: met: {', '.join(met) or 'none'}; {missed_text}{refusals}")
+    threads = os.environ.get("OPENBLAS_NUM_THREADS")
+    seed_text = f"seeds {seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"seed {seeds[0]}"
+    return [
+        "## Self-occlusion: cameras in a ring (`benchmarks/bench_missing.py --part "
+        "self-occlusion`)",
+        "",
+        f"Machine: {machine_description()}."
+        + (
+            ""
+            if threads == "1"
+            else " **Not run with OPENBLAS_NUM_THREADS=1**: the times "
+            "share the BLAS threads with whatever else runs."
+        ),
+        "",
+        f"Rings of {', '.join(map(str, RING_VIEWS))} weak-perspective cameras "
+        "(`mvfactor.simulate_lab.ring_cameras`: evenly around the subject, azimuths "
+        "jittered by up to 5 deg, 10 deg above its centre and aimed at it, 1920 x 1080 "
+        f"images the subject fills), {NOISE_PX:g} px noise, {seed_text} (cameras and "
+        f"noise). Motions: *{REPLAYED}*, Pose2Sim's own 3-D of its demo (balancing, 21 "
+        "OpenPose keypoints, 100 frames at 60 Hz), and the simulator's *walk* (15 joints, "
+        "T = 40). Each keypoint is hidden from the cameras on the far side of the body "
+        "(`mvfactor.simulate_lab.hidden_by_own_body`: the outward normal is the body's "
+        "lateral axis, from its hips and shoulders, for the points of a side, its forward "
+        f"axis for the midline ones; a camera sees the point within 90 + {SIDE_MARGIN_DEG:g} "
+        "deg of that "
+        "normal), so that almost no (frame, point) is seen by every camera. Every "
+        "reconstruction is `reconstruct(tracks, robust=True)`, of the occluded tracks and of "
+        "the same noisy tracks with every camera seeing everything. Error: mean 3-D distance "
+        "to the truth after the best similarity alignment (mirror allowed), over the "
+        "returned points among the (frame, point) pairs at least two cameras see; coverage: "
+        "the fraction of those pairs returned; ratio: occluded over all-seen error per seed, "
+        "then the mean (and range). *Cameras per (frame, point)* and *complete columns* "
+        "(pairs every camera sees) are means over the seeds. Times: seed 0, medians of "
+        f"{repeats} interleaved repeats, the occluded and the all-seen tracks of the same "
+        "size in turn.",
+        "",
+        *table,
+        "",
+        f"Targets (issue 16: a ring of {RING_TARGET[0]} on the recorded motion, coverage >= "
+        f"{100 * RING_TARGET_COVERAGE:.0f}%, error within {RING_TARGET_RATIO}x of the same "
+        f"cameras seeing everything, time within {RING_TARGET_TIME:g}x; the other rings "
+        "against the same numbers):",
+        "",
+        *verdicts,
+    ]
+
+
 # ---------------------------------------------------------------------- report
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--write", type=Path, help="Put the results into this markdown file.")
-    parser.add_argument("--quick", action="store_true", help="Few seeds and fractions.")
-    args = parser.parse_args()
-    if args.quick:
-        seeds, must_seeds, repeats, memory_frames = [0], [0], 3, 2000
-        missing_fractions, outlier_fractions = [0.0, 0.3, 0.6], [0.0, 0.05, 0.2]
-    else:
-        seeds, must_seeds, repeats, memory_frames = list(range(5)), list(range(10)), 15, 20000
-        missing_fractions = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
-        outlier_fractions = [0.0, 0.05, 0.1, 0.15, 0.2]
-    start = time.perf_counter()
+def everything_but_the_ring(
+    seeds: list[int],
+    must_seeds: list[int],
+    repeats: int,
+    memory_frames: int,
+    missing_fractions: list[float],
+    outlier_fractions: list[float],
+) -> str:
+    """The report's main section: the issue's line, the sweeps, time and memory."""
     table, baselines, verdicts, scales = must_show(must_seeds)
     sections = [
         "## Missing and unreliable detections (`benchmarks/bench_missing.py`)",
@@ -842,11 +1059,50 @@ def main() -> None:
         "frame is then triangulated 20,000 columns at a time: what the robust path holds "
         "beyond its output is bounded, and the ratio falls as the recording grows.",
     ]
-    text = "\n".join(sections)
-    print(text)
+    return "\n".join(sections)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write", type=Path, help="Put the results into this markdown file.")
+    parser.add_argument("--quick", action="store_true", help="Few seeds and fractions.")
+    parser.add_argument(
+        "--part",
+        choices=("all", "self-occlusion"),
+        default="all",
+        help="Run everything (default), or only the self-occlusion section (cameras in a "
+        "ring, its own section of --write's file).",
+    )
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        metavar="N",
+        help="Seeds 0..N-1 of the self-occlusion section (default 5, 1 with --quick).",
+    )
+    args = parser.parse_args()
+    if args.seeds is not None and args.seeds < 1:
+        parser.error(f"--seeds: expected a positive number of seeds, got {args.seeds}")
+    if args.quick:
+        seeds, must_seeds, repeats, memory_frames = [0], [0], 3, 2000
+        missing_fractions, outlier_fractions = [0.0, 0.3, 0.6], [0.0, 0.05, 0.2]
+    else:
+        seeds, must_seeds, repeats, memory_frames = list(range(5)), list(range(10)), 15, 20000
+        missing_fractions = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+        outlier_fractions = [0.0, 0.05, 0.1, 0.15, 0.2]
+    ring_seeds = list(range(args.seeds if args.seeds is not None else len(seeds)))
+    start = time.perf_counter()
+    if args.part == "all":
+        text = everything_but_the_ring(
+            seeds, must_seeds, repeats, memory_frames, missing_fractions, outlier_fractions
+        )
+        print(text)
+        if args.write:
+            replace_section(args.write, "bench_missing", text)
+    ring = "\n".join(self_occlusion(ring_seeds, repeats))
+    print(("\n" if args.part == "all" else "") + ring)
     print(f"\n(ran in {time.perf_counter() - start:.0f} s)", file=sys.stderr)
     if args.write:
-        replace_section(args.write, "bench_missing", text)
+        replace_section(args.write, "bench_missing_self_occlusion", ring)
 
 
 if __name__ == "__main__":
