@@ -1,8 +1,8 @@
 """Reading and writing mvfactor's inputs and outputs.
 
 - 2-D tracks: :func:`read_tracks` picks the format by suffix and layout
-  (:data:`TRACK_FORMATS`: the generic CSV and NPZ, OpenPose, DeepLabCut, SLEAP, movement);
-  :func:`write_tracks` writes the generic CSV or NPZ.
+  (:data:`TRACK_FORMATS`: the generic CSV and NPZ, OpenPose, DeepLabCut, SLEAP, movement,
+  Label3D, DeepFly3D); :func:`write_tracks` writes the generic CSV or NPZ.
 - Several people: :func:`read_detections` reads every person of every camera
   (:data:`DETECTION_FORMATS`) as :class:`mvfactor.people.Detections`, joined by
   :func:`stack_view_detections`; 3-D points of several people (labels ``"N:keypoint"``) are

@@ -13,6 +13,7 @@ deeplabcut DeepLabCut CSV / H5, a file per camera       ``.csv`` starting ``scor
 sleap      SLEAP analysis HDF5, a file per camera       ``.h5`` / ``.hdf5`` with ``tracks``
 movement   movement's xarray dataset (NetCDF)           ``.nc``
 label3d    Label3D / DANNCE labels (MATLAB), all views  ``.mat``
+deepfly3d  DeepFly3D result pickle, all views           ``.pkl``
 ========== ============================================ ==================================
 
 3-D points (:func:`read_points3d`, :func:`write_points3d`): ``csv`` (frame, point, x, y,
@@ -61,7 +62,16 @@ __all__ = [
     "write_tracks",
 ]
 
-TRACK_FORMATS = ("csv", "npz", "openpose", "deeplabcut", "sleap", "movement", "label3d")
+TRACK_FORMATS = (
+    "csv",
+    "npz",
+    "openpose",
+    "deeplabcut",
+    "sleap",
+    "movement",
+    "label3d",
+    "deepfly3d",
+)
 """The names of the 2-D track formats :func:`read_tracks` reads."""
 
 #: Formats with one file (or folder) per camera, given in camera order.
@@ -74,7 +84,18 @@ POINTS3D_FORMATS = ("csv", "trc", "c3d", "npz")
 """The names of the 3-D formats :func:`read_points3d` reads and :func:`write_points3d` writes."""
 
 _TRACK_WRITERS = {"csv": write_csv, "npz": write_npz}
-_FILE_SUFFIXES = (".csv", ".npz", ".nc", ".h5", ".hdf5", ".json", ".trc", ".c3d", ".mat")
+_FILE_SUFFIXES = (
+    ".csv",
+    ".npz",
+    ".nc",
+    ".h5",
+    ".hdf5",
+    ".json",
+    ".trc",
+    ".c3d",
+    ".mat",
+    ".pkl",
+)
 
 
 def _first_line(path: Path) -> str:
@@ -114,6 +135,8 @@ def detect_tracks_format(paths: PathLike | Sequence[PathLike]) -> str:
         return "movement"
     if suffix == ".mat":
         return "label3d"
+    if suffix == ".pkl":
+        return "deepfly3d"  # read_deepfly3d says so when it holds no `points2d`
     if suffix in (".h5", ".hdf5", ".slp.h5", ".analysis.h5"):
         return _hdf5_kind(first)
     if suffix == ".json":
@@ -123,8 +146,8 @@ def detect_tracks_format(paths: PathLike | Sequence[PathLike]) -> str:
         )
     raise InputError(
         f"{first}: cannot tell the tracks format from the suffix {suffix or '(none)'!r}; "
-        f"expected .csv, .npz, .h5, .nc, .mat or an OpenPose folder, or give --format (one of "
-        f"{', '.join(TRACK_FORMATS)})."
+        "expected .csv, .npz, .h5, .nc, .mat, .pkl or an OpenPose folder, or give --format "
+        f"(one of {', '.join(TRACK_FORMATS)})."
     )
 
 
@@ -158,10 +181,10 @@ def read_tracks(
     Parameters
     ----------
     paths : path or sequence of paths
-        The generic CSV / NPZ: one file holding every view. OpenPose: one folder with a
-        sub-folder per camera, or one folder per camera in camera order. DeepLabCut,
-        SLEAP, movement: one file per camera in camera order (a movement file may also
-        hold every view).
+        The generic CSV / NPZ, Label3D, DeepFly3D: one file holding every view. OpenPose:
+        one folder with a sub-folder per camera, or one folder per camera in camera order.
+        DeepLabCut, SLEAP, movement: one file per camera in camera order (a movement file
+        may also hold every view).
     format : str
         ``"auto"`` (from the suffix and layout) or one of :data:`TRACK_FORMATS`.
     keypoints : str, optional
@@ -215,6 +238,16 @@ def read_tracks(
                 f"A Label3D file holds every view; got {len(path_list)} inputs, expected one."
             )
         return read_label3d(path_list[0], fps=fps)
+    if name == "deepfly3d":
+        from mvfactor.io.deepfly3d import read_deepfly3d
+
+        if len(path_list) != 1:
+            raise InputError(
+                f"A DeepFly3D result holds every view; got {len(path_list)} inputs, expected one."
+            )
+        return _with_frame_offsets(
+            read_deepfly3d(path_list[0], fps=fps), frame_offsets, str(path_list[0])
+        )
     source: Any = path_list[0] if len(path_list) == 1 else path_list
     if name == "openpose":
         from mvfactor.io.openpose import read_openpose
@@ -289,7 +322,8 @@ def read_detections(
     Raises
     ------
     InputError
-        For a format holding one subject (the generic CSV and NPZ, Label3D), and as
+        For a format holding one subject (the generic CSV and NPZ, Label3D, DeepFly3D),
+        and as
         :func:`read_tracks`.
     """
     path_list = as_paths(paths)
