@@ -345,6 +345,11 @@ CASES: dict[str, tuple[Setup, list[str], list[str]]] = {
         ["reconstruct", "labels.mat", "-o", "out"],
         ["labels.mat", "Label3D"],
     ),
+    "deepfly3d-not-pickle": (
+        text("df3d_result.pkl", "not a pickle"),
+        ["reconstruct", "df3d_result.pkl", "-o", "out"],
+        ["df3d_result.pkl", "cannot be read as a pickle", "DeepFly3D"],
+    ),
     "trc-truncated": (
         text("p.trc", "PathFileType\t4\t(X/Y/Z)\tp.trc\nDataRate\n"),
         ["convert", "p.trc", "q.csv"],

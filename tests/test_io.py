@@ -777,6 +777,7 @@ def test_track_formats() -> None:
         "sleap",
         "movement",
         "label3d",
+        "deepfly3d",
     )
 
 
