@@ -816,11 +816,13 @@ def _robust(
     dask = _dask()
     da = dask.array
     from mvfactor.factorization import _warn_if_model_misfits
-    from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities
+    from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities, _placement
     from mvfactor.robust import _motion, check_views, fit_robust_model, normalise_cameras
 
+    from mvfactor.skeletons import mirror_pairs
+
     model, _, _, _ = fit_robust_model(
-        xy_g, conf_g, camera, gathered, calibration_at, data.n_frames
+        xy_g, conf_g, camera, gathered, calibration_at, data.n_frames, mirror_pairs(data.points)
     )
     data = _with_min_chunk(data, _OVERLAP + 1)
     sums_block = dask.delayed(_robust_sums_block, pure=True)
@@ -880,7 +882,9 @@ def _robust(
         frame_transforms=None,
         metric_forced=model.start.metric_forced,
         units=_UNITS[camera],
-        ambiguities=_ambiguities(camera, data.views[0], robust=True),
+        ambiguities=_ambiguities(
+            camera, data.views[0], robust=True, placement=_placement(model.bridges, data.views)
+        ),
         observation_status=status,
         withheld=packed[..., -1] > 0.5,
         robust_sigma=model.sigmas[-1],

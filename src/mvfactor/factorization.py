@@ -370,7 +370,9 @@ def _check_columns(n_complete: int) -> None:
     if n_complete < MIN_COMPLETE_COLUMNS:
         raise InputError(
             f"Expected at least {MIN_COMPLETE_COLUMNS} points seen by every view, got "
-            f"{n_complete}: the factorization needs complete columns to start from."
+            f"{n_complete}: the factorization needs complete columns to start from (the robust "
+            "Algorithm S, the default when points are missing, starts from cameras that see "
+            "some points together)."
         )
 
 
@@ -698,7 +700,15 @@ def algorithm_r(
     n_views, n_frames, n_points, _ = xy.shape
     columns = complete_columns(xy)
     n_complete = int(np.count_nonzero(columns))
-    _check_columns(n_complete)
+    if n_complete < MIN_COMPLETE_COLUMNS:
+        # Each W(t) would have to be assembled from blocks of cameras on its own, with a
+        # mirror and depth per frame that a single tying camera leaves free: refused.
+        raise InputError(
+            f"Algorithm R factors each frame's W(t) from the points every view sees in that "
+            f"frame; expected at least {MIN_COMPLETE_COLUMNS} such points in some frame, got "
+            f"{n_complete} in all frames together (the views see different points). Use "
+            "Algorithm S (the default), which ties partial overlaps across all frames."
+        )
     offset = image_centroids(xy, columns)
     w_t = measurement_matrices(xy, offset)  # (T, 2F, P)
     observed = ~np.isnan(w_t[:, :n_views, :])  # (T, F, P)

@@ -38,7 +38,9 @@ _UNITS = {
 }
 
 
-def _ambiguities(camera: str, first_view: str, robust: bool = False) -> tuple[str, ...]:
+def _ambiguities(
+    camera: str, first_view: str, robust: bool = False, placement: tuple[str, ...] = ()
+) -> tuple[str, ...]:
     if camera == "calibrated":
         return ("none beyond the calibration's: the world frame and unit are the file's",)
     if camera == "perspective":
@@ -68,7 +70,7 @@ def _ambiguities(camera: str, first_view: str, robust: bool = False) -> tuple[st
     ]
     if camera == "weak-perspective":
         notes.insert(2, "scale: arbitrary (see units); only ratios of lengths are meaningful")
-    return tuple(notes)
+    return (*notes, *placement)
 
 
 @dataclass(frozen=True, eq=False)
@@ -432,6 +434,10 @@ def reconstruct(
         if intrinsics is not None:
             raise InputError("Give `calibration` (known cameras) or `intrinsics`, not both.")
         return _with_calibration(tracks, tuple(calibration))
+    if not tracks.is_complete:
+        from mvfactor.overlap import require_connected
+
+        require_connected(tracks.observed, tracks.views)
     if camera == "perspective":
         sizes, model, bone_index, known = _perspective_options(
             tracks,
@@ -471,18 +477,24 @@ def reconstruct(
         robust = not tracks.is_complete or informative
     status = withheld = None
     sigma = None
+    placement: tuple[str, ...] = ()
     if algorithm == "R":
         fit: AffineFit = algorithm_r(xy, camera)
     elif robust:
         from mvfactor.robust import algorithm_s_robust
 
-        robust_fit = algorithm_s_robust(xy, camera, tracks.confidence)
+        from mvfactor.skeletons import mirror_pairs
+
+        robust_fit = algorithm_s_robust(
+            xy, camera, tracks.confidence, mirror_pairs(tracks.points)
+        )
         fit, status, withheld, sigma = (
             robust_fit.fit,
             robust_fit.status,
             robust_fit.withheld,
             robust_fit.sigma,
         )
+        placement = _placement(robust_fit.bridges, tracks.views)
     else:
         fit = algorithm_s(xy, camera)
     n_views = tracks.n_views
@@ -518,11 +530,24 @@ def reconstruct(
         frame_transforms=fit.frame_transforms,
         metric_forced=fit.metric_forced,
         units=_UNITS[camera],
-        ambiguities=_ambiguities(camera, tracks.views[0], robust=status is not None),
+        ambiguities=_ambiguities(
+            camera, tracks.views[0], robust=status is not None, placement=placement
+        ),
         observation_status=status,
         withheld=withheld,
         robust_sigma=sigma,
     )
+
+
+def _placement(bridges: tuple[Any, ...], views: tuple[str, ...]) -> tuple[str, ...]:
+    """The ambiguity notes of a start tied by single cameras, also said as a warning."""
+    from mvfactor.overlap import placement_notes
+
+    notes = placement_notes(bridges, views)
+    for note in notes:
+        text = note.removeprefix("placement: ")
+        warnings.warn(text[0].upper() + text[1:], DegenerateDataWarning, stacklevel=3)
+    return notes
 
 
 def _is_chunked(value: object) -> bool:

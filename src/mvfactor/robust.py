@@ -498,6 +498,7 @@ def fit_robust_model(
     frames: NDArray[np.intp],
     calibration: NDArray[np.intp],
     n_frames: int,
+    pairs: tuple[tuple[int, int], ...] = (),
 ) -> tuple[RobustModel, FloatArray, NDArray[np.int8], BoolArray]:
     """Fit the cameras, the robust scales and the jump limit on some frames of a recording.
 
@@ -514,6 +515,9 @@ def fit_robust_model(
         :func:`calibration_frames` of the recording, all among ``frames``.
     n_frames : int
         Frames of the recording.
+    pairs : tuple of (int, int)
+        Left/right points of the body (:func:`mvfactor.skeletons.mirror_pairs`), for the
+        start where one camera alone ties two groups (:mod:`mvfactor.overlap.start`).
 
     Returns
     -------
@@ -535,7 +539,7 @@ def fit_robust_model(
     # so that gross errors bend neither the subspace nor the metric upgrade; where too
     # few points are seen by every camera, from the blocks of cameras that share some
     # (mvfactor.overlap.start).
-    begun = start_cameras(xy[:, at], camera)
+    begun = start_cameras(xy[:, at], camera, pairs)
     start, outlying_columns = begun.fit, begun.outlying
     start_xy = np.where(outlying_columns[None, :, :, None], np.nan, xy[:, at])
     rotations, scales, offsets = begun.rotations, begun.scales, begun.offsets
@@ -547,7 +551,7 @@ def fit_robust_model(
     weight_cal = base_weight_cal.reshape(n_views, -1)
     set_aside = outlying_columns.reshape(1, -1) & seen_cal
     bundle_weight = weight_cal
-    if len(begun.blocks) > 1:
+    if len(begun.blocks) > 1 or begun.resected:
         # Assembled from blocks: a camera tied in by resection may have many gross errors
         # (the start tolerated them); the refinement sees what the start's cameras accept.
         robust_weight, _, _ = _reweight(
@@ -710,7 +714,10 @@ def normalise_cameras(
 
 
 def algorithm_s_robust(
-    xy: FloatArray, camera: str = "weak-perspective", confidence: FloatArray | None = None
+    xy: FloatArray,
+    camera: str = "weak-perspective",
+    confidence: FloatArray | None = None,
+    pairs: tuple[tuple[int, int], ...] = (),
 ) -> RobustFit:
     """Algorithm S fitted to every observation, weighted by confidence, outliers rejected.
 
@@ -721,6 +728,10 @@ def algorithm_s_robust(
     camera : {"orthographic", "weak-perspective"}
     confidence : (F, n_frames, n_points) array, optional
         Detection confidence in [0, 1], the weight of each observation (NaN counts as 1).
+    pairs : tuple of (int, int)
+        Left/right points of the body (:func:`mvfactor.skeletons.mirror_pairs`): where a
+        single camera alone ties two groups of cameras, the start places one group as the
+        mirror image of the other across the body (:class:`mvfactor.overlap.Bridge`).
 
     Returns
     -------
@@ -749,7 +760,7 @@ def algorithm_s_robust(
     with progress.task("robust Algorithm S", total=2, unit="steps") as bar:
         if gathered.size == n_frames:
             model, points, status, withheld = fit_robust_model(
-                xy, confidence, camera, gathered, calibration, n_frames
+                xy, confidence, camera, gathered, calibration, n_frames, pairs
             )
             bar.advance(2)
         else:
@@ -760,6 +771,7 @@ def algorithm_s_robust(
                 gathered,
                 calibration,
                 n_frames,
+                pairs,
             )
             bar.advance()
             points, status, withheld = _robust_points_in_blocks(model, xy, confidence)

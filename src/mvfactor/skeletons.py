@@ -13,12 +13,13 @@ figure is in one piece.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 from mvfactor.io.keypoints import KEYPOINT_SETS
 from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
 
-__all__ = ["SKELETONS", "skeleton_for", "skeleton_of_people"]
+__all__ = ["SKELETONS", "mirror_pairs", "skeleton_for", "skeleton_of_people"]
 
 _FACE = (("Nose", "LEye"), ("Nose", "REye"), ("LEye", "LEar"), ("REye", "REar"))
 _ARMS = (
@@ -160,3 +161,38 @@ def skeleton_of_people(
         set_name = set_name or name
         bones += [(index[a], index[b]) for a, b in own]
     return set_name, tuple(bones)
+
+
+#: A side token of a point name: "left"/"right" anywhere (any case), or a single L/R
+#: starting the name before a capital, digit or separator ("LHip", "RFCoxa", "L_knee"), or
+#: ending it after a separator ("hip_L").
+_SIDE = re.compile(
+    r"(?i:left|right)|^[LR](?=[A-Z0-9_\-. ])|(?<=[_\-. ])[LRlr]$|^[lr](?=[_\-. ])"
+)
+_SWAP = {"l": "r", "r": "l", "left": "right", "right": "left"}
+
+
+def _swapped(token: str) -> str:
+    other = _SWAP[token.lower()]
+    if token.isupper():
+        return other.upper()
+    return other.capitalize() if token[0].isupper() else other
+
+
+def mirror_pairs(point_names: Sequence[str]) -> tuple[tuple[int, int], ...]:
+    """Return the (left, right) index pairs of points whose names differ only by their side.
+
+    ``"LHip"``/``"RHip"``, ``"left_wrist"``/``"right_wrist"``, ``"hip_L"``/``"hip_R"``,
+    DeepFly3D's ``"LFCoxa"``/``"RFCoxa"``: the same part of a bilaterally symmetric body on
+    its two sides. Each pair once, the left (or first) index first, in name order.
+    """
+    index = {name: k for k, name in enumerate(point_names)}
+    pairs = []
+    for k, name in enumerate(point_names):
+        match = _SIDE.search(name)
+        if match is None or match.group().lower() not in ("l", "left"):
+            continue
+        other = name[: match.start()] + _swapped(match.group()) + name[match.end() :]
+        if other in index and index[other] != k:
+            pairs.append((k, index[other]))
+    return tuple(pairs)

@@ -8,7 +8,7 @@
   their own and tied by resection and by their shared cameras.
 """
 
-from mvfactor.overlap.start import Bridge, Start, overlap_start, start_cameras
+from mvfactor.overlap.start import Bridge, Start, overlap_start, placement_notes, start_cameras
 from mvfactor.overlap.visibility import Block, camera_groups, candidate_blocks, require_connected
 
 __all__ = [
@@ -18,6 +18,7 @@ __all__ = [
     "camera_groups",
     "candidate_blocks",
     "overlap_start",
+    "placement_notes",
     "require_connected",
     "start_cameras",
 ]

@@ -62,6 +62,7 @@ __all__ = [
     "metric_projection",
     "outlying_columns",
     "overlap_start",
+    "placement_notes",
     "start_cameras",
     "triangulate_metric",
 ]
@@ -79,6 +80,8 @@ MIN_RESECTION_POINTS = 8
 #: Resection by least quantile of squares: this many minimal samples, and the quantile
 #: of the residuals minimised (up to 70 % of a camera's points may be gross errors).
 RESECTION_SAMPLES = 300
+#: ... each scored on at most this many of the points.
+RESECTION_SCORED = 400
 RESECTION_QUANTILE = 0.3
 #: A block is sound when its worst camera's median reprojection is within this factor of
 #: the best block's; at most this many blocks are assessed.
@@ -114,11 +117,18 @@ class Bridge:
         the cameras placed before; the start keeps the block's own mirror and puts both
         sides' points at the same mean depth along that axis (right for a body symmetric
         about a plane containing it, as a camera that sees both sides usually is).
+    symmetric_pairs : int
+        When not ``determined`` and the points include left/right pairs named alike
+        (:func:`mvfactor.skeletons.mirror_pairs`) on the two sides: how many (frame, pair)
+        observations chose the mirror and the depth instead, by making the two sides
+        mirror images of each other (a prior of a bilaterally symmetric body, not a
+        measurement).
     """
 
     camera: int
     cameras: tuple[int, ...]
     determined: bool
+    symmetric_pairs: int = 0
 
 
 @dataclass(frozen=True)
@@ -151,6 +161,36 @@ class Start:
     blocks: tuple[tuple[int, ...], ...]
     resected: tuple[int, ...] = ()
     bridges: tuple[Bridge, ...] = ()
+
+
+def placement_notes(bridges: tuple[Bridge, ...], views: tuple[str, ...]) -> tuple[str, ...]:
+    """One ambiguity note per bridge the data do not determine, naming the cameras."""
+    notes = []
+    for bridge in bridges:
+        if bridge.determined:
+            continue
+        group = ", ".join(repr(views[g]) for g in bridge.cameras)
+        tie = repr(views[bridge.camera])
+        head = (
+            f"placement: cameras {group} are tied to the others by camera {tie} alone (no "
+            "point is seen by both groups but through it), so the data do not determine "
+            f"their mirror image through {tie}'s image plane nor their depth along its axis "
+            "relative to the others; the points only they triangulate share it"
+        )
+        if bridge.symmetric_pairs:
+            notes.append(
+                f"{head}. Both were chosen to make the body's two sides mirror images of each "
+                f"other ({bridge.symmetric_pairs} observations of left/right points named "
+                "alike): a prior of a bilaterally symmetric body, not a measurement"
+            )
+        else:
+            notes.append(
+                f"{head}. By convention the two groups' points are at the same mean depth "
+                f"along {tie}'s axis and the mirror is arbitrary: one side of the result may "
+                "be the mirror image of the truth (name left/right points alike, e.g. LHip/"
+                "RHip, to let the body's symmetry choose)"
+            )
+    return tuple(notes)
 
 
 def metric_projection(rotations: FloatArray, scales: FloatArray) -> FloatArray:
@@ -250,13 +290,15 @@ def complete_start(xy: FloatArray, camera: str) -> Start:
     )
 
 
-def start_cameras(xy: FloatArray, camera: str) -> Start:
+def start_cameras(
+    xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()
+) -> Start:
     """:func:`complete_start` when every camera sees enough columns together, else :func:`overlap_start`."""
     n_complete = int(np.count_nonzero(complete_columns(xy)))
     if n_complete >= MIN_START_COLUMNS or xy.shape[0] < MIN_BLOCK_CAMERAS:
         return complete_start(xy, camera)
     try:
-        return overlap_start(xy, camera)
+        return overlap_start(xy, camera, pairs)
     except InputError:
         if n_complete >= MIN_COMPLETE_COLUMNS:  # few, but the paper's start can use them
             return complete_start(xy, camera)
@@ -284,19 +326,16 @@ def _resect(
         return None
     design = np.column_stack([points, np.ones(n)])
     rng = np.random.default_rng(0)
-    best, best_score = None, np.inf
-    for _ in range(RESECTION_SAMPLES):
-        sample = rng.choice(n, size=4, replace=False)
-        try:
-            solution = np.linalg.solve(design[sample], xy[sample])
-        except np.linalg.LinAlgError:
-            continue
-        residual = np.linalg.norm(design @ solution - xy, axis=1)
-        score = float(np.quantile(residual, RESECTION_QUANTILE))
-        if score < best_score:
-            best, best_score = solution, score
-    if best is None:
+    samples = np.stack([rng.choice(n, size=4, replace=False) for _ in range(RESECTION_SAMPLES)])
+    scored = rng.choice(n, size=min(n, RESECTION_SCORED), replace=False)
+    systems = design[samples]  # (S, 4, 4)
+    solvable = np.abs(np.linalg.det(systems)) > 1e-12 * np.abs(systems).max() ** 4
+    if not solvable.any():
         return None
+    solutions = np.linalg.solve(systems[solvable], xy[samples[solvable]])  # (S, 4, 2)
+    residual = np.linalg.norm(design[scored] @ solutions - xy[scored], axis=-1)  # (S, m)
+    scores = np.quantile(residual, RESECTION_QUANTILE, axis=1)
+    best, best_score = solutions[int(np.argmin(scores))], float(scores.min())
     residual = np.linalg.norm(design @ best - xy, axis=1)
     keep = residual <= COLUMN_TRIM * max(best_score, MIN_SIGMA_PX)
     for _ in range(3):
@@ -355,9 +394,12 @@ def _place_block(
 class _Growth:
     """The cameras placed so far, in one world frame, and the observations they use."""
 
-    def __init__(self, xy: FloatArray, camera: str) -> None:
+    def __init__(
+        self, xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()
+    ) -> None:
         self.xy = xy
         self.camera = camera
+        self.pairs = pairs
         n_views, n_frames, n_points, _ = xy.shape
         self.flat = xy.reshape(n_views, -1, 2)
         self.seen = ~np.isnan(self.flat[..., 0])
@@ -391,24 +433,25 @@ class _Growth:
         return fit, values
 
     def misfit(self, cameras: tuple[int, ...]) -> float:
-        """A block's worst camera: the largest per-camera median reprojection (px); inf if it fails.
+        """A block's worst camera: the largest per-camera median rank-3 residual (px).
 
         A camera whose detections disagree with the others' takes the most of the
         residual of a block it is in: this is how such a block is told from a sound one.
+        One SVD of the block's complete columns (the upgrade is not needed to tell).
         """
-        factored = self.factor(cameras, keep_trim=False)
-        if factored is None:
-            return np.inf
         index = list(cameras)
-        _, outlying = self._factored[cameras][0], self._factored[cameras][2]
-        seen = self.seen[index] & ~outlying.ravel()[None]
-        seen &= seen.all(axis=0)
-        rotations, scales, offsets = factored[1]
-        points = triangulate_metric(rotations, scales, offsets, self.flat[index], seen)
-        projected = points @ metric_projection(rotations, scales).transpose(0, 2, 1)
-        distance = np.linalg.norm(projected + offsets[:, None] - self.flat[index], axis=-1)
-        medians = [np.median(distance[k, seen[k]]) for k in range(len(index)) if seen[k].any()]
-        return float(max(medians)) if medians else np.inf
+        together = self.seen[index].all(axis=0)
+        block = self.flat[index][:, together]  # (k, n, 2)
+        if block.shape[1] < MIN_BLOCK_COLUMNS:
+            return np.inf
+        centred = block - np.median(block, axis=1, keepdims=True)
+        w = np.concatenate([centred[..., 0], centred[..., 1]])  # (2k, n)
+        u, _, _ = np.linalg.svd(w - w.mean(axis=1, keepdims=True), full_matrices=False)
+        residual = w - w.mean(axis=1, keepdims=True)
+        residual -= u[:, :3] @ (u[:, :3].T @ residual)
+        k = len(index)
+        distance = np.sqrt(residual[:k] ** 2 + residual[k:] ** 2)
+        return float(np.median(distance, axis=1).max())
 
     def resect_one(self) -> int | None:
         """Place the camera that sees the most triangulated points by resection, if any."""
@@ -455,7 +498,9 @@ class _Growth:
         return np.where(np.isfinite(residual), residual, 0.0).ravel()
 
 
-def overlap_start(xy: FloatArray, camera: str) -> Start:
+def overlap_start(
+    xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()
+) -> Start:
     """Metric affine cameras from the blocks of cameras that share complete columns.
 
     Parameters
@@ -463,6 +508,10 @@ def overlap_start(xy: FloatArray, camera: str) -> Start:
     xy : (F, n_frames, n_points, 2) array
         Pixels, NaN where not seen.
     camera : {"orthographic", "weak-perspective"}
+    pairs : tuple of (int, int)
+        Points that are the same part of the body on its two sides (indices into the
+        points, :func:`mvfactor.skeletons.mirror_pairs`): the prior used where a single
+        camera ties two groups and nothing else does (see :class:`Bridge`).
 
     Returns
     -------
@@ -482,7 +531,7 @@ def overlap_start(xy: FloatArray, camera: str) -> Start:
             "points together (frames x points), got none: no part of the measurement matrix "
             "is complete enough to factor."
         )
-    growth = _Growth(xy, camera)
+    growth = _Growth(xy, camera, pairs)
     seed = _seed(growth, blocks)
     factored, resected, bridges = [seed[0]], [], []
     metric_forced = seed[1].metric_forced
@@ -657,6 +706,7 @@ def _merge(
     old_depth = float(np.nanmean(growth.triangulate() @ axis))
     link = _linking_columns(growth, f, new)
     options = []
+    symmetric = 0
     for mirror in (1.0, -1.0):
         q = r_world.T @ np.diag([1.0, 1.0, mirror]) @ r_block
         new_depth = float(np.nanmean((s * points @ q.T + b0) @ axis))
@@ -664,12 +714,66 @@ def _merge(
         cost = np.inf
         if link.size >= MIN_LINK_COLUMNS:
             b, cost = _best_depth(growth, new, s, q, b0, axis, block_new, link)
+        else:
+            prior = _symmetric_depth(growth, s * points @ q.T + b0, axis)
+            if prior is not None:
+                shift, cost, symmetric = prior
+                b = b0 + shift * axis
         options.append((cost, _place_block(s, q, b, block_new)))
     chosen = 0 if options[0][0] <= options[1][0] else 1
     costs = sorted(option[0] for option in options)
-    determined = bool(np.isfinite(costs[0]) and costs[1] > MIRROR_RATIO * costs[0])
+    determined = bool(
+        link.size >= MIN_LINK_COLUMNS
+        and np.isfinite(costs[0])
+        and costs[1] > MIRROR_RATIO * costs[0]
+    )
     growth.set(list(new), options[chosen][1])
-    return Bridge(camera=f, cameras=tuple(int(g) for g in new), determined=determined)
+    return Bridge(
+        camera=f,
+        cameras=tuple(int(g) for g in new),
+        determined=determined,
+        symmetric_pairs=0 if determined else symmetric,
+    )
+
+
+def _symmetric_depth(
+    growth: _Growth, new_points: FloatArray, axis: FloatArray
+) -> tuple[float, float, int] | None:
+    """The shift along ``axis`` that makes the new side the mirror image of the old one.
+
+    The pairs (l, r) of :attr:`_Growth.pairs` seen on opposite sides give differences
+    v = X_r - X_l that a bilateral symmetry makes parallel to the plane's normal n (the
+    top principal direction of v); the shift minimises what of v is not along n, in
+    closed form for the current n, a few rounds. Returns the shift, the mean squared
+    off-normal part (the cost of this mirror image), and the number of pairs used; None
+    without ``MIN_LINK_COLUMNS`` of them.
+    """
+    n_frames, n_points = growth.xy.shape[1:3]
+    old = growth.triangulate().reshape(n_frames, n_points, 3)
+    new = new_points.reshape(n_frames, n_points, 3)
+    left, right = [], []
+    for a, c in growth.pairs:
+        for u, v in ((a, c), (c, a)):
+            ok = np.isfinite(old[:, u, 0]) & np.isfinite(new[:, v, 0]) & ~np.isfinite(old[:, v, 0])
+            left.append(old[ok, u])
+            right.append(new[ok, v])
+    if not left:
+        return None
+    x_left, x_right = np.concatenate(left), np.concatenate(right)
+    if x_left.shape[0] < MIN_LINK_COLUMNS:
+        return None
+    keep = np.ones(x_left.shape[0], dtype=bool)
+    shift = 0.0
+    for _ in range(6):
+        v = x_right + shift * axis - x_left
+        _, _, vt = np.linalg.svd(v[keep], full_matrices=False)
+        perpendicular = np.eye(3) - np.outer(vt[0], vt[0])
+        off_axis, off = perpendicular @ axis, v @ perpendicular
+        shift -= float((off[keep] @ off_axis).sum()) / (keep.sum() * max(off_axis @ off_axis, 1e-12))
+        distance = np.linalg.norm((x_right + shift * axis - x_left) @ perpendicular, axis=1)
+        keep = distance <= COLUMN_TRIM * max(float(np.median(distance)), MIN_SIGMA_PX)
+    distance = np.linalg.norm((x_right + shift * axis - x_left) @ perpendicular, axis=1)
+    return shift, float(np.mean(distance[keep] ** 2)), int(x_left.shape[0])
 
 
 def _block_points(
