@@ -190,3 +190,31 @@ def test_the_sample_through_the_command_line(tmp_path, sample):
     order = [written.points.index(p) for p in original.points]
     np.testing.assert_array_equal(seen[:, :, order], ~np.isnan(original.xy).any(axis=-1))
     np.testing.assert_allclose(written.xy[:, :, order], original.xy, equal_nan=True)
+
+
+def test_the_sample_is_reconstructed_in_one_frame_for_both_sides(sample):
+    """Issue 16: cameras 0-2 see one side, 4-6 the other, camera 3 both (nothing else ties)."""
+    from mvfactor import reconstruct
+    from mvfactor.alignment import align_similarity
+    from mvfactor.errors import DegenerateDataWarning
+    from mvfactor.robust import DOWN_WEIGHTED, USED
+
+    tracks = read_deepfly3d(sample)
+    with pytest.warns(DegenerateDataWarning, match="camera_3"):
+        result = reconstruct(tracks, camera="weak-perspective")
+    returned = np.isfinite(result.points3d[..., 0])
+    assert returned.sum() >= 0.90 * returned.size
+    used = np.isin(result.observation_status, (USED, DOWN_WEIGHTED))
+    for v, camera in enumerate(result.cameras):
+        pixels = result.points3d @ camera.projection.T + camera.offset
+        distance = np.linalg.norm(pixels - tracks.xy[v], axis=-1)[used[v]]
+        assert used[v].any() and np.median(distance) <= 5.0, (camera.name, np.median(distance))
+    # against DeepFly3D's own 3-D: one similarity, mirror allowed; 3.6 % measured, the
+    # other mirror image across camera 3 gives 51 %
+    truth = plain_pickle(sample)["points3d"]
+    similarity = align_similarity(result.points3d, truth, allow_reflection=True)
+    error = np.linalg.norm(similarity(result.points3d) - truth, axis=-1)
+    size = np.sqrt(np.mean(np.sum((truth - truth.mean(axis=1, keepdims=True)) ** 2, axis=-1)))
+    assert np.nanmedian(error) < 0.10 * size, np.nanmedian(error) / size
+    (note,) = [a for a in result.ambiguities if a.startswith("placement:")]
+    assert "'camera_3'" in note
