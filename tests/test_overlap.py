@@ -250,12 +250,10 @@ def test_points_seen_by_both_groups_determine_the_bridge(sit_stand, bridge_rig):
     assert linked_error <= 2.0 * full_error, (linked_error, full_error)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 16 follow-up: for a body that travels (a walk), the symmetry prior of a "
-    "one-camera bridge picks the wrong mirror image (1.4 m mean error against 9 mm)",
-)
 def test_a_walking_body_across_a_one_camera_bridge(walk):
+    # a walk swings the legs of the two sides in turn along the way of travel: the plane
+    # of symmetry must come from each pair's mean over time (it came out along the travel
+    # and chose the wrong mirror, 1.4 m mean error against 9 mm)
     cameras = place_cameras(7, "weak-perspective", points=walk, seed=1)
     seen = bridge_visibility(walk)
     result = quiet_reconstruct(filmed(walk, cameras, POINT_NAMES, seen, seed=1), robust=True)

@@ -818,7 +818,6 @@ def _robust(
     from mvfactor.factorization import _warn_if_model_misfits
     from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities, _placement
     from mvfactor.robust import _motion, check_views, fit_robust_model, normalise_cameras
-
     from mvfactor.skeletons import mirror_pairs
 
     model, _, _, _ = fit_robust_model(

@@ -482,12 +482,9 @@ def reconstruct(
         fit: AffineFit = algorithm_r(xy, camera)
     elif robust:
         from mvfactor.robust import algorithm_s_robust
-
         from mvfactor.skeletons import mirror_pairs
 
-        robust_fit = algorithm_s_robust(
-            xy, camera, tracks.confidence, mirror_pairs(tracks.points)
-        )
+        robust_fit = algorithm_s_robust(xy, camera, tracks.confidence, mirror_pairs(tracks.points))
         fit, status, withheld, sigma = (
             robust_fit.fit,
             robust_fit.status,
@@ -540,7 +537,7 @@ def reconstruct(
 
 
 def _placement(bridges: tuple[Any, ...], views: tuple[str, ...]) -> tuple[str, ...]:
-    """The ambiguity notes of a start tied by single cameras, also said as a warning."""
+    """Return the ambiguity notes of a start tied by single cameras, also said as a warning."""
     from mvfactor.overlap import placement_notes
 
     notes = placement_notes(bridges, views)
@@ -840,7 +837,7 @@ def _perspective(
                     start,
                     algorithm="S",
                     camera="weak-perspective",
-                    robust=False if robust is None else robust,
+                    robust=_affine_start_robust(start, robust),
                 )
         except FactorizationError as error:  # one start among several: the others may hold
             warnings.warn(
@@ -896,6 +893,20 @@ def _perspective(
         warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
     info["quality"] = quality.to_dict()
     return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info, distances)
+
+
+def _affine_start_robust(tracks: Tracks, robust: bool | None) -> bool:
+    """Whether the weak-perspective start of a self-calibration runs the robust path.
+
+    The plain Algorithm S by default (a start among others, at a fraction of the cost);
+    the robust one when too few points are seen by every camera: it alone starts from
+    cameras that see some points together (:mod:`mvfactor.overlap`).
+    """
+    from mvfactor.overlap.start import MIN_START_COLUMNS
+
+    if robust is not None:
+        return robust
+    return int(np.count_nonzero(tracks.observed.all(axis=0))) < MIN_START_COLUMNS
 
 
 def _perspective_options(

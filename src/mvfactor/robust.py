@@ -57,7 +57,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor import progress
-from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import InputError
 from mvfactor.factorization import AffineFit, _warn_if_model_misfits
 from mvfactor.overlap.start import (

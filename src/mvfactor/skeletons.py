@@ -166,9 +166,7 @@ def skeleton_of_people(
 #: A side token of a point name: "left"/"right" anywhere (any case), or a single L/R
 #: starting the name before a capital, digit or separator ("LHip", "RFCoxa", "L_knee"), or
 #: ending it after a separator ("hip_L").
-_SIDE = re.compile(
-    r"(?i:left|right)|^[LR](?=[A-Z0-9_\-. ])|(?<=[_\-. ])[LRlr]$|^[lr](?=[_\-. ])"
-)
+_SIDE = re.compile(r"(?i:left|right)|^[LR](?=[A-Z0-9_\-. ])|(?<=[_\-. ])[LRlr]$|^[lr](?=[_\-. ])")
 _SWAP = {"l": "r", "r": "l", "left": "right", "right": "left"}
 
 

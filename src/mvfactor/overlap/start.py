@@ -273,7 +273,7 @@ def _factor(xy: FloatArray, camera: str) -> tuple[AffineFit, BoolArray]:
 
 
 def complete_start(xy: FloatArray, camera: str) -> Start:
-    """The paper's factorization of the columns every camera sees, as a start.
+    """Start from the paper's factorization of the columns every camera sees.
 
     ``xy`` (F, n_frames, n_points, 2), NaN where not seen; ``camera`` "orthographic" or
     "weak-perspective". Raises InputError with fewer than 4 complete columns.
@@ -290,10 +290,8 @@ def complete_start(xy: FloatArray, camera: str) -> Start:
     )
 
 
-def start_cameras(
-    xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()
-) -> Start:
-    """:func:`complete_start` when every camera sees enough columns together, else :func:`overlap_start`."""
+def start_cameras(xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()) -> Start:
+    """Start by :func:`complete_start` with enough complete columns, else :func:`overlap_start`."""
     n_complete = int(np.count_nonzero(complete_columns(xy)))
     if n_complete >= MIN_START_COLUMNS or xy.shape[0] < MIN_BLOCK_CAMERAS:
         return complete_start(xy, camera)
@@ -308,7 +306,7 @@ def start_cameras(
 def _resect(
     points: FloatArray, xy: FloatArray, camera: str
 ) -> tuple[FloatArray, float, FloatArray] | None:
-    """A metric affine camera seeing (n, 3) points at (n, 2) pixels; None if ill-posed.
+    """Resect a metric affine camera seeing (n, 3) points at (n, 2) pixels; None if ill-posed.
 
     A camera's detections can be wrong for many of its points at once (a detector that
     swaps the legs of two sides in a view that sees both), so the affine camera is first
@@ -381,7 +379,7 @@ def _similarity_from_cameras(
 def _place_block(
     s: float, q: FloatArray, b: FloatArray, block: tuple[FloatArray, FloatArray, FloatArray]
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The block's cameras in the world, for X_world = s Q X_block + b."""
+    """Return the block's cameras in the world, for X_world = s Q X_block + b."""
     rotations, scales, offsets = block
     rows = rotations[:, :2] @ q.T  # (k, 2, 3)
     third = np.cross(rows[:, 0], rows[:, 1])
@@ -413,7 +411,7 @@ class _Growth:
     def factor(
         self, cameras: tuple[int, ...], keep_trim: bool = True
     ) -> tuple[AffineFit, tuple[FloatArray, FloatArray, FloatArray]] | None:
-        """A block's factorization and metric cameras (its frame); None if it fails.
+        """Return a block's factorization and metric cameras (its frame); None if it fails.
 
         ``keep_trim``: the columns its trimming set aside are set aside from now on.
         """
@@ -433,7 +431,7 @@ class _Growth:
         return fit, values
 
     def misfit(self, cameras: tuple[int, ...]) -> float:
-        """A block's worst camera: the largest per-camera median rank-3 residual (px).
+        """Return a block's worst camera: the largest per-camera median rank-3 residual (px).
 
         A camera whose detections disagree with the others' takes the most of the
         residual of a block it is in: this is how such a block is told from a sound one.
@@ -498,9 +496,7 @@ class _Growth:
         return np.where(np.isfinite(residual), residual, 0.0).ravel()
 
 
-def overlap_start(
-    xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()
-) -> Start:
+def overlap_start(xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...] = ()) -> Start:
     """Metric affine cameras from the blocks of cameras that share complete columns.
 
     Parameters
@@ -583,7 +579,7 @@ def overlap_start(
 
 
 def _sound(growth: _Growth, blocks: list[Block]) -> list[Block]:
-    """The blocks whose worst camera fits within ``SOUND_RATIO`` of the best block's, in order."""
+    """Return the blocks whose worst camera fits within ``SOUND_RATIO`` of the best block's."""
     misfits = [growth.misfit(block.cameras) for block in blocks[:MAX_ASSESSED_BLOCKS]]
     best = min(misfits, default=np.inf)
     if not np.isfinite(best):
@@ -739,47 +735,51 @@ def _merge(
 def _symmetric_depth(
     growth: _Growth, new_points: FloatArray, axis: FloatArray
 ) -> tuple[float, float, int] | None:
-    """The shift along ``axis`` that makes the new side the mirror image of the old one.
+    """Find the shift along ``axis`` that makes the new side the mirror image of the old one.
 
     The pairs (l, r) of :attr:`_Growth.pairs` seen on opposite sides give differences
-    v = X_r - X_l that a bilateral symmetry makes parallel to the plane's normal n (the
-    top principal direction of v); the shift minimises what of v is not along n, in
-    closed form for the current n, a few rounds. Returns the shift, the mean squared
-    off-normal part (the cost of this mirror image), and the number of pairs used; None
+    v = X_r - X_l, which a bilateral symmetry makes parallel to the normal n of the body's
+    plane of symmetry. n is the top principal direction of each pair's mean difference over
+    the frames (a gait swings the limbs of the two sides in turn, along the way of travel;
+    averaged over time the swings cancel, the width of the body stays). The shift
+    minimises what of v is not along n, in closed form; the cost of this mirror image is
+    the mean square of that part over every frame, so that a side moving against the
+    other (the wrong mirror of a body that travels along ``axis``) costs its whole travel.
+    Returns the shift, the cost and the number of (frame, pair) observations; None
     without ``MIN_LINK_COLUMNS`` of them.
     """
     n_frames, n_points = growth.xy.shape[1:3]
     old = growth.triangulate().reshape(n_frames, n_points, 3)
     new = new_points.reshape(n_frames, n_points, 3)
-    left, right = [], []
-    for a, c in growth.pairs:
+    left, right, pair_of = [], [], []
+    for k, (a, c) in enumerate(growth.pairs):
         for u, v in ((a, c), (c, a)):
             ok = np.isfinite(old[:, u, 0]) & np.isfinite(new[:, v, 0]) & ~np.isfinite(old[:, v, 0])
             left.append(old[ok, u])
             right.append(new[ok, v])
+            pair_of.append(np.full(int(ok.sum()), 2 * k + (u != a)))
     if not left:
         return None
-    x_left, x_right = np.concatenate(left), np.concatenate(right)
+    x_left, x_right, pair = np.concatenate(left), np.concatenate(right), np.concatenate(pair_of)
     if x_left.shape[0] < MIN_LINK_COLUMNS:
         return None
-    keep = np.ones(x_left.shape[0], dtype=bool)
-    shift = 0.0
-    for _ in range(6):
-        v = x_right + shift * axis - x_left
-        _, _, vt = np.linalg.svd(v[keep], full_matrices=False)
-        perpendicular = np.eye(3) - np.outer(vt[0], vt[0])
-        off_axis, off = perpendicular @ axis, v @ perpendicular
-        shift -= float((off[keep] @ off_axis).sum()) / (keep.sum() * max(off_axis @ off_axis, 1e-12))
-        distance = np.linalg.norm((x_right + shift * axis - x_left) @ perpendicular, axis=1)
-        keep = distance <= COLUMN_TRIM * max(float(np.median(distance)), MIN_SIGMA_PX)
-    distance = np.linalg.norm((x_right + shift * axis - x_left) @ perpendicular, axis=1)
-    return shift, float(np.mean(distance[keep] ** 2)), int(x_left.shape[0])
+    difference = x_right - x_left
+    labels, at = np.unique(pair, return_inverse=True)
+    means = np.zeros((labels.size, 3))
+    np.add.at(means, at, difference)
+    means /= np.bincount(at)[:, None]
+    _, _, vt = np.linalg.svd(means, full_matrices=False)
+    perpendicular = np.eye(3) - np.outer(vt[0], vt[0])
+    off_axis, off = perpendicular @ axis, difference @ perpendicular
+    shift = -float((off @ off_axis).mean()) / max(float(off_axis @ off_axis), 1e-12)
+    distance = np.linalg.norm((difference + shift * axis) @ perpendicular, axis=1)
+    return shift, float(np.mean(distance**2)), int(x_left.shape[0])
 
 
 def _block_points(
     growth: _Growth, index: NDArray[np.intp], block: tuple[FloatArray, ...]
 ) -> FloatArray:
-    """The points a block's cameras triangulate, in the block's frame (NaN elsewhere)."""
+    """Return the points a block's cameras triangulate, in its frame (NaN elsewhere)."""
     rotations, scales, offsets = block
     return triangulate_metric(
         rotations,
@@ -808,7 +808,7 @@ def _best_depth(
     block_new: tuple[FloatArray, ...],
     link: NDArray[np.intp],
 ) -> tuple[FloatArray, float]:
-    """The shift along the bridge's axis that best explains the linking columns, and its cost.
+    """Return the shift along the bridge's axis best explaining the linking columns, and its cost.
 
     The residuals of a least-squares triangulation are linear in the shift (it moves the
     new cameras' offsets linearly), so two evaluations give the minimum in closed form.

@@ -132,9 +132,7 @@ def candidate_blocks(
     n_views = observed.shape[0]
     masks, counts = camera_sets(observed)
     if n_views <= _MAX_EXHAUSTIVE_VIEWS:
-        candidates = [
-            m for m in range(1, 1 << n_views) if bin(m).count("1") >= min_cameras
-        ]
+        candidates = [m for m in range(1, 1 << n_views) if bin(m).count("1") >= min_cameras]
     else:  # the sets seen and their pairwise intersections
         seen = {int(m) for m in masks}
         candidates = sorted(
