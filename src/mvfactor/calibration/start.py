@@ -267,7 +267,7 @@ def pinhole_from_epipolar(
         )
         if not found or pnp_inliers is None or len(pnp_inliers) < MIN_REGISTRATION_POINTS:
             raise FactorizationError(f"Camera {best + 1} could not be registered (PnP failed).")
-        chosen = usable[np.asarray(pnp_inliers).ravel()]
+        chosen = usable[np.asarray(pnp_inliers).ravel().astype(np.intp)]
         rvec, tvec = cv2.solvePnPRefineLM(
             points[chosen], normalised[best, chosen], eye, None, rvec, tvec
         )

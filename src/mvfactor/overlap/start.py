@@ -355,8 +355,8 @@ def _resect(
 
 
 def _similarity_from_cameras(
-    world: tuple[FloatArray, FloatArray, FloatArray],
-    block: tuple[FloatArray, FloatArray, FloatArray],
+    world: tuple[FloatArray, ...],
+    block: tuple[FloatArray, ...],
     camera: str,
 ) -> tuple[float, FloatArray, FloatArray]:
     """(s, Q, b) with X_world = s Q X_block + b, from two or more cameras in both frames.
@@ -373,11 +373,11 @@ def _similarity_from_cameras(
     s = 1.0 if camera == "orthographic" else float(singular.mean())
     shift = (block[2] - world[2]).reshape(-1)
     b, *_ = np.linalg.lstsq(p_world, shift, rcond=None)
-    return s, q, b
+    return s, q, np.asarray(b, dtype=np.float64)
 
 
 def _place_block(
-    s: float, q: FloatArray, b: FloatArray, block: tuple[FloatArray, FloatArray, FloatArray]
+    s: float, q: FloatArray, b: FloatArray, block: tuple[FloatArray, ...]
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Return the block's cameras in the world, for X_world = s Q X_block + b."""
     rotations, scales, offsets = block
@@ -673,14 +673,14 @@ def _merge(
     tie_values = [tuple(v[k] for v in block) for k in np.flatnonzero(in_block)]
     points = _block_points(growth, index, block)
     finite = np.isfinite(points[:, 0])
-    for f in np.flatnonzero(growth.placed):
-        if f in cameras:
+    for placed in np.flatnonzero(growth.placed):
+        if placed in cameras:
             continue
-        mine = growth.seen[f] & finite & ~growth.outlying
+        mine = growth.seen[placed] & finite & ~growth.outlying
         if mine.sum() >= MIN_RESECTION_POINTS:
-            resected = _resect(points[mine], growth.flat[f, mine], growth.camera)
+            resected = _resect(points[mine], growth.flat[placed, mine], growth.camera)
             if resected is not None:
-                tie_cameras.append(int(f))
+                tie_cameras.append(int(placed))
                 tie_values.append(resected)
     if not tie_cameras:
         return None

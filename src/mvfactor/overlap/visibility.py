@@ -114,7 +114,9 @@ def require_connected(observed: BoolArray, views: Sequence[str]) -> None:
         )
 
 
-def _containing_counts(candidates: list[int], masks: NDArray[np.int64], counts: NDArray[np.int64]):
+def _containing_counts(
+    candidates: list[int], masks: NDArray[np.int64], counts: NDArray[np.int64]
+) -> NDArray[np.int64]:
     """For each candidate camera set, the number of columns seen by (at least) all of it."""
     cand = np.asarray(candidates, dtype=np.int64)
     inside = (masks[None, :] & cand[:, None]) == cand[:, None]
