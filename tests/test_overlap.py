@@ -264,6 +264,23 @@ def test_a_walking_body_across_a_one_camera_bridge(walk):
     assert bridged_error <= 3.0 * full_error, (bridged_error, full_error)
 
 
+def test_a_sound_block_that_cannot_be_factored_gives_way_to_the_next(walk):
+    # cameras 0 and 1 see exactly the same images: the block {0, 1, 2} fits rank 3
+    # perfectly (the soundest) but has two viewing directions only, no metric upgrade
+    cameras = place_cameras(4, "weak-perspective", points=walk, seed=0)
+    xy = np.stack([c.project(walk) for c in cameras])
+    xy += NOISE_PX * np.random.default_rng(0).standard_normal(xy.shape)
+    xy[1] = xy[0]
+    seen = np.zeros(xy.shape[:3], dtype=bool)
+    seen[0:3, :, :8] = True
+    seen[1:4, :, 8:] = True
+    start = start_cameras(np.where(seen[..., None], xy, np.nan), "weak-perspective")
+    assert start.blocks == ((1, 2, 3),)
+    assert start.resected == (0,)
+    # camera 0 placed where camera 1 is: the same projection
+    np.testing.assert_allclose(start.rotations[0][:2], start.rotations[1][:2], atol=0.01)
+
+
 # ---------------------------------------------------------------------- refusals
 
 

@@ -596,18 +596,16 @@ def _seed(growth: _Growth, blocks: list[Block]) -> tuple[tuple[int, ...], Affine
     both): a smaller block without it is then the seed, and that camera is placed later
     by resection, which tolerates its gross errors.
     """
-    sound = _sound(growth, blocks)
-    if not sound:
-        raise InputError(
-            "No block of cameras sharing complete columns could be factored (rank below 3 "
-            "or no metric upgrade in each): expected cameras that see the points from "
-            "different directions."
-        )
-    block = sound[0]
-    factored = growth.factor(block.cameras)
-    assert factored is not None
-    growth.set(list(block.cameras), factored[1])
-    return block.cameras, factored[0]
+    for block in _sound(growth, blocks):
+        factored = growth.factor(block.cameras)
+        if factored is not None:
+            growth.set(list(block.cameras), factored[1])
+            return block.cameras, factored[0]
+    raise InputError(
+        "No block of cameras sharing complete columns could be factored (rank below 3 "
+        "or no metric upgrade in each): expected cameras that see the points from "
+        "different directions."
+    )
 
 
 def _next_blocks(
