@@ -710,7 +710,7 @@ def _calibrated_result(
     ``distance``: the reprojection errors of ``points3d``
     (:func:`~mvfactor.triangulation.reprojection_errors`), when already computed.
     """
-    from mvfactor.robust import _RAYLEIGH_MEDIAN
+    from mvfactor.overlap.start import _RAYLEIGH_MEDIAN
     from mvfactor.triangulation import reprojection_errors
 
     if distance is None:

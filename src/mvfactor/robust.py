@@ -60,12 +60,12 @@ from mvfactor import progress
 from mvfactor.errors import InputError
 from mvfactor.factorization import AffineFit, _warn_if_model_misfits
 from mvfactor.overlap.start import (
-    MIN_SIGMA_PX,
     Bridge,
     start_cameras,
 )
 from mvfactor.overlap.start import metric_motion as _motion
 from mvfactor.overlap.start import metric_projection as _projection
+from mvfactor.overlap.start import robust_sigma as _robust_sigma
 from mvfactor.overlap.start import triangulate_metric as _triangulate
 
 __all__ = [
@@ -126,7 +126,6 @@ TRUSTED_REJECTION = 0.2
 BLOCK_COLUMNS = 20_000
 #: The cameras are refined on at most this many columns (frames x points), spread evenly.
 MAX_REFINE_COLUMNS = 20_000
-_RAYLEIGH_MEDIAN = float(np.sqrt(2.0 * np.log(2.0)))
 
 
 @dataclass(frozen=True)
@@ -156,13 +155,6 @@ class RobustFit:
     withheld: BoolArray
     sigma: float
     bridges: tuple[Bridge, ...] = ()
-
-
-def _robust_sigma(distances: FloatArray) -> float:
-    values = distances[np.isfinite(distances)]
-    if values.size == 0:
-        return MIN_SIGMA_PX
-    return max(float(np.median(values)) / _RAYLEIGH_MEDIAN, MIN_SIGMA_PX)
 
 
 def _project(

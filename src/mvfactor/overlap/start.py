@@ -63,6 +63,7 @@ __all__ = [
     "outlying_columns",
     "overlap_start",
     "placement_notes",
+    "robust_sigma",
     "start_cameras",
     "triangulate_metric",
 ]
@@ -191,6 +192,25 @@ def placement_notes(bridges: tuple[Bridge, ...], views: tuple[str, ...]) -> tupl
                 "RHip, to let the body's symmetry choose)"
             )
     return tuple(notes)
+
+
+def robust_sigma(distances: FloatArray) -> float:
+    """Robust standard deviation (pixels per axis) of residual distances, NaN ignored.
+
+    For 2-D Gaussian noise of standard deviation sigma per axis the distance follows a
+    Rayleigh law whose median is sigma sqrt(2 ln 2); never below ``MIN_SIGMA_PX``.
+    """
+    values = distances[np.isfinite(distances)]
+    if values.size == 0:
+        return MIN_SIGMA_PX
+    return max(float(np.median(values)) / _RAYLEIGH_MEDIAN, MIN_SIGMA_PX)
+
+
+def _off_subspace(w: FloatArray) -> FloatArray:
+    """Return the part of each column of ``w``, mean-centred, off its best rank-3 subspace."""
+    residual = w - w.mean(axis=1, keepdims=True)
+    u, _, _ = np.linalg.svd(residual, full_matrices=False)
+    return residual - u[:, :3] @ (u[:, :3].T @ residual)
 
 
 def metric_projection(rotations: FloatArray, scales: FloatArray) -> FloatArray:
@@ -341,8 +361,7 @@ def _resect(
             return None
         solution, *_ = np.linalg.lstsq(design[keep], xy[keep], rcond=None)
         residual = np.linalg.norm(design @ solution - xy, axis=1)
-        sigma = float(np.median(residual[keep])) / _RAYLEIGH_MEDIAN
-        updated = residual <= COLUMN_TRIM * max(sigma, MIN_SIGMA_PX)
+        updated = residual <= COLUMN_TRIM * robust_sigma(residual[keep])
         if np.array_equal(updated, keep):
             break
         keep = updated
@@ -407,13 +426,14 @@ class _Growth:
         self.placed = np.zeros(n_views, dtype=bool)
         self.outlying = np.zeros(n_frames * n_points, dtype=bool)
         self._factored: dict[tuple[int, ...], Any] = {}
+        self._misfits: dict[tuple[int, ...], float] = {}
 
     def factor(
-        self, cameras: tuple[int, ...], keep_trim: bool = True
+        self, cameras: tuple[int, ...]
     ) -> tuple[AffineFit, tuple[FloatArray, FloatArray, FloatArray]] | None:
         """Return a block's factorization and metric cameras (its frame); None if it fails.
 
-        ``keep_trim``: the columns its trimming set aside are set aside from now on.
+        The columns its trimming set aside are set aside from now on.
         """
         if cameras not in self._factored:
             try:
@@ -426,8 +446,7 @@ class _Growth:
         if factored is None:
             return None
         fit, values, outlying = factored
-        if keep_trim:
-            self.outlying |= outlying.ravel()
+        self.outlying |= outlying.ravel()
         return fit, values
 
     def misfit(self, cameras: tuple[int, ...]) -> float:
@@ -437,19 +456,18 @@ class _Growth:
         residual of a block it is in: this is how such a block is told from a sound one.
         One SVD of the block's complete columns (the upgrade is not needed to tell).
         """
-        index = list(cameras)
-        together = self.seen[index].all(axis=0)
-        block = self.flat[index][:, together]  # (k, n, 2)
-        if block.shape[1] < MIN_BLOCK_COLUMNS:
-            return np.inf
-        centred = block - np.median(block, axis=1, keepdims=True)
-        w = np.concatenate([centred[..., 0], centred[..., 1]])  # (2k, n)
-        u, _, _ = np.linalg.svd(w - w.mean(axis=1, keepdims=True), full_matrices=False)
-        residual = w - w.mean(axis=1, keepdims=True)
-        residual -= u[:, :3] @ (u[:, :3].T @ residual)
-        k = len(index)
-        distance = np.sqrt(residual[:k] ** 2 + residual[k:] ** 2)
-        return float(np.median(distance, axis=1).max())
+        if cameras not in self._misfits:
+            index = list(cameras)
+            together = self.seen[index].all(axis=0)
+            block = self.flat[index][:, together]  # (k, n, 2)
+            misfit = np.inf
+            if block.shape[1] >= MIN_BLOCK_COLUMNS:
+                residual = _off_subspace(np.concatenate([block[..., 0], block[..., 1]]))
+                k = len(index)
+                distance = np.sqrt(residual[:k] ** 2 + residual[k:] ** 2)  # (k, n)
+                misfit = float(np.median(distance, axis=1).max())
+            self._misfits[cameras] = misfit
+        return self._misfits[cameras]
 
     def resect_one(self) -> int | None:
         """Place the camera that sees the most triangulated points by resection, if any."""
@@ -538,13 +556,13 @@ def overlap_start(xy: FloatArray, camera: str, pairs: tuple[tuple[int, int], ...
             resected.append(resectioned)
             continue
         merged = None
-        for block, shared in _next_blocks(growth, blocks, tried):
+        for block in _next_blocks(growth, blocks, tried):
             tried.add(block.cameras)
             factor = growth.factor(block.cameras)
             if factor is None:
                 continue
             fit, cameras = factor
-            merged = _merge(growth, block.cameras, cameras, shared)
+            merged = _merge(growth, block.cameras, cameras)
             if merged is not None:
                 metric_forced += fit.metric_forced
                 factored.append(block.cameras)
@@ -608,9 +626,7 @@ def _seed(growth: _Growth, blocks: list[Block]) -> tuple[tuple[int, ...], Affine
     )
 
 
-def _next_blocks(
-    growth: _Growth, blocks: list[Block], tried: set[tuple[int, ...]]
-) -> list[tuple[Block, int]]:
+def _next_blocks(growth: _Growth, blocks: list[Block], tried: set[tuple[int, ...]]) -> list[Block]:
     """Blocks with unplaced cameras that placed cameras can tie, the best first.
 
     A placed camera ties a block when it belongs to it, or when it sees enough of the
@@ -636,10 +652,10 @@ def _next_blocks(
         ]
         ties = inside + len(outside)
         if ties:
-            options.append((min(ties, 2), new, block.n_columns, block, ties))
+            options.append((min(ties, 2), new, block.n_columns, block))
     sound = {block.cameras for block in _sound(growth, [o[3] for o in options])}
     options.sort(key=lambda o: (o[3].cameras in sound, *o[:3]), reverse=True)
-    return [(o[3], o[4]) for o in options]
+    return [o[3] for o in options]
 
 
 def _stuck(placed: BoolArray) -> None:
@@ -655,7 +671,7 @@ def _stuck(placed: BoolArray) -> None:
 
 
 def _merge(
-    growth: _Growth, cameras: tuple[int, ...], block: tuple[FloatArray, ...], ties: int
+    growth: _Growth, cameras: tuple[int, ...], block: tuple[FloatArray, ...]
 ) -> Bridge | bool | None:
     """Place a factored block's new cameras in the world.
 
@@ -697,7 +713,8 @@ def _merge(
     p_world = metric_projection(growth.rotations[[f]], growth.scales[[f]])[0]
     b0 = np.linalg.pinv(p_world) @ (block_ties[2][0] - growth.offsets[f])
     axis = r_world[2]
-    old_depth = float(np.nanmean(growth.triangulate() @ axis))
+    old_points = growth.triangulate()
+    old_depth = float(np.nanmean(old_points @ axis))
     link = _linking_columns(growth, f, new)
     options = []
     symmetric = 0
@@ -709,7 +726,7 @@ def _merge(
         if link.size >= MIN_LINK_COLUMNS:
             b, cost = _best_depth(growth, new, s, q, b0, axis, block_new, link)
         else:
-            prior = _symmetric_depth(growth, s * points @ q.T + b0, axis)
+            prior = _symmetric_depth(growth, old_points, s * points @ q.T + b0, axis)
             if prior is not None:
                 shift, cost, symmetric = prior
                 b = b0 + shift * axis
@@ -731,9 +748,12 @@ def _merge(
 
 
 def _symmetric_depth(
-    growth: _Growth, new_points: FloatArray, axis: FloatArray
+    growth: _Growth, old_points: FloatArray, new_points: FloatArray, axis: FloatArray
 ) -> tuple[float, float, int] | None:
     """Find the shift along ``axis`` that makes the new side the mirror image of the old one.
+
+    ``old_points`` are what the placed cameras triangulate, ``new_points`` what the new
+    block's do, in the world (both (n_frames * n_points, 3), NaN elsewhere).
 
     The pairs (l, r) of :attr:`_Growth.pairs` seen on opposite sides give differences
     v = X_r - X_l, which a bilateral symmetry makes parallel to the normal n of the body's
@@ -747,7 +767,7 @@ def _symmetric_depth(
     without ``MIN_LINK_COLUMNS`` of them.
     """
     n_frames, n_points = growth.xy.shape[1:3]
-    old = growth.triangulate().reshape(n_frames, n_points, 3)
+    old = old_points.reshape(n_frames, n_points, 3)
     new = new_points.reshape(n_frames, n_points, 3)
     left, right, pair_of = [], [], []
     for k, (a, c) in enumerate(growth.pairs):
