@@ -88,3 +88,13 @@ def test_coordinates_no_image_has_are_refused(sit, gaps):
         xy[0, 0, 0] = np.nan
     with pytest.raises(InputError, match="not image coordinates"):
         reconstruct(xy)
+
+
+def test_coordinates_whose_sum_overflows_are_refused_without_a_numpy_error():
+    from mvfactor import InputError
+
+    # the fuzz test's find: 18 coordinates of 2e307 overflow the rough centre's sum before
+    # the Gram matrix is formed
+    xy = np.full((2, 3, 3, 2), 1.99743682e307)
+    with np.errstate(over="raise", invalid="raise"), pytest.raises(InputError, match="not image"):
+        reconstruct(xy)

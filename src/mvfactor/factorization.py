@@ -230,7 +230,8 @@ def rough_centre(xy: FloatArray) -> FloatArray:
     The shift of Algorithm S's sums of squares; any point near the centroid keeps
     them free of cancellation (0 for a view no frame sees).
     """
-    with warnings.catch_warnings():
+    # coordinates too large to add up overflow here as in gram_sums: fit_from_gram says so
+    with warnings.catch_warnings(), np.errstate(over="ignore", invalid="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
         centre = np.nanmean(xy[:, rough_centre_frames(xy.shape[1])], axis=(1, 2))
         if np.isnan(centre).any():
