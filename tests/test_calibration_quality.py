@@ -92,7 +92,9 @@ def test_a_camera_fitting_far_worse_is_named(calibration, distances):
     worse[2] *= 6.0  # about 12 px against 2
     with pytest.raises(PoorCalibrationError, match="cam3 fits far worse") as caught:
         assess(calibration, calibration.cameras, worse)
-    assert "\n" not in str(caught.value)
+    lines = str(caught.value).splitlines()
+    assert "cam3 fits far worse" in lines[0]
+    assert "--accept-poor-calibration" in lines[-1]
     quality = caught.value.quality
     assert quality.status == "poor"
     assert [c.status for c in quality.cameras] == ["good", "good", "poor", "good"]
@@ -109,14 +111,53 @@ def test_an_implausible_focal_length_is_poor(calibration, distances):
     assert "--intrinsics" in quality.reasons[0]
 
 
-def test_huge_uncertainty_is_poor(calibration, distances):
+def test_a_loose_camera_is_reported_not_refused(calibration, distances):
     sigma = calibration.uncertainty
     vague = replace(sigma, orientation_deg=np.where(np.arange(4) == 0, 12.0, 0.1))
-    quality = assess(
-        replace(calibration, uncertainty=vague), calibration.cameras, distances, accept_poor=True
-    )
-    assert quality.status == "poor"
-    assert quality.reasons[0].startswith("the data do not determine cam1 (orientation +-12")
+    quality = assess(replace(calibration, uncertainty=vague), calibration.cameras, distances)
+    assert quality.status == "good"
+    assert [c.status for c in quality.cameras] == ["not determined", "good", "good", "good"]
+    assert quality.cameras[0].not_determined == ("orientation +-12 deg",)
+    said = quality.not_determined()
+    assert said is not None and "cam1 (orientation +-12 deg)" in said
+    assert "mvfactor calibrate" in said
+    assert quality.to_dict()["cameras"][0]["status"] == "not determined"
+
+
+def _points(median_percent):
+    from mvfactor.point_uncertainty import WITH_CAMERAS, PointUncertainty
+
+    sigma = np.full((10, 5), median_percent / 100.0)  # a subject of size 1
+    return PointUncertainty(sigma, WITH_CAMERAS, 1.0, 1.0)
+
+
+def test_undetermined_3d_is_refused_naming_the_loose_camera(calibration, distances):
+    sigma = calibration.uncertainty
+    vague = replace(sigma, focal_percent=np.where(np.arange(4) == 1, 9.0, 0.5))
+    loose = replace(calibration, uncertainty=vague)
+    quality = assess(loose, calibration.cameras, distances, points=_points(1.9))
+    assert quality.status == "good"  # 1.9 % of the subject's size: determined
+    assert quality.to_dict()["points3d_sigma_median_percent_of_size"] == pytest.approx(1.9)
+    with pytest.raises(PoorCalibrationError) as caught:
+        assess(loose, calibration.cameras, distances, points=_points(2.1))
+    first = str(caught.value).splitlines()[0]
+    assert "the 3-D is not determined" in first and "2.1%" in first
+    assert "cam2: focal length +-9%" in first
+    # the strongest remedy first
+    assert first.index("mvfactor calibrate") < first.index("--intrinsics")
+
+
+def test_the_advice_leaves_out_what_was_given(calibration, distances):
+    known = replace(calibration, model=Intrinsics(fixed=True))
+    with pytest.raises(PoorCalibrationError) as caught:
+        assess(known, calibration.cameras, distances, points=_points(5.0))
+    assert "--intrinsics" not in str(caught.value)
+    assert "--shared-intrinsics" not in str(caught.value)
+    shared = replace(calibration, model=Intrinsics(shared=True))
+    with pytest.raises(PoorCalibrationError) as caught:
+        assess(shared, calibration.cameras, distances, points=_points(5.0))
+    assert "--shared-intrinsics" not in str(caught.value)
+    assert "--intrinsics" in str(caught.value)
 
 
 def test_an_unclear_mirror_and_a_running_adjustment_are_poor(calibration, distances):
@@ -232,16 +273,24 @@ def sleap_inputs(shared_data):
     ]
 
 
-def test_the_sleap_mouse_is_refused_with_exit_3_and_one_line(sleap_inputs, tmp_path):
+def aligned_scale(source, target):
+    from mvfactor import align_similarity
+
+    return align_similarity(source, target).scale
+
+
+def test_the_sleap_mouse_is_refused_with_exit_3_and_every_reason(shared_data, sleap_inputs, tmp_path):
     """4 close wide-angle cameras: the fit is 2-3 px, the cameras tens of degrees off."""
     out = tmp_path / "out"
     options = ["--camera", "perspective", "--image-size", "1280", "1024", "-o", out]
     process = run_cli(*sleap_inputs, *options)
     assert process.returncode == 3, process.stderr
     lines = process.stderr.strip().splitlines()
-    assert len(lines) == 1, lines
     assert lines[0].startswith("mvfactor: error:")
-    assert "poor self-calibration" in lines[0] and "minimal_" in lines[0]
+    assert "poor self-calibration" in lines[0] and "sleap-anipose-mouse" in lines[0]
+    # every further reason on a line of its own, then how to keep it anyway
+    assert all(line.startswith("  also: ") for line in lines[1:-1]), lines
+    assert "--accept-poor-calibration" in lines[-1]
     assert not out.exists()
     # accepted: everything written, the summary says poor, the console warns
     process = run_cli(*sleap_inputs, *options, "--accept-poor-calibration")
@@ -256,8 +305,21 @@ def test_the_sleap_mouse_is_refused_with_exit_3_and_one_line(sleap_inputs, tmp_p
         assert bundle["converged"] is False
     if bundle["converged"] is False:
         assert "the bundle adjustment did not converge" in process.stderr
-    # the conditioning flags it (the mouse's cameras are undetermined)
-    assert any("do not determine" in reason for reason in quality["reasons"])
+    # the 3-D it refused really is off: against the same detections triangulated with
+    # the ChArUco board's calibration, beyond the 2% of the mouse's size the gate allows
+    assert quality["points3d_sigma_median_percent_of_size"] > 2.0
+    from mvfactor import align_similarity, triangulate
+    from mvfactor.io import read_tracks
+    from mvfactor.io.calibration import read_calibration
+
+    board = read_calibration(shared_data / SLEAP / "calibration.toml")
+    tracks = read_tracks(sleap_inputs)
+    reference = triangulate(tracks, board)
+    ours = triangulate(tracks, read_calibration(out / "calibration.toml"))
+    aligned = align_similarity(ours, reference)(ours)
+    error = np.nanmedian(np.linalg.norm(aligned - reference, axis=-1))
+    size = summary["points3d"]["uncertainty"]["subject_size"]
+    assert error > 0.05 * size * aligned_scale(ours, reference)
     assert (out / "calibration.toml").is_file()
     assert Path(out / "points3d.csv").is_file()
 

@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 from mvfactor.calibration import Intrinsics, PinholeParameters, bundle_adjust
 from mvfactor.calibration.uncertainty import (
     _alignment_map,
-    _gauge_directions,
+    gauge_directions,
     camera_uncertainty,
 )
 from mvfactor.evaluate import compare_calibrations
@@ -92,12 +92,12 @@ def test_sigma_shrinks_with_less_noise_and_more_frames():
     assert np.all(longer.centre < noisy.centre / 1.3)
 
 
-def test_the_gauge_directions_leave_the_comparison_points_a_similarity():
+def test_thegauge_directions_leave_the_comparison_points_a_similarity():
     rng = np.random.default_rng(0)
     rotations = Rotation.random(3, random_state=1).as_matrix()
     translations = rng.normal(size=(3, 3)) + [0, 0, 5]
     n_c = 6 * 3 + 3
-    gauge = _gauge_directions(rotations, translations, n_c)
+    gauge = gauge_directions(rotations, translations, n_c)
     moved = _alignment_map(rotations, translations, n_c) @ gauge  # (36, 7)
     centres = -np.einsum("fji,fj->fi", rotations, translations)
     spread = np.mean(np.linalg.norm(centres - centres.mean(axis=0), axis=1))

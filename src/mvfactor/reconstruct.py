@@ -16,6 +16,7 @@ from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.factorization import AffineFit, algorithm_r, algorithm_s
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.metric import CAMERA_MODELS as AFFINE_MODELS
+from mvfactor.point_uncertainty import WITH_CAMERAS, PointUncertainty, subject_size
 from mvfactor.tracks import Tracks, as_tracks
 
 __all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "reconstruct"]
@@ -128,6 +129,10 @@ class Reconstruction:
         adjustment, intrinsics), JSON-ready.
     world : dict or None
         Set by :func:`mvfactor.world.to_world`: how the world frame and scale were chosen.
+    point_uncertainty : PointUncertainty or None
+        Every returned point's standard deviation (:mod:`mvfactor.point_uncertainty`),
+        in the result's units; None where it was not computed (Algorithm R, the Dask
+        backend).
     people : tuple of int or None
         Several people (``--people all``): their numbers, from 1. The points are then
         every person's keypoints, person-major, labelled ``"N:keypoint"``
@@ -163,6 +168,7 @@ class Reconstruction:
     calibration: dict[str, Any] | None = None
     world: dict[str, Any] | None = None
     people: tuple[int, ...] | None = None
+    point_uncertainty: PointUncertainty | None = None
 
     @property
     def n_reconstructed(self) -> int:
@@ -218,6 +224,10 @@ class Reconstruction:
         )
         if self.people:
             summary["people"] = self._people_summary(self.people)
+        if self.point_uncertainty is not None:
+            summary["points3d"] = {
+                "uncertainty": self.point_uncertainty.summary(self.points, self.units)
+            }
         if self.calibration is not None:
             summary["calibration"] = self.calibration
         if self.world is not None:
@@ -508,6 +518,7 @@ def reconstruct(
     count = fit.reprojection_count
     with np.errstate(invalid="ignore", divide="ignore"):
         rms = np.sqrt(fit.reprojection_sq_sum / count)
+    uncertainty = None if algorithm == "R" else _affine_uncertainty(tracks, cameras, fit, status)
     return Reconstruction(
         points3d=fit.points3d,
         cameras=cameras,
@@ -533,7 +544,28 @@ def reconstruct(
         observation_status=status,
         withheld=withheld,
         robust_sigma=sigma,
+        point_uncertainty=uncertainty,
     )
+
+
+def _observation_weights(tracks: Tracks) -> FloatArray:
+    """Each detection's weight: its confidence (1 without one), 0 where not seen."""
+    confidence = tracks.confidence
+    weights = np.ones(tracks.xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    return np.where(tracks.observed, weights, 0.0)
+
+
+def _affine_uncertainty(
+    tracks: Tracks, cameras: tuple[AffineCamera, ...], fit: AffineFit, status: Any
+) -> PointUncertainty | None:
+    """The factorization's points' sigmas, from the observations it used."""
+    from mvfactor.point_uncertainty import affine_uncertainty
+    from mvfactor.robust import DOWN_WEIGHTED, USED
+
+    weights = _observation_weights(tracks)
+    if status is not None:
+        weights = np.where((status == USED) | (status == DOWN_WEIGHTED), weights, 0.0)
+    return affine_uncertainty(cameras, fit.points3d, tracks.xy, weights)
 
 
 def _placement(bridges: tuple[Any, ...], views: tuple[str, ...]) -> tuple[str, ...]:
@@ -704,6 +736,7 @@ def _calibrated_result(
     affine: Reconstruction | None,
     calibration: dict[str, Any] | None,
     distance: FloatArray | None = None,
+    uncertainty: PointUncertainty | None = None,
 ) -> Reconstruction:
     """Return a Reconstruction of points triangulated with pinhole cameras.
 
@@ -744,6 +777,7 @@ def _calibrated_result(
         ambiguities=_ambiguities(camera_model, tracks.views[0]),
         robust_sigma=sigma,
         calibration=calibration,
+        point_uncertainty=uncertainty,
     )
 
 
@@ -757,9 +791,17 @@ def _with_calibration(tracks: Tracks, cameras: tuple[CalibratedCamera, ...]) -> 
             f"{', '.join(tracks.views)}), got {len(cameras)}."
         )
     check_image_extent(tracks, [camera.size for camera in cameras], "of the calibration")
+    from mvfactor.point_uncertainty import given_camera_uncertainty
+    from mvfactor.triangulation import HUBER_PX
+
     points3d = triangulate(tracks, cameras)
     info = {"source": "given", "cameras": [camera.name for camera in cameras]}
-    return _calibrated_result(tracks, cameras, points3d, "calibrated", None, info)
+    uncertainty = given_camera_uncertainty(
+        cameras, points3d, tracks.xy, _observation_weights(tracks), HUBER_PX
+    )
+    return _calibrated_result(
+        tracks, cameras, points3d, "calibrated", None, info, uncertainty=uncertainty
+    )
 
 
 def _perspective(
@@ -863,7 +905,7 @@ def _perspective(
             max_frames=max(frames.size, 1),  # the frames picked above, all of them
             known_intrinsics=None if focal is None or principal is None else (focal, principal),
         )
-    cameras = _normalised_world(calibration.cameras, calibration.bundle.points)
+    cameras, normalising = _normalised_world(calibration.cameras, calibration.bundle.points)
     info = calibration.to_dict()
     if known is not None:
         from mvfactor.calibration.known import with_poses_of
@@ -888,11 +930,21 @@ def _perspective(
         }
     points3d = triangulate(tracks, cameras)
     distances = reprojection_errors(cameras, points3d, tracks.xy)
-    quality = assess(calibration, cameras, distances, accept_poor=accept_poor)
+    sigma = _perspective_sigma(calibration, work, points3d, normalising)
+    uncertainty = None if sigma is None else PointUncertainty(
+        sigma, WITH_CAMERAS, subject_size(points3d), calibration.uncertainty.sigma_px
+    )
+    quality = assess(calibration, cameras, distances, accept_poor=accept_poor,
+                     points=uncertainty)  # fmt: skip
     for caught in held:
         warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
+    loose = quality.not_determined()
+    if loose is not None:
+        warnings.warn(loose[0].upper() + loose[1:] + ".", DegenerateDataWarning, stacklevel=3)
     info["quality"] = quality.to_dict()
-    return _calibrated_result(tracks, cameras, points3d, "perspective", affine, info, distances)
+    return _calibrated_result(
+        tracks, cameras, points3d, "perspective", affine, info, distances, uncertainty
+    )
 
 
 def _affine_start_robust(tracks: Tracks, robust: bool | None) -> bool:
@@ -998,8 +1050,11 @@ def _known_intrinsics(
 
 def _normalised_world(
     cameras: tuple[CalibratedCamera, ...], points: FloatArray
-) -> tuple[CalibratedCamera, ...]:
-    """Cameras in camera 1's axes, origin at the points' centroid, mean camera distance 1."""
+) -> tuple[tuple[CalibratedCamera, ...], Any]:
+    """Cameras in camera 1's axes, origin at the points' centroid, mean camera distance 1.
+
+    Returns them and the similarity that took the adjustment's world there.
+    """
     from mvfactor.alignment import SimilarityTransform
     from mvfactor.world import transform_camera
 
@@ -1008,4 +1063,24 @@ def _normalised_world(
     distance = float(np.mean([np.linalg.norm(c.centre - centroid) for c in cameras]))
     scale = 1.0 / distance
     transform = SimilarityTransform(scale, rotation, -scale * rotation @ centroid)
-    return tuple(cast(CalibratedCamera, transform_camera(c, transform)) for c in cameras)
+    moved = tuple(cast(CalibratedCamera, transform_camera(c, transform)) for c in cameras)
+    return moved, transform
+
+
+def _perspective_sigma(
+    calibration: Any, work: Tracks, points3d: FloatArray, transform: Any
+) -> FloatArray | None:
+    """Each point's sigma (the normalised world's units) from the self-calibration."""
+    from mvfactor.calibration.uncertainty import point_sigma
+    from mvfactor.triangulation import HUBER_PX
+
+    if calibration.uncertainty is None:
+        return None
+    # back into the bundle adjustment's world, where its covariance lives
+    inside = (points3d - transform.translation) @ transform.rotation / transform.scale
+    sigma = point_sigma(
+        calibration.bundle, calibration.model, calibration.uncertainty, work.xy,
+        _observation_weights(work),
+        inside, HUBER_PX,
+    )  # fmt: skip
+    return sigma * transform.scale

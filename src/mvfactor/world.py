@@ -391,10 +391,12 @@ def to_world(
             {**item, "centre": None if item["centre"] is None else item["centre"] * scale}
             for item in calibration["uncertainty"]
         ]
+    uncertainty = result.point_uncertainty
     return replace(
         result,
         points3d=transform(points),
         cameras=cameras,  # type: ignore[arg-type]
+        point_uncertainty=None if uncertainty is None else uncertainty.scaled(scale),
         units=units,
         world=info,
         calibration=calibration,

@@ -16,7 +16,7 @@ data say about themselves, per camera:
   :mod:`~mvfactor.calibration.uncertainty` -- a focal length, orientation or centre the
   data determine worse than :data:`MAX_FOCAL_SIGMA_PERCENT`,
   :data:`MAX_ORIENTATION_SIGMA_DEG`, :data:`MAX_CENTRE_SIGMA` of the camera's distance
-  is not determined by these data;
+  is not determined by these data (reported, see below);
 - **the mirror test**: a cost ratio below :data:`MIN_MIRROR_RATIO` means the data barely
   tell the motion from its mirror image;
 - **convergence**: an adjustment stopped by its iteration cap while the cost still
@@ -24,8 +24,17 @@ data say about themselves, per camera:
   :data:`EXACT_FIT_PX`) has not found its minimum; nor has one whose normal equations
   could not be solved.
 
-Any one makes the calibration "poor", with reasons that name the camera and say what
-to try. The thresholds were set on recordings with a reference calibration (see
+The verdict is on what the user gets, the 3-D: the calibration is "poor" (refused,
+exit 3) when the 3-D is not determined -- the median standard deviation of its points
+(:mod:`mvfactor.point_uncertainty`, after the similarity a comparison removes) above
+:data:`MAX_POINT_SIGMA_PERCENT` of the subject's size -- or when the fit is gross (a
+camera far worse than the others), implausible (a focal length no lens has), not
+converged, or the mirror test undecided. A camera whose focal length, orientation or
+centre the data leave loose (beyond the conditioning limits above) is reported as "not
+determined", naming the parameters, and a warning says so, but that alone refuses
+nothing: in the focal-depth valley a loose focal length leaves the 3-D almost unchanged
+up to a similarity. The reasons name the camera and say what to try, the strongest
+remedy first and none that was already given. The thresholds were set on recordings with a reference calibration (see
 BENCHMARKS.md and the tests): the Pose2Sim demo and simulated labs are "good", the
 sleap-anipose mouse (close wide-angle cameras, tens of degrees wrong) is "poor".
 What it cannot know: a calibration wrong in a way the data cannot reveal (every
@@ -43,12 +52,14 @@ from numpy.typing import NDArray
 from mvfactor.calibration.selfcal import SelfCalibration
 from mvfactor.errors import PoorCalibrationError
 from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.point_uncertainty import PointUncertainty
 
 __all__ = [
     "FOCAL_RANGE",
     "MAX_CENTRE_SIGMA",
     "MAX_FOCAL_SIGMA_PERCENT",
     "MAX_ORIENTATION_SIGMA_DEG",
+    "MAX_POINT_SIGMA_PERCENT",
     "MIN_MIRROR_RATIO",
     "STALLED_DECREASE",
     "WORSE_FACTOR",
@@ -77,6 +88,12 @@ MAX_FOCAL_SIGMA_PERCENT = 3.0
 MAX_ORIENTATION_SIGMA_DEG = 2.5
 #: Of the centre, as a fraction of the camera's distance from the points' centroid.
 MAX_CENTRE_SIGMA = 0.10
+#: The 3-D is not determined when the median standard deviation of its points
+#: (:mod:`mvfactor.point_uncertainty`) is above this percentage of the subject's size.
+#: Set on the recordings with a reference (BENCHMARKS.md, bench_wild): the Pose2Sim demo
+#: claims 0.9-1.0% (measured 1.0% off), the dannce mouse 0.1% (0.1%), the sleap mouse
+#: with k1 1.7% (2.0%), without its lens's distortion 4.0% (15.5%, refused).
+MAX_POINT_SIGMA_PERCENT = 2.0
 #: Below this cost ratio the mirror test did not tell the mirror images apart.
 MIN_MIRROR_RATIO = 1.2
 #: An adjustment stopped by its cap with a last relative decrease above this had not
@@ -114,6 +131,7 @@ class CameraQuality:
     p90_mrad: float
     focal_over_size: float
     reasons: tuple[str, ...]
+    not_determined: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, object]:
         """Return a JSON-ready dict."""
@@ -126,6 +144,7 @@ class CameraQuality:
             "p90_mrad": _finite(self.p90_mrad),
             "focal_over_image_size": _finite(self.focal_over_size),
             "reasons": list(self.reasons),
+            "not_determined": list(self.not_determined),
         }
 
 
@@ -149,11 +168,15 @@ class CalibrationQuality:
     reasons: tuple[str, ...]
     mirror_cost_ratio: float
     converged: bool
+    points_sigma_percent: float | None = None
 
     def to_dict(self) -> dict[str, object]:
         """Return ``summary.json``'s ``calibration.quality``."""
         return {
             "status": self.status,
+            "points3d_sigma_median_percent_of_size": (
+                None if self.points_sigma_percent is None else _finite(self.points_sigma_percent)
+            ),
             "cameras": [camera.to_dict() for camera in self.cameras],
             "reasons": list(self.reasons),
             "mirror_cost_ratio": _finite(self.mirror_cost_ratio),
@@ -166,16 +189,38 @@ class CalibrationQuality:
                 "max_orientation_sigma_deg": MAX_ORIENTATION_SIGMA_DEG,
                 "max_centre_sigma_over_distance": MAX_CENTRE_SIGMA,
                 "min_mirror_cost_ratio": MIN_MIRROR_RATIO,
+                "max_points3d_sigma_percent_of_size": MAX_POINT_SIGMA_PERCENT,
             },
         }
 
     def message(self) -> str:
-        """One line: the first reason, and how many more there are."""
+        """The refusal: the first reason on the first line, then every other one."""
         if not self.reasons:
             return "the calibration is good."
-        more = len(self.reasons) - 1
-        tail = f" (and {more} more reason{'s' if more > 1 else ''})" if more else ""
-        return f"poor self-calibration: {self.reasons[0]}{tail}"
+        lines = [f"poor self-calibration: {self.reasons[0]}"]
+        lines += [f"  also: {reason}" for reason in self.reasons[1:]]
+        lines.append(
+            "  --accept-poor-calibration (accept_poor_calibration=True) keeps it, with every "
+            "reason in summary.json."
+        )
+        return "\n".join(lines)
+
+    def not_determined(self) -> str | None:
+        """One sentence naming the cameras whose parameters the data leave loose, or None."""
+        named = [
+            f"{camera.name} ({', '.join(camera.not_determined)})"
+            for camera in self.cameras
+            if camera.not_determined
+        ]
+        if not named:
+            return None
+        return (
+            "the data do not determine every camera parameter: "
+            + "; ".join(named)
+            + " (one standard deviation). The 3-D is determined (see points3d.uncertainty), "
+            "but triangulating another recording with these cameras may be off: calibrate "
+            "over several trials of the rig (mvfactor calibrate) for that"
+        )
 
 
 def _finite(value: float) -> float | None:
@@ -188,6 +233,7 @@ def assess(
     distances: FloatArray,
     *,
     accept_poor: bool = False,
+    points: PointUncertainty | None = None,
 ) -> CalibrationQuality:
     """Judge a self-calibration, and refuse a poor one unless it is accepted.
 
@@ -249,33 +295,8 @@ def assess(
                 "check --image-size, give --intrinsics if the lens is known, or record more "
                 "motion towards and away from the cameras"
             )
-    uncertainty = calibration.uncertainty
-    if uncertainty is not None:
-        centres = np.stack([camera.centre for camera in calibration.cameras])
-        points = calibration.bundle.points.reshape(-1, 3)
-        centroid = np.nanmean(points, axis=0)
-        distance = np.linalg.norm(centres - centroid, axis=1)
-        relative_distance = distance / float(np.mean(distance))
-        for f, name in enumerate(names):
-            undetermined = []
-            if not uncertainty.focal_percent[f] <= MAX_FOCAL_SIGMA_PERCENT:
-                undetermined.append(f"focal length +-{uncertainty.focal_percent[f]:.3g}%")
-            if not uncertainty.orientation_deg[f] <= MAX_ORIENTATION_SIGMA_DEG:
-                undetermined.append(f"orientation +-{uncertainty.orientation_deg[f]:.3g} deg")
-            centre = uncertainty.centre[f] / relative_distance[f]
-            if not centre <= MAX_CENTRE_SIGMA:
-                undetermined.append(f"centre +-{100 * centre:.3g}% of its distance")
-            if undetermined:
-                per_camera[f].append(
-                    f"the data do not determine {name} ({', '.join(undetermined)}, one "
-                    "standard deviation): record more motion over more of its image, try "
-                    "another trial (mvfactor calibrate), give --intrinsics"
-                    + (
-                        ", or --shared-intrinsics if the cameras are identical"
-                        if calibration.model.shared is False and len(names) > 1
-                        else ""
-                    )
-                )
+    loose = _loose_parameters(calibration, names)
+    remedies = _remedies(calibration, len(names))
     reasons = [reason for camera_reasons in per_camera for reason in camera_reasons]
     ratio_mirror = calibration.mirror_cost_ratio
     # NaN: no affine start, so no mirror pair to tell apart (the epipolar starts' depth
@@ -284,7 +305,17 @@ def assess(
         reasons.append(
             f"the mirror test barely told the motion from its mirror image (cost ratio "
             f"{ratio_mirror:.2f}, below {MIN_MIRROR_RATIO:g}): every camera may be mirrored; "
-            "record more motion in depth, or give --intrinsics"
+            f"{remedies}"
+        )
+    if points is not None and not points.median_percent_of_size <= MAX_POINT_SIGMA_PERCENT:
+        named = "; ".join(f"{names[f]}: {', '.join(loose[f])}" for f in range(len(names)) if loose[f])
+        reasons.insert(
+            0,
+            f"the 3-D is not determined: its median uncertainty is "
+            f"{points.median_percent_of_size:.2g}% of the subject's size (above "
+            f"{MAX_POINT_SIGMA_PERCENT:g}%)"
+            + (f"; the data leave loose {named}" if named else "")
+            + f": {remedies}",
         )
     bundle = calibration.bundle
     stalled = not bundle.converged and not (
@@ -295,19 +326,19 @@ def assess(
         reasons.append(
             f"the bundle adjustment did not converge ({bundle.stop} after "
             f"{bundle.n_iterations} iterations, the cost still falling by "
-            f"{bundle.last_decrease:.1e} per step): try another trial, --shared-intrinsics, "
-            "or --intrinsics"
+            f"{bundle.last_decrease:.1e} per step): {remedies}"
         )
     camera_quality = tuple(
         CameraQuality(
             name=name,
-            status="poor" if per_camera[f] else "good",
+            status="poor" if per_camera[f] else ("not determined" if loose[f] else "good"),
             median_px=float(medians[f]),
             p90_px=float(p90[f]),
             median_mrad=float(1000.0 * medians[f] / focal[f]),
             p90_mrad=float(1000.0 * p90[f] / focal[f]),
             focal_over_size=float(ratio[f]),
             reasons=tuple(per_camera[f]),
+            not_determined=tuple(loose[f]),
         )
         for f, name in enumerate(names)
     )
@@ -317,11 +348,41 @@ def assess(
         reasons=tuple(reasons),
         mirror_cost_ratio=ratio_mirror,
         converged=bundle.converged,
+        points_sigma_percent=None if points is None else points.median_percent_of_size,
     )
     if quality.status == "poor" and not accept_poor:
-        raise PoorCalibrationError(
-            quality.message() + "; --accept-poor-calibration (accept_poor_calibration=True) "
-            "keeps it, with every reason in summary.json.",
-            quality=quality,
-        )
+        raise PoorCalibrationError(quality.message(), quality=quality)
     return quality
+
+
+def _loose_parameters(calibration: SelfCalibration, names: list[str]) -> list[list[str]]:
+    """Per camera, the parameters the data do not determine, each with its sigma."""
+    loose: list[list[str]] = [[] for _ in names]
+    uncertainty = calibration.uncertainty
+    if uncertainty is None:
+        return loose
+    centres = np.stack([camera.centre for camera in calibration.cameras])
+    points = calibration.bundle.points.reshape(-1, 3)
+    centroid = np.nanmean(points, axis=0)
+    distance = np.linalg.norm(centres - centroid, axis=1)
+    relative_distance = distance / float(np.mean(distance))
+    for f in range(len(names)):
+        if not uncertainty.focal_percent[f] <= MAX_FOCAL_SIGMA_PERCENT:
+            loose[f].append(f"focal length +-{uncertainty.focal_percent[f]:.3g}%")
+        if not uncertainty.orientation_deg[f] <= MAX_ORIENTATION_SIGMA_DEG:
+            loose[f].append(f"orientation +-{uncertainty.orientation_deg[f]:.3g} deg")
+        centre = uncertainty.centre[f] / relative_distance[f]
+        if not centre <= MAX_CENTRE_SIGMA:
+            loose[f].append(f"centre +-{100 * centre:.3g}% of its distance")
+    return loose
+
+
+def _remedies(calibration: SelfCalibration, n_views: int) -> str:
+    """What to try, the strongest first, leaving out what was already given."""
+    remedies = ["calibrate the cameras over other trials of the same rig (mvfactor calibrate)"]
+    if not calibration.model.fixed:
+        remedies.append("give --intrinsics if the lenses are known")
+        if calibration.model.shared is False and n_views > 1:
+            remedies.append("--shared-intrinsics if the cameras are identical")
+    remedies.append("record more motion over more of the images")
+    return ", or ".join([", ".join(remedies[:-1]), remedies[-1]]) if len(remedies) > 1 else remedies[0]

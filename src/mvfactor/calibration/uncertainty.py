@@ -65,7 +65,17 @@ from mvfactor.calibration.pinhole import (
     observation_jacobian,
 )
 
-__all__ = ["CameraUncertainty", "ReducedSystem", "camera_uncertainty", "reduced_camera_system"]
+__all__ = [
+    "CameraUncertainty",
+    "ReducedSystem",
+    "camera_uncertainty",
+    "gauge_directions",
+    "parameter_covariances",
+    "pinhole_jacobians",
+    "point_sigma",
+    "reduced_camera_system",
+    "reduced_system",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -193,6 +203,24 @@ def reduced_camera_system(
     x = points[frame, point]
     error = cams.project(x, view) - xy[view, frame, point]
     confidence = weights[view, frame, point]
+    jc, jp, cols, n_c, n_intr, group = pinhole_jacobians(cams, x, view, intrinsics)
+    return reduced_system(
+        (view, frame, point), error, confidence, (jc, jp, cols), n_c, n_points, huber_px,
+        n_intr=n_intr, group=group,
+    )  # fmt: skip
+
+
+def pinhole_jacobians(
+    cams: PinholeParameters, x: FloatArray, view: IntArray, intrinsics: Intrinsics
+) -> tuple[FloatArray, FloatArray, IntArray, int, int, IntArray]:
+    """The observation Jacobians of pinhole cameras, with their parameter columns.
+
+    At points ``x`` (m, 3) seen by cameras ``view`` (m,): the camera side (m, 2, k), the
+    point side (m, 2, 3), the camera-side columns (m, k) among the ``n_c`` parameters
+    (the poses, 6 per camera, then ``n_intr`` intrinsics per group of cameras: one group
+    when they are shared), ``n_c``, ``n_intr`` and each camera's group.
+    """
+    n_views = len(cams.focal)
     n_pp = 2 if intrinsics.principal_point else 0
     jc, jp = observation_jacobian(
         cams, x, view, n_pp, intrinsics.terms, intrinsics.aspect, intrinsics.skew
@@ -210,6 +238,66 @@ def reduced_camera_system(
         ],
         axis=1,
     )
+    return jc, jp, cols, n_c, n_intr, group
+
+
+def point_sigma(
+    bundle: BundleResult,
+    intrinsics: Intrinsics,
+    uncertainty: CameraUncertainty,
+    xy: FloatArray,
+    weights: FloatArray,
+    points3d: FloatArray,
+    huber_px: float,
+) -> FloatArray:
+    """Each point's sigma through the bundle adjustment's cameras and their covariance.
+
+    ``points3d`` (n_frames, n_points, 3) in the adjustment's world, triangulated from
+    ``xy`` (F, n_frames, n_points, 2) with ``weights`` (F, n_frames, n_points); returns
+    (n_frames, n_points) in that world's units (:func:`mvfactor.point_uncertainty.propagate`).
+    """
+    from mvfactor.point_uncertainty import propagate
+
+    cams = bundle.cameras
+    observed = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points3d[None, ..., 0])
+    view, frame, point = np.nonzero(observed)
+    x = points3d[frame, point]
+    error = cams.project(x, view) - xy[view, frame, point]
+    distance = np.sqrt(np.sum(error**2, axis=1))
+    with np.errstate(divide="ignore"):
+        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
+    jc, jp, cols, _, _, _ = pinhole_jacobians(cams, x, view, intrinsics)
+    covariances = [uncertainty.covariance]
+    if uncertainty.clustered_covariance is not None:
+        covariances.append(uncertainty.clustered_covariance)
+    return propagate(
+        (view, frame, point), (jc, jp, cols), weights[view, frame, point] * huber,
+        points3d.shape[:2], points3d, uncertainty.sigma_px, covariances,
+    )  # fmt: skip
+
+
+def reduced_system(
+    observations: tuple[IntArray, IntArray, IntArray],
+    error: FloatArray,
+    confidence: FloatArray,
+    jacobians: tuple[FloatArray, FloatArray, IntArray],
+    n_c: int,
+    n_points: int,
+    huber_px: float,
+    *,
+    n_intr: int = 0,
+    group: IntArray | None = None,
+) -> ReducedSystem:
+    """Build :class:`ReducedSystem` from any camera model's observation Jacobians.
+
+    ``observations``: (view, frame, point) of each of the m observations; ``error`` (m, 2)
+    their reprojection errors, pixels; ``confidence`` (m,) their weights; ``jacobians``:
+    the camera side (m, 2, k) with its columns (m, k) among the ``n_c`` camera parameters,
+    and the point side (m, 2, 3), as ``(jc, jp, cols)``. Errors beyond ``huber_px`` are
+    down-weighted as a Huber loss does.
+    """
+    view, frame, point = observations
+    jc, jp, cols = jacobians
     distance = np.sqrt(np.sum(error**2, axis=1))
     with np.errstate(divide="ignore"):
         huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
@@ -235,10 +323,72 @@ def reduced_camera_system(
     ).reshape(n_blocks, n_c, 3)
     v_inverse = np.asarray(np.linalg.pinv(v, hermitian=True), dtype=np.float64)
     schur = u - np.einsum("bck,bkl,bdl->cd", w_blocks, v_inverse, w_blocks, optimize=True)
+    group = np.arange(int(view.max()) + 1 if view.size else 0) if group is None else group
     return ReducedSystem(
         view, frame, point, error, confidence, w, jc, jp, cols, n_c, n_intr, group,
         block_index, n_blocks, v_inverse, w_blocks, schur,
     )  # fmt: skip
+
+
+def parameter_covariances(
+    system: ReducedSystem,
+    gauge: FloatArray,
+    huber_px: float,
+    *,
+    prior_index: IntArray | None = None,
+    prior_px: float = np.inf,
+) -> tuple[float, FloatArray, FloatArray]:
+    """The residual scale and the camera parameters' two covariances, gauge-free.
+
+    ``gauge`` (n_c, g): the parameter changes that leave every image unchanged (a
+    similarity of the world), whose variance is left out. ``prior_index``: parameters
+    with a Gaussian prior of standard deviation ``prior_px`` (the principal points).
+    Returns ``sigma`` (pixels per coordinate, confidence-weighted), the covariance with
+    independent pixel errors, ``sigma^2 S^-1``, and the clustered sandwich (see the
+    module's notes); both in the parameters' units, not yet aligned.
+    """
+    view, point, error, confidence, w = (
+        system.view, system.point, system.error, system.confidence, system.w,
+    )  # fmt: skip
+    jc, jp, cols, n_c = system.jc, system.jp, system.cols, system.n_c
+    block_index, v_inverse, w_blocks, schur = (
+        system.block_index, system.v_inverse, system.w_blocks, system.schur,
+    )  # fmt: skip
+    n_points = int(point.max()) + 1 if point.size else 1
+    # the residual scale, corrected for the parameters fitted
+    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
+    n_residuals = scaled.size
+    n_parameters = 3 * system.n_blocks + n_c - gauge.shape[1]
+    dof = max(n_residuals - n_parameters, 1)
+    sigma = _MAD_TO_SIGMA * float(np.median(np.abs(scaled))) * np.sqrt(n_residuals / dof)
+    sigma = max(sigma, 1e-12)
+    pp = np.zeros(0, dtype=np.intp) if prior_index is None else prior_index
+    basis = np.linalg.svd(gauge, full_matrices=True)[0][:, gauge.shape[1] :]
+    information = schur / sigma**2
+    if pp.size:
+        information[pp, pp] += 1.0 / prior_px**2
+    independent = _gauge_free_inverse(information, basis)
+    # the sandwich H^-1 B H^-1 (cost units), B from each observation's gradient with its
+    # point eliminated, inflated for the parameters fitted; summed over the frames per
+    # keypoint and camera: a detector's view-dependent bias repeats over the frames
+    hessian = schur.copy()
+    if pp.size:
+        hessian[pp, pp] += (huber_px / prior_px) ** 2
+    inverse = _gauge_free_inverse(hessian, basis)
+    grad = (w * np.sqrt(n_residuals / dof))[:, None] * error  # (m, 2): c h e
+    z = np.zeros((len(view), n_c))
+    np.put_along_axis(z, cols, np.einsum("mki,mk->mi", jc, grad), axis=1)
+    g_p = np.einsum("mki,mk->mi", jp, grad)
+    # each observation's own share of its point's gradient, eliminated: W_b V_b^-1 g_p
+    solved = np.einsum("mkl,ml->mk", v_inverse[block_index], g_p)
+    z -= np.einsum("mck,mk->mc", w_blocks[block_index], solved)
+    _, cluster = np.unique(view * n_points + point, return_inverse=True)
+    n_clusters = int(cluster.max()) + 1
+    summed = _scatter(
+        (cluster[:, None] * n_c + np.arange(n_c)).ravel(), z.ravel(), n_clusters * n_c
+    ).reshape(n_clusters, n_c)
+    clustered = inverse @ (summed.T @ summed) @ inverse
+    return sigma, independent, clustered
 
 
 def camera_uncertainty(
@@ -283,59 +433,20 @@ def camera_uncertainty(
 
     """
     cams = bundle.cameras
-    n_views, n_frames, n_points = weights.shape
+    n_views = weights.shape[0]
     points = bundle.points
     system = reduced_camera_system(cams, points, xy, weights, intrinsics, huber_px)
-    view, point, error, confidence, w = (
-        system.view, system.point, system.error, system.confidence, system.w,
-    )  # fmt: skip
-    jc, jp, cols, n_c, n_intr, group = (
-        system.jc, system.jp, system.cols, system.n_c, system.n_intr, system.group,
-    )  # fmt: skip
-    block_index, n_blocks, v_inverse, w_blocks, schur = (
-        system.block_index, system.n_blocks, system.v_inverse, system.w_blocks, system.schur,
-    )  # fmt: skip
+    n_c, n_intr, group = system.n_c, system.n_intr, system.group
     n_pp = 2 if intrinsics.principal_point else 0
     n_groups = 1 if intrinsics.shared else n_views
-
-    # the residual scale, corrected for the parameters fitted
-    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
-    n_residuals = scaled.size
-    n_parameters = 3 * n_blocks + n_c - 7
-    dof = max(n_residuals - n_parameters, 1)
-    sigma = _MAD_TO_SIGMA * float(np.median(np.abs(scaled))) * np.sqrt(n_residuals / dof)
-    sigma = max(sigma, 1e-12)
-
     pp = np.zeros(0, dtype=np.intp)
     prior = float(principal_prior_px or np.inf)
     if n_pp and principal_prior_px:
         pp = (6 * n_views + np.arange(n_groups)[:, None] * n_intr + 1 + np.arange(2)).ravel()
-    gauge = _gauge_directions(cams.rotations, cams.translations, n_c)
-    basis = np.linalg.svd(gauge, full_matrices=True)[0][:, gauge.shape[1] :]
-    information = schur / sigma**2
-    if pp.size:
-        information[pp, pp] += 1.0 / prior**2
-    independent = _gauge_free_inverse(information, basis)
-    # the sandwich H^-1 B H^-1 (cost units), B from each observation's gradient with its
-    # point eliminated, inflated for the parameters fitted; summed over the frames per
-    # keypoint and camera: a detector's view-dependent bias repeats over the frames
-    hessian = schur.copy()
-    if pp.size:
-        hessian[pp, pp] += (huber_px / prior) ** 2
-    inverse = _gauge_free_inverse(hessian, basis)
-    grad = (w * np.sqrt(n_residuals / dof))[:, None] * error  # (m, 2): c h e
-    z = np.zeros((len(view), n_c))
-    np.put_along_axis(z, cols, np.einsum("mki,mk->mi", jc, grad), axis=1)
-    g_p = np.einsum("mki,mk->mi", jp, grad)
-    # each observation's own share of its point's gradient, eliminated: W_b V_b^-1 g_p
-    solved = np.einsum("mkl,ml->mk", v_inverse[block_index], g_p)
-    z -= np.einsum("mck,mk->mc", w_blocks[block_index], solved)
-    _, cluster = np.unique(view * n_points + point, return_inverse=True)
-    n_clusters = int(cluster.max()) + 1
-    summed = _scatter(
-        (cluster[:, None] * n_c + np.arange(n_c)).ravel(), z.ravel(), n_clusters * n_c
-    ).reshape(n_clusters, n_c)
-    clustered = inverse @ (summed.T @ summed) @ inverse
+    gauge = gauge_directions(cams.rotations, cams.translations, n_c)
+    sigma, independent, clustered = parameter_covariances(
+        system, gauge, huber_px, prior_index=pp, prior_px=prior
+    )
 
     align = _alignment_map(cams.rotations, cams.translations, n_c)
     absorb = np.eye(n_c) - gauge @ np.linalg.pinv(align @ gauge) @ align
@@ -416,7 +527,7 @@ def _skew(a: FloatArray) -> FloatArray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def _gauge_directions(rotations: FloatArray, translations: FloatArray, n_c: int) -> FloatArray:
+def gauge_directions(rotations: FloatArray, translations: FloatArray, n_c: int) -> FloatArray:
     """(n_c, 7): the camera parameter changes of an infinitesimal similarity of the world.
 
     ``X -> X + omega x X + tau + lambda X`` leaves every image unchanged when each

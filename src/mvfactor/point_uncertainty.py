@@ -1,0 +1,386 @@
+r"""How well the data determine each returned 3-D point: its standard deviation.
+
+A user asks for the 3-D motion, not for the cameras; a camera parameter the data leave
+loose (a focal length in the focal-depth valley) may leave the 3-D, up to the similarity
+any comparison removes, almost unchanged. So every result carries, per (frame, point),
+the standard deviation of the point's position, from two sources:
+
+- **its own detections**: with the cameras held fixed, a point triangulated from views
+  ``f`` with Jacobians ``J_f`` (pixels per unit) and weights ``w_f`` (confidence times
+  the triangulation's Huber weight) has the covariance ``sigma^2 V^-1``,
+  ``V = sum_f J_f^T w_f J_f``, ``sigma`` the robust residual scale;
+- **the cameras' uncertainty**, when the cameras were estimated from these data: a camera
+  change ``dp`` moves the point by ``dX = -V^-1 W^T dp`` (``W = sum_f J_{c,f}^T w_f J_f``,
+  the Schur complement's off-diagonal block; Triggs et al. 2000, section 6), so the
+  cameras' covariance ``C`` (:func:`mvfactor.calibration.uncertainty.parameter_covariances`,
+  the larger of the independent-noise and the clustered one, which allows for a
+  detector's bias repeating over the frames) adds ``dX C dX^T``.
+
+The second is taken **after the alignment a comparison makes**: one similarity fitted to
+all the points (:func:`mvfactor.alignment.align_similarity`, as
+:func:`mvfactor.evaluate.evaluate` aligns a result on its reference). A camera change that
+moves every point by one similarity (the gauge, or most of the focal-depth valley) costs
+nothing there; only what distorts the motion counts. With the similarity basis ``S``
+(rotation, translation and scale of every point), the aligned map is
+``(I - S (S^T S)^-1 S^T) dX``.
+
+Per point, ``sigma`` is the root mean square length of the error vector,
+``sqrt(trace(covariance))``: for Gaussian errors the length is within 2 sigma in 95-99 %
+of cases (95 % for an error along one axis, 99 % for an isotropic one).
+
+The same propagation serves every camera model: the pinhole cameras of a
+self-calibration (their bundle adjustment's Jacobians), the affine cameras of the
+factorization (a rotation increment, the log scale for weak perspective, and the image
+offset per camera), and given cameras (``--calibration``: the file states no
+uncertainty of its cameras, so detection noise only, and ``source`` says so).
+
+What it cannot know: errors the camera model does not describe (a lens it does not fit;
+perspective seen through an affine model), a detector bias common to every view, and a
+wrong association of detections -- they give errors larger than these sigmas. The
+subject's size is the median over the frames of the largest distance between two of its
+points.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mvfactor.cameras import AffineCamera
+from mvfactor.io.calibration import CalibratedCamera
+
+__all__ = [
+    "DETECTION_NOISE_ONLY",
+    "WITH_CAMERAS",
+    "PointUncertainty",
+    "affine_gauge",
+    "affine_jacobians",
+    "affine_uncertainty",
+    "given_camera_uncertainty",
+    "propagate",
+    "subject_size",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: ``source`` of a sigma that includes the cameras' uncertainty.
+WITH_CAMERAS = "detection noise and the cameras' uncertainty (estimated from these data)"
+#: ``source`` of a sigma of given cameras.
+DETECTION_NOISE_ONLY = (
+    "detection noise only: the cameras were given and their file states no uncertainty"
+)
+#: Points per block of the propagation (its arrays are points x camera parameters).
+_BLOCK = 20_000
+
+
+@dataclass(frozen=True, eq=False)
+class PointUncertainty:
+    """The standard deviation of every returned 3-D point (see the module's notes).
+
+    Attributes
+    ----------
+    sigma : (n_frames, n_points) array
+        RMS length of the point's position error, in the result's units; NaN where no
+        point was returned.
+    source : str
+        What it includes (:data:`WITH_CAMERAS` or :data:`DETECTION_NOISE_ONLY`).
+    size : float
+        The subject's size in the same units (:func:`subject_size`).
+    sigma_px : float
+        The detection noise it assumes, pixels per coordinate (robust residual scale).
+
+    """
+
+    sigma: FloatArray
+    source: str
+    size: float
+    sigma_px: float
+
+    def scaled(self, factor: float) -> PointUncertainty:
+        """Return the same in a world ``factor`` times larger."""
+        return PointUncertainty(self.sigma * factor, self.source, self.size * factor,
+                                self.sigma_px)  # fmt: skip
+
+    @property
+    def median(self) -> float:
+        """Median sigma over the returned points (NaN if none)."""
+        finite = self.sigma[np.isfinite(self.sigma)]
+        return float(np.median(finite)) if finite.size else float("nan")
+
+    @property
+    def median_percent_of_size(self) -> float:
+        """The median sigma as a percentage of the subject's size."""
+        return 100.0 * self.median / self.size if self.size > 0 else float("nan")
+
+    def summary(self, points: Sequence[str], units: str) -> dict[str, object]:
+        """Return ``summary.json``'s ``points3d.uncertainty``."""
+        finite = self.sigma[np.isfinite(self.sigma)]
+        per_keypoint = {}
+        for n, name in enumerate(points):
+            values = self.sigma[:, n][np.isfinite(self.sigma[:, n])]
+            per_keypoint[name] = {"median": _number(np.median(values)) if values.size else None}
+        return {
+            "median": _number(self.median),
+            "p90": _number(np.percentile(finite, 90)) if finite.size else None,
+            "median_percent_of_size": _number(self.median_percent_of_size),
+            "subject_size": _number(self.size),
+            "units": units,
+            "detection_noise_px": _number(self.sigma_px),
+            "source": self.source,
+            "per_keypoint": per_keypoint,
+            "note": "sigma: the root mean square length of a point's position error after "
+            "one similarity aligns the whole result (as evaluate compares); the subject's "
+            "size: the median over the frames of the largest distance between two of its "
+            "points. Errors the camera model does not describe are not included.",
+        }
+
+
+def _number(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def subject_size(points3d: FloatArray) -> float:
+    """The median over the frames of the largest distance between two points.
+
+    Frames with fewer than 3 points are left out; 0 when no frame has 3.
+    """
+    sizes = []
+    for frame in points3d:
+        seen = frame[np.isfinite(frame[:, 0])]
+        if len(seen) >= 3:
+            difference = seen[:, None, :] - seen[None, :, :]
+            sizes.append(float(np.sqrt(np.max(np.sum(difference**2, axis=-1)))))
+    return float(np.median(sizes)) if sizes else 0.0
+
+
+def affine_jacobians(
+    rotations: FloatArray, scales: FloatArray, points: FloatArray, view: IntArray, orthographic: bool
+) -> tuple[FloatArray, FloatArray, IntArray, int]:
+    """Jacobians of affine cameras ``x = s R[:2] X + o`` at m observations.
+
+    Parameters per camera: the rotation increment ``w`` (``R <- exp([w]x) R``), the log
+    scale (weak perspective only), the image offset. Returns the camera side (m, 2, k),
+    the point side (m, 2, 3), the camera-side columns (m, k) and the parameter count.
+    """
+    n_views = len(scales)
+    k = 5 if orthographic else 6
+    rotated = np.einsum("mij,mj->mi", rotations[view], points)  # R X
+    s = scales[view][:, None, None]
+    jp = s * rotations[view][:, :2, :]
+    # d(R X) = w x (R X) = -[R X]x w: rows 0 and 1
+    skew = np.zeros((len(view), 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2] = -rotated[:, 2], rotated[:, 1]
+    skew[:, 1, 0], skew[:, 1, 2] = rotated[:, 2], -rotated[:, 0]
+    jc = np.zeros((len(view), 2, k))
+    jc[:, :, :3] = -s * skew[:, :2, :]
+    if not orthographic:
+        jc[:, :, 3] = s[:, :, 0] * rotated[:, :2]
+    jc[:, 0, k - 2] = 1.0
+    jc[:, 1, k - 1] = 1.0
+    cols = view[:, None] * k + np.arange(k)
+    return jc, jp, cols, n_views * k
+
+
+def affine_gauge(rotations: FloatArray, scales: FloatArray, orthographic: bool) -> FloatArray:
+    """(n_c, g): the affine cameras' changes of a similarity of the world (g = 7, or 6).
+
+    A rotation ``omega`` turns each camera by ``w = -R omega``; a translation ``tau``
+    moves its offset by ``-s R[:2] tau``; a scale ``lambda`` lowers its log scale by it
+    (weak perspective only: an orthographic camera's scale is 1).
+    """
+    n_views = len(scales)
+    k = 5 if orthographic else 6
+    gauge = np.zeros((n_views * k, 6 if orthographic else 7))
+    for f in range(n_views):
+        gauge[k * f : k * f + 3, 0:3] = -rotations[f]
+        gauge[k * f + k - 2 : k * f + k, 3:6] = -scales[f] * rotations[f][:2]
+        if not orthographic:
+            gauge[k * f + 3, 6] = -1.0
+    return gauge
+
+
+def propagate(
+    observations: tuple[IntArray, IntArray, IntArray],
+    jacobians: tuple[FloatArray, FloatArray, IntArray],
+    weights: FloatArray,
+    shape: tuple[int, int],
+    points3d: FloatArray,
+    sigma_px: float,
+    camera_covariances: Sequence[FloatArray] = (),
+) -> FloatArray:
+    """Return each point's sigma, (n_frames, n_points), in the points' units.
+
+    Parameters
+    ----------
+    observations : (view, frame, point), each (m,)
+        The observations the points were triangulated from.
+    jacobians : (jc, jp, cols)
+        Camera side (m, 2, k), point side (m, 2, 3), camera columns (m, k).
+    weights : (m,) array
+        Confidence times the robust weight of each observation.
+    shape : (n_frames, n_points)
+    points3d : (n_frames, n_points, 3) array
+        The points, in the units of the Jacobians' point side.
+    sigma_px : float
+        Detection noise, pixels per coordinate (for a weight of 1).
+    camera_covariances : sequence of (n_c, n_c) arrays
+        The cameras' covariances (none for given cameras); the larger camera term of the
+        two per point is taken.
+
+    """
+    view, frame, point = observations
+    jc, jp, cols = jacobians
+    n_frames, n_points = shape
+    flat = frame * n_points + point
+    keys, block = np.unique(flat, return_inverse=True)
+    block = block.ravel()
+    n_blocks = len(keys)
+    sigma = np.full(n_frames * n_points, np.nan)
+    if n_blocks == 0:
+        return sigma.reshape(shape)
+    wjp = jp * weights[:, None, None]
+    v = np.zeros((n_blocks, 3, 3))
+    np.add.at(v, block, np.einsum("mki,mkj->mij", wjp, jp))
+    v_inverse = np.linalg.pinv(v, hermitian=True)
+    determined = np.linalg.matrix_rank(v, hermitian=True) == 3
+    own = sigma_px**2 * np.trace(v_inverse, axis1=1, axis2=2)
+    total = own
+    if camera_covariances:
+        n_c = camera_covariances[0].shape[0]
+        x = points3d.reshape(-1, 3)[keys]
+        centre = np.mean(x[determined], axis=0) if determined.any() else np.zeros(3)
+        similarity = _similarity_basis(x - centre)  # (b, 3, 7)
+        gram = np.einsum("bki,bkj->ij", similarity[determined], similarity[determined])
+        # first pass: the part of the point displacements a similarity absorbs
+        projected = np.zeros((7, n_c))
+        displacements = []
+        order = np.argsort(block, kind="stable")
+        bounds = np.searchsorted(block[order], np.arange(0, n_blocks + _BLOCK, _BLOCK))
+        for start in range(0, n_blocks, _BLOCK):
+            stop = min(start + _BLOCK, n_blocks)
+            rows = order[bounds[start // _BLOCK] : bounds[start // _BLOCK + 1]]
+            w_b = np.zeros((stop - start, n_c, 3))
+            contribution = np.einsum("mki,mkj->mij", jc[rows] * weights[rows, None, None], jp[rows])
+            np.add.at(w_b, (block[rows][:, None] - start, cols[rows]), contribution)
+            d = -np.einsum("bij,bcj->bic", v_inverse[start:stop], w_b)  # (b, 3, n_c)
+            d[~determined[start:stop]] = 0.0
+            displacements.append(d)
+            projected += np.einsum("bki,bkc->ic", similarity[start:stop], d)
+        coefficients = np.linalg.lstsq(gram, projected, rcond=None)[0]  # (7, n_c)
+        camera_terms = np.zeros(n_blocks)
+        for start, d in zip(range(0, n_blocks, _BLOCK), displacements, strict=True):
+            stop = start + len(d)
+            aligned = d - np.einsum("bki,ic->bkc", similarity[start:stop], coefficients)
+            camera_terms[start:stop] = np.max(
+                [np.einsum("bkc,cd,bkd->b", aligned, c, aligned) for c in camera_covariances],
+                axis=0,
+            )
+        total = own + np.maximum(camera_terms, 0.0)
+    values = np.where(determined, np.sqrt(np.maximum(total, 0.0)), np.nan)
+    sigma[keys] = values
+    finite_points = np.isfinite(points3d[..., 0]).ravel()
+    sigma[~finite_points] = np.nan
+    return sigma.reshape(shape)
+
+
+def _similarity_basis(x: FloatArray) -> FloatArray:
+    """(b, 3, 7): a point's displacement per rotation, translation and scale of the world."""
+    basis = np.zeros((len(x), 3, 7))
+    # omega x X = -[X]x omega
+    basis[:, 0, 1], basis[:, 0, 2] = x[:, 2], -x[:, 1]
+    basis[:, 1, 0], basis[:, 1, 2] = -x[:, 2], x[:, 0]
+    basis[:, 2, 0], basis[:, 2, 1] = x[:, 1], -x[:, 0]
+    basis[:, :, 3:6] = np.eye(3)
+    basis[:, :, 6] = x
+    return basis
+
+
+def affine_uncertainty(
+    cameras: Sequence[AffineCamera],
+    points3d: FloatArray,
+    xy: FloatArray,
+    weights: FloatArray,
+) -> PointUncertainty | None:
+    """Each point's sigma for affine cameras estimated from these observations.
+
+    ``weights`` (F, n_frames, n_points): the weight of each observation the
+    factorization used (its confidence), 0 where it was not used (not seen, rejected).
+    The cameras' covariance comes from the same observations (the points eliminated,
+    :func:`mvfactor.calibration.uncertainty.parameter_covariances`). None when too few
+    observations determine the cameras.
+    """
+    from mvfactor.calibration.uncertainty import parameter_covariances, reduced_system
+
+    orthographic = cameras[0].model == "orthographic"
+    rotations = np.stack([camera.rotation for camera in cameras])
+    scales = np.array([1.0 if orthographic else camera.scale for camera in cameras])
+    offsets = np.stack([camera.offset for camera in cameras])
+    n_points = points3d.shape[1]
+    used = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points3d[None, ..., 0])
+    view, frame, point = np.nonzero(used)
+    if view.size < 10 * len(cameras):
+        return None
+    x = points3d[frame, point]
+    projected = scales[view, None] * np.einsum("mij,mj->mi", rotations[view][:, :2], x)
+    error = projected + offsets[view] - xy[view, frame, point]
+    jc, jp, cols, n_c = affine_jacobians(rotations, scales, x, view, orthographic)
+    confidence = weights[view, frame, point]
+    system = reduced_system((view, frame, point), error, confidence, (jc, jp, cols), n_c,
+                            n_points, np.inf)  # fmt: skip
+    gauge = affine_gauge(rotations, scales, orthographic)
+    sigma_px, independent, clustered = parameter_covariances(system, gauge, np.inf)
+    sigma = propagate(
+        (view, frame, point), (jc, jp, cols), confidence, points3d.shape[:2], points3d,
+        sigma_px, (independent, clustered),
+    )  # fmt: skip
+    return PointUncertainty(sigma, WITH_CAMERAS, subject_size(points3d), sigma_px)
+
+
+def given_camera_uncertainty(
+    cameras: Sequence[CalibratedCamera],
+    points3d: FloatArray,
+    xy: FloatArray,
+    weights: FloatArray,
+    huber_px: float,
+) -> PointUncertainty:
+    """Each point's sigma for given cameras: the detection noise alone (no camera term).
+
+    The noise scale is the robust scale of the reprojection errors; the point side of the
+    Jacobian is taken by central differences of each camera's own projection (any lens
+    model the camera has).
+    """
+    used = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points3d[None, ..., 0])
+    view, frame, point = np.nonzero(used)
+    x = points3d[frame, point]
+    step = 1e-6 * max(float(np.nanmax(np.abs(points3d))), 1e-9) if x.size else 1.0
+    error = np.empty((len(view), 2))
+    jp = np.empty((len(view), 2, 3))
+    for f, camera in enumerate(cameras):
+        rows = view == f
+        if not rows.any():
+            continue
+        error[rows] = camera.project(x[rows]) - xy[f, frame[rows], point[rows]]
+        for k in range(3):
+            delta = np.zeros(3)
+            delta[k] = step
+            jp[rows, :, k] = (camera.project(x[rows] + delta) - camera.project(x[rows] - delta)) / (
+                2 * step
+            )
+    distance = np.sqrt(np.sum(error**2, axis=1))
+    with np.errstate(divide="ignore"):
+        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
+    confidence = weights[view, frame, point]
+    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
+    n_blocks = len(np.unique(frame * points3d.shape[1] + point))
+    dof = max(scaled.size - 3 * n_blocks, 1)
+    sigma_px = 1.482602218505602 * float(np.median(np.abs(scaled))) * np.sqrt(scaled.size / dof)
+    empty = np.zeros((len(view), 2, 0))
+    sigma = propagate(
+        (view, frame, point), (empty, jp, np.zeros((len(view), 0), dtype=np.intp)),
+        confidence * huber, points3d.shape[:2], points3d, sigma_px,
+    )  # fmt: skip
+    return PointUncertainty(sigma, DETECTION_NOISE_ONLY, subject_size(points3d), sigma_px)
