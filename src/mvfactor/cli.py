@@ -797,6 +797,7 @@ def reconstruct(
     _echo_intrinsics(result.calibration, intrinsics)
     if result.calibration is not None:
         _echo_calibration_verdict(result.calibration)
+    _echo_points_uncertainty(result)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 
@@ -868,6 +869,26 @@ def _associate(
     )
     click.echo(f"People: {len(association.people)} found ({people}).")
     return association, association.tracks
+
+
+def _echo_points_uncertainty(result: Any) -> None:
+    """Print the 3-D points' median and 90th-percentile sigma, in the result's unit."""
+    import numpy as np
+
+    uncertainty = result.point_uncertainty
+    if uncertainty is None:
+        return
+    finite = uncertainty.sigma[np.isfinite(uncertainty.sigma)]
+    if not finite.size:
+        return
+    metric = result.units == "m" or result.units.startswith("m ")
+    factor, unit = (1000.0, "mm") if metric else (1.0, "units")
+    click.echo(
+        f"3-D uncertainty (1 sigma): median {factor * uncertainty.median:.3g} {unit}, 90th "
+        f"percentile {factor * float(np.percentile(finite, 90)):.3g} {unit} "
+        f"({uncertainty.median_percent_of_size:.2g}% of the subject's size; "
+        f"{uncertainty.source})."
+    )
 
 
 def _echo_calibration_verdict(calibration: dict[str, Any]) -> None:

@@ -687,6 +687,37 @@ def _evaluation_text(evaluation: dict[str, Any], metric: bool) -> str:
     return "; ".join(parts) + f" ({evaluation.get('reference_calibration', 'reference')})"
 
 
+def _points_uncertainty_html(summary: dict[str, Any]) -> str:
+    """The 3-D uncertainty panel: overall figures, then each keypoint's median as a bar."""
+    uncertainty = (summary.get("points3d") or {}).get("uncertainty")
+    if not uncertainty:
+        return '<p class="note">No 3-D uncertainty was computed for this result.</p>'
+    units = str(uncertainty.get("units") or "")
+    unit = units.split(" ")[0] if units.startswith(("m ", "mm", "m(")) or units == "m" else "units"
+    per = uncertainty.get("per_keypoint") or {}
+    values = [v.get("median") for v in per.values()]
+    largest = max((v for v in values if v is not None), default=0.0) or 1.0
+    rows = []
+    for name, item in per.items():
+        value = item.get("median")
+        width = 0 if value is None else round(100 * value / largest)
+        bar = f'<span class="bar" style="display:inline-block;height:0.8em;width:{width}%;background:#4c78a8"></span>'
+        rows.append([_e(name), _fmt(value), f'<div style="width:12em">{bar}</div>'])
+    return "".join(
+        [
+            '<h3 id="uncertainty">3-D uncertainty of the points</h3>',
+            f'<p class="help">Each point\'s standard deviation (the RMS length of its '
+            f"position error after one similarity aligns the whole result): median "
+            f"{_fmt(uncertainty.get('median'))} {_e(unit)}, 90th percentile "
+            f"{_fmt(uncertainty.get('p90'))} {_e(unit)}, "
+            f"{_fmt(uncertainty.get('median_percent_of_size'))}% of the subject's size. "
+            f"It includes {_e(uncertainty.get('source'))}; errors the camera model does not "
+            "describe are not in it.</p>",
+            _grid(["keypoint", f"median sigma ({_e(unit)})", ""], rows),
+        ]
+    )
+
+
 def _calibration_html(result: ResultFolder) -> str:
     pinhole = [c for c in result.cameras if isinstance(c, CalibratedCamera)]
     parts = []
@@ -883,6 +914,7 @@ def build_report(
         ]
     sections.append("</section>")
     sections.append('<section id="quality"><h2>Quality</h2>')
+    sections.append(_points_uncertainty_html(result.summary))
     if detections:
         sections += [
             "<h3>Reprojection error per frame</h3>",

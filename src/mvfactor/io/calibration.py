@@ -51,7 +51,17 @@ from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, write_text_atomic
 from mvfactor.io.generic_csv import _read_text
 
-__all__ = ["CalibratedCamera", "as_cameras", "read_calibration", "write_calibration"]
+__all__ = [
+    "NOT_DETERMINED",
+    "CalibratedCamera",
+    "as_cameras",
+    "read_calibration",
+    "write_calibration",
+]
+
+#: The comment that starts each line of a calibration file naming a camera whose
+#: parameters the data left loose (see :func:`write_calibration`).
+NOT_DETERMINED = "# mvfactor: not determined:"
 
 FloatArray = NDArray[np.float64]
 
@@ -283,6 +293,21 @@ def read_calibration(path: PathLike) -> tuple[CalibratedCamera, ...]:
     """
     name = os.fspath(path)
     text = _read_text(path, _EXPECTED)
+    loose = [line[len(NOT_DETERMINED) :].strip() for line in text.splitlines()
+             if line.startswith(NOT_DETERMINED)]  # fmt: skip
+    if loose:
+        import warnings
+
+        from mvfactor.errors import DegenerateDataWarning
+
+        warnings.warn(
+            f"{name}: the data it was calibrated from did not determine every camera "
+            f"parameter ({'; '.join(loose)}): 3-D triangulated with it from another "
+            "recording may be off. Calibrating over several trials of the rig "
+            "(mvfactor calibrate) determines them better.",
+            DegenerateDataWarning,
+            stacklevel=2,
+        )
     try:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -312,6 +337,8 @@ def write_calibration(
     path: PathLike,
     cameras: Sequence[CalibratedCamera],
     metadata: Mapping[str, bool | int | float | str] | None = None,
+    *,
+    not_determined: Sequence[str] = (),
 ) -> None:
     r"""Write cameras to an anipose / Pose2Sim calibration TOML file.
 
@@ -333,6 +360,11 @@ def write_calibration(
     metadata : mapping of str to bool, int, float or str, optional
         The ``[metadata]`` entries; default Pose2Sim's ``adjusted = false`` and
         ``error = 0.0``.
+    not_determined : sequence of str
+        Cameras whose parameters the data left loose, each as ``"cam01: focal length
+        +-4%"``: written as comments at the top of the file (``# mvfactor: not
+        determined: ...``, which TOML readers skip), and :func:`read_calibration` warns
+        when it reads them.
 
     Raises
     ------
@@ -370,7 +402,13 @@ def write_calibration(
     lines = ["[metadata]"]
     for key, value in entries.items():
         lines.append(f"{_key(str(key))} = {_metadata_value(str(key), value)}")
-    write_text_atomic(path, "".join(blocks) + "\n".join(lines) + "\n")
+    header = "".join(f"{NOT_DETERMINED} {item}\n" for item in not_determined)
+    if header:
+        header = (
+            "# mvfactor: the data this calibration came from did not determine every camera\n"
+            "# parameter; 3-D triangulated with it from another recording may be off.\n" + header
+        )
+    write_text_atomic(path, header + "".join(blocks) + "\n".join(lines) + "\n")
 
 
 # ---------------------------------------------------------------------------------------------

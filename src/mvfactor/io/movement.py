@@ -480,7 +480,11 @@ def write_movement(path: PathLike, tracks: Tracks | Detections) -> None:
 
 
 def points3d_to_movement(
-    points: Points3D, *, individual: str = "id_0", people: bool = False
+    points: Points3D,
+    *,
+    individual: str = "id_0",
+    people: bool = False,
+    sigma: NDArray[np.float64] | None = None,
 ) -> xr.Dataset:
     """Return 3-D points as a movement poses dataset (``space`` x, y, z).
 
@@ -514,6 +518,18 @@ def points3d_to_movement(
     position = xyz.transpose(0, 3, 2, 1)
     reconstructed = np.isfinite(xyz).all(axis=-1)
     confidence = np.where(reconstructed, 1.0, np.nan).transpose(0, 2, 1)
+    extra: dict[str, Any] = {}
+    if sigma is not None:  # carried through the people's split as a coordinate would be
+        spread = np.repeat(np.asarray(sigma, dtype=np.float64)[..., None], 3, axis=-1)
+        spread = by_person(spread, points.points).xyz if people else spread[:, np.newaxis]
+        extra["position_sigma"] = xarray.DataArray(
+            spread[..., 0].transpose(0, 2, 1),
+            dims=("time", "keypoint", "individual"),
+            attrs={
+                "long_name": "standard deviation of the position (RMS length of its error)",
+                "units": points.units or "",
+            },
+        )
     attrs: dict[str, Any] = {"source_software": "mvfactor", "ds_type": "poses"}
     if points.fps is None:
         time: NDArray[Any] = np.asarray(points.frames).copy()
@@ -528,6 +544,7 @@ def points3d_to_movement(
         data_vars={
             "position": (("time", "space", "keypoint", "individual"), position),
             "confidence": (("time", "keypoint", "individual"), confidence),
+            **extra,
         },
         coords={
             "time": time,
@@ -540,13 +557,21 @@ def points3d_to_movement(
     return dataset
 
 
-def write_movement_points3d(path: PathLike, points: Points3D, *, people: bool = False) -> None:
+def write_movement_points3d(
+    path: PathLike,
+    points: Points3D,
+    *,
+    people: bool = False,
+    sigma: NDArray[np.float64] | None = None,
+) -> None:
     """Write 3-D points as a movement poses dataset, NetCDF3 as :func:`write_movement`.
 
     With ``people``, several people's points (labels ``"N:keypoint"``) on movement's
     ``individual`` dimension, ``person1``, ``person2``, ... (see :func:`points3d_to_movement`).
+    ``sigma`` (n_frames, n_points), each point's standard deviation in the points' units,
+    is written as the variable ``position_sigma`` (time, keypoint, individual).
     """
-    data = points3d_to_movement(points, people=people).to_netcdf(
+    data = points3d_to_movement(points, people=people, sigma=sigma).to_netcdf(
         path=None, engine="scipy", format="NETCDF3_64BIT"
     )
     with atomic_write(path, "wb") as file:

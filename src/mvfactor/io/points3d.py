@@ -86,6 +86,8 @@ __all__ = [
 
 _COLUMNS = ("frame", "point", "x", "y", "z")
 _PERSON = "person"
+#: The optional last column: each point's standard deviation.
+_SIGMA = "sigma"
 _HEADER_HINT = "frame, point, x, y, z"
 _NPZ_EXPECTED = "a NumPy .npz archive with an array `points3d` of shape (n_frames, n_points, 3)"
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
@@ -267,6 +269,7 @@ def write_points3d_csv(
     points: Sequence[str],
     *,
     people: bool = False,
+    sigma: ArrayLike | None = None,
 ) -> None:
     r"""Write 3-D points to a CSV file, one row per reconstructed point.
 
@@ -292,6 +295,9 @@ def write_points3d_csv(
         Distinct point labels, non-empty and without leading or trailing white space.
     people : bool
         Whether the points are several people's (labels ``"N:keypoint"``).
+    sigma : (n_frames, n_points) array_like, optional
+        Each point's standard deviation (:mod:`mvfactor.point_uncertainty`), in the
+        points' units: a last column ``sigma`` (empty where it is NaN).
 
     Raises
     ------
@@ -301,8 +307,14 @@ def write_points3d_csv(
 
     """
     checked = _as_points3d_data(points3d, frames, points, None, None)  # validates once
+    spread = None if sigma is None else np.asarray(sigma, dtype=np.float64)
+    if spread is not None and spread.shape != checked.xyz.shape[:2]:
+        raise InputError(
+            f"Expected `sigma` of shape {checked.xyz.shape[:2]} (frames, points), got "
+            f"{spread.shape}."
+        )
     if people:
-        _write_people_csv(path, checked)
+        _write_people_csv(path, checked, spread)
         return
     xyz, frame_numbers, labels = checked.xyz, checked.frames, checked.points
     _check_labels(labels, "points")
@@ -311,15 +323,28 @@ def write_points3d_csv(
     keep = reconstructed
     values = xyz[keep]
     columns = [_format_floats(values[:, k]) for k in range(3)]
+    header: tuple[str, ...] = _COLUMNS
+    if spread is not None:
+        columns.append(_sigma_text(spread[keep]))
+        header = (*_COLUMNS, _SIGMA)
     frame_text = [str(int(f)) for f in frame_numbers]
     with atomic_write(path, "w", newline="") as file:
         writer = csv.writer(file, lineterminator="\n")
-        writer.writerow(_COLUMNS)
+        writer.writerow(header)
         for k, (f, p) in enumerate(np.argwhere(keep).tolist()):
             writer.writerow([frame_text[f], labels[p], *(c[k] for c in columns)])
 
 
-def _write_people_csv(path: PathLike, checked: Points3D) -> None:
+def _sigma_text(values: NDArray[np.float64]) -> list[str]:
+    """The sigma column: shortest round-tripping numbers, empty where NaN."""
+    finite = np.isfinite(values)
+    text = _format_floats(np.where(finite, values, 0.0))
+    return [t if ok else "" for t, ok in zip(text, finite.tolist(), strict=True)]
+
+
+def _write_people_csv(
+    path: PathLike, checked: Points3D, sigma: NDArray[np.float64] | None = None
+) -> None:
     """Write the ``person,frame,point,x,y,z`` file of :func:`write_points3d_csv`."""
     from mvfactor.people.layout import split_person_point
 
@@ -336,10 +361,14 @@ def _write_people_csv(path: PathLike, checked: Points3D) -> None:
     cells = cells[rank]
     values = xyz[cells[:, 0], cells[:, 1]]
     columns = [_format_floats(values[:, k]) for k in range(3)]
+    header: tuple[str, ...] = (_PERSON, *_COLUMNS)
+    if sigma is not None:
+        columns.append(_sigma_text(sigma[:, order][cells[:, 0], cells[:, 1]]))
+        header = (*header, _SIGMA)
     frame_text = [str(int(f)) for f in checked.frames]
     with atomic_write(path, "w", newline="") as file:
         writer = csv.writer(file, lineterminator="\n")
-        writer.writerow((_PERSON, *_COLUMNS))
+        writer.writerow(header)
         for k, (f, j) in enumerate(cells.tolist()):
             person, keypoint = split[order[j]]
             writer.writerow([str(person), frame_text[f], keypoint, *(c[k] for c in columns)])

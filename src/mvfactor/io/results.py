@@ -137,13 +137,18 @@ def write_reconstruction(
         }
     paths = [folder / name for name in RESULT_FILES]
     people = result.people is not None
-    write_points3d_csv(paths[0], result.points3d, result.frames, result.points, people=people)
+    sigma = None if result.point_uncertainty is None else result.point_uncertainty.sigma
+    write_points3d_csv(
+        paths[0], result.points3d, result.frames, result.points, people=people, sigma=sigma
+    )
     for name in exports:
         path = folder / f"points3d.{name}"
         if name == "nc":
             from mvfactor.io.movement import write_movement_points3d
 
-            write_movement_points3d(path, exported, people=people)
+            write_movement_points3d(
+                path, exported, people=people, sigma=None if sigma is None else sigma * factor
+            )
         elif name == "npz":
             write_points3d_npz(
                 path, result.points3d, result.frames, result.points, fps=result.fps, people=people
@@ -156,10 +161,17 @@ def write_reconstruction(
         paths.append(path)
     if all(isinstance(camera, CalibratedCamera) for camera in result.cameras):
         calibration_path = folder / CALIBRATION_FILE
+        quality = (result.calibration or {}).get("quality") or {}
+        loose = [
+            f"{camera['name']}: {', '.join(camera['not_determined'])}"
+            for camera in quality.get("cameras", [])
+            if camera.get("not_determined")
+        ]
         write_calibration(
             calibration_path,
             result.cameras,  # type: ignore[arg-type]
             {"adjusted": result.camera_model == "perspective", "error": _mean_rms(result)},
+            not_determined=loose,
         )
         paths.append(calibration_path)
     write_json_atomic(paths[1], to_jsonable(cameras_document(result)))
