@@ -279,7 +279,9 @@ def aligned_scale(source, target):
     return align_similarity(source, target).scale
 
 
-def test_the_sleap_mouse_is_refused_with_exit_3_and_every_reason(shared_data, sleap_inputs, tmp_path):
+def test_the_sleap_mouse_is_refused_with_exit_3_and_every_reason(
+    shared_data, sleap_inputs, tmp_path
+):
     """4 close wide-angle cameras: the fit is 2-3 px, the cameras tens of degrees off."""
     out = tmp_path / "out"
     options = ["--camera", "perspective", "--image-size", "1280", "1024", "-o", out]

@@ -15,8 +15,8 @@ from scipy.spatial.transform import Rotation
 from mvfactor.calibration import Intrinsics, PinholeParameters, bundle_adjust
 from mvfactor.calibration.uncertainty import (
     _alignment_map,
-    gauge_directions,
     camera_uncertainty,
+    gauge_directions,
 )
 from mvfactor.evaluate import compare_calibrations
 from mvfactor.simulate_lab import simulate_lab

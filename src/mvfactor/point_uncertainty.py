@@ -144,7 +144,7 @@ def _number(value: float) -> float | None:
 
 
 def subject_size(points3d: FloatArray) -> float:
-    """The median over the frames of the largest distance between two points.
+    """Return the median over the frames of the largest distance between two points.
 
     Frames with fewer than 3 points are left out; 0 when no frame has 3.
     """
@@ -158,7 +158,11 @@ def subject_size(points3d: FloatArray) -> float:
 
 
 def affine_jacobians(
-    rotations: FloatArray, scales: FloatArray, points: FloatArray, view: IntArray, orthographic: bool
+    rotations: FloatArray,
+    scales: FloatArray,
+    points: FloatArray,
+    view: IntArray,
+    orthographic: bool,
 ) -> tuple[FloatArray, FloatArray, IntArray, int]:
     """Jacobians of affine cameras ``x = s R[:2] X + o`` at m observations.
 
@@ -264,7 +268,9 @@ def propagate(
             stop = min(start + _BLOCK, n_blocks)
             rows = order[bounds[start // _BLOCK] : bounds[start // _BLOCK + 1]]
             w_b = np.zeros((stop - start, n_c, 3))
-            contribution = np.einsum("mki,mkj->mij", jc[rows] * weights[rows, None, None], jp[rows])
+            contribution = np.einsum(
+                "mki,mkj->mij", jc[rows] * weights[rows, None, None], jp[rows]
+            )
             np.add.at(w_b, (block[rows][:, None] - start, cols[rows]), contribution)
             d = -np.einsum("bij,bcj->bic", v_inverse[start:stop], w_b)  # (b, 3, n_c)
             d[~determined[start:stop]] = 0.0
@@ -367,9 +373,9 @@ def given_camera_uncertainty(
         for k in range(3):
             delta = np.zeros(3)
             delta[k] = step
-            jp[rows, :, k] = (camera.project(x[rows] + delta) - camera.project(x[rows] - delta)) / (
-                2 * step
-            )
+            jp[rows, :, k] = (
+                camera.project(x[rows] + delta) - camera.project(x[rows] - delta)
+            ) / (2 * step)
     distance = np.sqrt(np.sum(error**2, axis=1))
     with np.errstate(divide="ignore"):
         huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))

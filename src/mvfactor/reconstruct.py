@@ -551,14 +551,16 @@ def reconstruct(
 def _observation_weights(tracks: Tracks) -> FloatArray:
     """Each detection's weight: its confidence (1 without one), 0 where not seen."""
     confidence = tracks.confidence
-    weights = np.ones(tracks.xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    weights = (
+        np.ones(tracks.xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    )
     return np.where(tracks.observed, weights, 0.0)
 
 
 def _affine_uncertainty(
     tracks: Tracks, cameras: tuple[AffineCamera, ...], fit: AffineFit, status: Any
 ) -> PointUncertainty | None:
-    """The factorization's points' sigmas, from the observations it used."""
+    """Return the factorization's points' sigmas, from the observations it used."""
     from mvfactor.point_uncertainty import affine_uncertainty
     from mvfactor.robust import DOWN_WEIGHTED, USED
 
@@ -931,11 +933,11 @@ def _perspective(
     points3d = triangulate(tracks, cameras)
     distances = reprojection_errors(cameras, points3d, tracks.xy)
     sigma = _perspective_sigma(calibration, work, points3d, normalising)
-    uncertainty = None if sigma is None else PointUncertainty(
-        sigma, WITH_CAMERAS, subject_size(points3d), calibration.uncertainty.sigma_px
-    )
-    quality = assess(calibration, cameras, distances, accept_poor=accept_poor,
-                     points=uncertainty)  # fmt: skip
+    uncertainty = None
+    if sigma is not None and calibration.uncertainty is not None:
+        noise = calibration.uncertainty.sigma_px
+        uncertainty = PointUncertainty(sigma, WITH_CAMERAS, subject_size(points3d), noise)
+    quality = assess(calibration, cameras, distances, accept_poor=accept_poor, points=uncertainty)
     for caught in held:
         warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
     loose = quality.not_determined()

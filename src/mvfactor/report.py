@@ -688,7 +688,7 @@ def _evaluation_text(evaluation: dict[str, Any], metric: bool) -> str:
 
 
 def _points_uncertainty_html(summary: dict[str, Any]) -> str:
-    """The 3-D uncertainty panel: overall figures, then each keypoint's median as a bar."""
+    """Return the 3-D uncertainty panel: overall figures, then each keypoint's median as a bar."""
     uncertainty = (summary.get("points3d") or {}).get("uncertainty")
     if not uncertainty:
         return '<p class="note">No 3-D uncertainty was computed for this result.</p>'
@@ -701,7 +701,10 @@ def _points_uncertainty_html(summary: dict[str, Any]) -> str:
     for name, item in per.items():
         value = item.get("median")
         width = 0 if value is None else round(100 * value / largest)
-        bar = f'<span class="bar" style="display:inline-block;height:0.8em;width:{width}%;background:#4c78a8"></span>'
+        bar = (
+            '<span class="bar" style="display:inline-block;height:0.8em;'
+            f'width:{width}%;background:#4c78a8"></span>'
+        )
         rows.append([_e(name), _fmt(value), f'<div style="width:12em">{bar}</div>'])
     return "".join(
         [

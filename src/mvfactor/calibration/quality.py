@@ -34,7 +34,9 @@ centre the data leave loose (beyond the conditioning limits above) is reported a
 determined", naming the parameters, and a warning says so, but that alone refuses
 nothing: in the focal-depth valley a loose focal length leaves the 3-D almost unchanged
 up to a similarity. The reasons name the camera and say what to try, the strongest
-remedy first and none that was already given. The thresholds were set on recordings with a reference calibration (see
+remedy first and none that was already given.
+
+The thresholds were set on recordings with a reference calibration (see
 BENCHMARKS.md and the tests): the Pose2Sim demo and simulated labs are "good", the
 sleap-anipose mouse (close wide-angle cameras, tens of degrees wrong) is "poor".
 What it cannot know: a calibration wrong in a way the data cannot reveal (every
@@ -194,7 +196,7 @@ class CalibrationQuality:
         }
 
     def message(self) -> str:
-        """The refusal: the first reason on the first line, then every other one."""
+        """Return the refusal: the first reason on the first line, then every other one."""
         if not self.reasons:
             return "the calibration is good."
         lines = [f"poor self-calibration: {self.reasons[0]}"]
@@ -308,7 +310,9 @@ def assess(
             f"{remedies}"
         )
     if points is not None and not points.median_percent_of_size <= MAX_POINT_SIGMA_PERCENT:
-        named = "; ".join(f"{names[f]}: {', '.join(loose[f])}" for f in range(len(names)) if loose[f])
+        named = "; ".join(
+            f"{names[f]}: {', '.join(loose[f])}" for f in range(len(names)) if loose[f]
+        )
         reasons.insert(
             0,
             f"the 3-D is not determined: its median uncertainty is "
@@ -378,11 +382,15 @@ def _loose_parameters(calibration: SelfCalibration, names: list[str]) -> list[li
 
 
 def _remedies(calibration: SelfCalibration, n_views: int) -> str:
-    """What to try, the strongest first, leaving out what was already given."""
+    """Return what to try, the strongest first, leaving out what was already given."""
     remedies = ["calibrate the cameras over other trials of the same rig (mvfactor calibrate)"]
     if not calibration.model.fixed:
         remedies.append("give --intrinsics if the lenses are known")
         if calibration.model.shared is False and n_views > 1:
             remedies.append("--shared-intrinsics if the cameras are identical")
     remedies.append("record more motion over more of the images")
-    return ", or ".join([", ".join(remedies[:-1]), remedies[-1]]) if len(remedies) > 1 else remedies[0]
+    return (
+        ", or ".join([", ".join(remedies[:-1]), remedies[-1]])
+        if len(remedies) > 1
+        else remedies[0]
+    )

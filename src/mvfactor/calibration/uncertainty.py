@@ -213,7 +213,7 @@ def reduced_camera_system(
 def pinhole_jacobians(
     cams: PinholeParameters, x: FloatArray, view: IntArray, intrinsics: Intrinsics
 ) -> tuple[FloatArray, FloatArray, IntArray, int, int, IntArray]:
-    """The observation Jacobians of pinhole cameras, with their parameter columns.
+    """Return the observation Jacobians of pinhole cameras, with their parameter columns.
 
     At points ``x`` (m, 3) seen by cameras ``view`` (m,): the camera side (m, 2, k), the
     point side (m, 2, 3), the camera-side columns (m, k) among the ``n_c`` parameters
@@ -338,7 +338,7 @@ def parameter_covariances(
     prior_index: IntArray | None = None,
     prior_px: float = np.inf,
 ) -> tuple[float, FloatArray, FloatArray]:
-    """The residual scale and the camera parameters' two covariances, gauge-free.
+    """Return the residual scale and the cameras' two covariances, gauge-free.
 
     ``gauge`` (n_c, g): the parameter changes that leave every image unchanged (a
     similarity of the world), whose variance is left out. ``prior_index``: parameters

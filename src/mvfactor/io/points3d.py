@@ -336,7 +336,7 @@ def write_points3d_csv(
 
 
 def _sigma_text(values: NDArray[np.float64]) -> list[str]:
-    """The sigma column: shortest round-tripping numbers, empty where NaN."""
+    """Format the sigma column: shortest round-tripping numbers, empty where NaN."""
     finite = np.isfinite(values)
     text = _format_floats(np.where(finite, values, 0.0))
     return [t if ok else "" for t, ok in zip(text, finite.tolist(), strict=True)]
