@@ -454,9 +454,12 @@ def _read_inputs(
     "significantly and stays well determined (summary.json: calibration.model).",
 )
 @click.option(
-    "--shared-intrinsics",
-    is_flag=True,
-    help="Perspective: one focal length and distortion for all cameras (identical cameras).",
+    "--shared-intrinsics/--no-shared-intrinsics",
+    default=None,
+    callback=lambda _context, _parameter, value: "auto" if value is None else value,
+    help="Perspective: one focal length and distortion for all cameras (identical cameras), "
+    "or one per camera. Default: shared by cameras of one image size unless one per camera "
+    "lowers the cost significantly (summary.json: calibration.model).",
 )
 @click.option(
     "--refine-principal-point",
@@ -592,7 +595,7 @@ def reconstruct(
     report: bool,
     image_sizes: tuple[tuple[int, int], ...],
     distortion: str,
-    shared_intrinsics: bool,
+    shared_intrinsics: bool | str,
     refine_principal_point: bool,
     accept_poor_calibration: bool,
     refine_aspect: bool,
@@ -967,7 +970,7 @@ def calibrate(
     fps: float | None,
     image_sizes: tuple[tuple[int, int], ...],
     distortion: str,
-    shared_intrinsics: bool,
+    shared_intrinsics: bool | str,
     refine_principal_point: bool,
     accept_poor_calibration: bool,
     refine_aspect: bool,

@@ -303,7 +303,7 @@ def reconstruct(
     robust: bool | None = None,
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None = None,
     distortion: str = "none",
-    shared_intrinsics: bool = False,
+    shared_intrinsics: bool | str = "auto",
     refine_principal_point: bool | str = False,
     bones: Sequence[tuple[str, str]] | None = None,
     calibration: Sequence[CalibratedCamera] | None = None,
@@ -361,9 +361,12 @@ def reconstruct(
         ``refine_principal_point``), the distortion, the aspect ratio and the skew
         (:mod:`mvfactor.calibration.selection`; what was chosen is in
         ``calibration["model"]``).
-    shared_intrinsics : bool
+    shared_intrinsics : bool or "auto", default "auto"
         Perspective: one focal length (and distortion, principal point offset) for all
-        cameras -- identical cameras -- instead of one per camera.
+        cameras -- identical cameras -- instead of one per camera. ``"auto"``: shared by
+        cameras of one image size unless one focal length per camera lowers the robust
+        cost significantly (``summary.json`` -> ``calibration.model`` says what was chosen
+        and why).
     refine_principal_point : bool or "auto"
         Perspective: estimate the principal points too (``"auto"``: when the data
         determine them).
@@ -967,7 +970,7 @@ def _perspective_options(
     tracks: Tracks,
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None,
     distortion: str,
-    shared_intrinsics: bool,
+    shared_intrinsics: bool | str,
     refine_principal_point: bool | str,
     bones: Sequence[tuple[str, str]] | None,
     intrinsics: Sequence[CalibratedCamera] | None,
@@ -1016,7 +1019,7 @@ def _known_intrinsics(
     views: tuple[str, ...],
     sizes: list[tuple[int, int]] | None,
     distortion: str,
-    shared_intrinsics: bool,
+    shared_intrinsics: bool | str,
     refine_principal_point: bool | str,
     refine_aspect_or_skew: bool = False,
 ) -> tuple[tuple[tuple[CalibratedCamera, ...], str], list[tuple[int, int]]]:
@@ -1027,7 +1030,7 @@ def _known_intrinsics(
         name
         for name, value in (
             ("distortion", distortion != "none"),
-            ("shared_intrinsics", shared_intrinsics),
+            ("shared_intrinsics", shared_intrinsics is True),
             ("refine_principal_point", refine_principal_point),
             ("refine_aspect or refine_skew", refine_aspect_or_skew),
         )

@@ -64,9 +64,11 @@ class Intrinsics:
         tangential, k3 radial); the others are 0. ``"auto"``: chosen by the data (the
         simplest model whose richer neighbours neither lower the cost significantly nor
         stay well determined; see :func:`mvfactor.calibration.selfcal.self_calibrate`).
-    shared : bool
+    shared : bool or "auto"
         One focal length (and principal point offset and distortion) for all cameras --
-        identical cameras -- instead of one per camera.
+        identical cameras -- instead of one per camera. ``"auto"``: shared by cameras of
+        one image size unless one per camera lowers the robust cost significantly (the
+        test of ``distortion="auto"``; :func:`mvfactor.calibration.selfcal.self_calibrate`).
     principal_point : bool or "auto"
         Estimate the principal points; otherwise they stay at the start (the image
         centre when the image size is known). ``"auto"``: estimated when the data
@@ -88,7 +90,7 @@ class Intrinsics:
     """
 
     distortion: str = "none"
-    shared: bool = False
+    shared: bool | str = False
     principal_point: bool | str = False
     keypoint_offsets_px: float | None = None
     fixed: bool = False
@@ -103,7 +105,7 @@ class Intrinsics:
             )
         if self.fixed and (
             self.distortion != "none"
-            or self.shared
+            or self.shared is True
             or self.principal_point
             or self.aspect
             or self.skew
@@ -111,6 +113,10 @@ class Intrinsics:
             raise InputError(
                 "Known intrinsics (`fixed`) leave nothing to estimate: expected no "
                 "distortion model, shared intrinsics, principal point, aspect or skew to refine."
+            )
+        if not (isinstance(self.shared, bool | np.bool_) or self.shared == AUTO):
+            raise InputError(
+                f"Expected `shared` to be True, False or 'auto', got {self.shared!r}."
             )
         if not (isinstance(self.principal_point, bool | np.bool_) or self.principal_point == AUTO):
             raise InputError(

@@ -47,6 +47,8 @@ __all__ = [
     "IntrinsicStd",
     "ModelStep",
     "choose_model",
+    "choose_sharing",
+    "unshared_step",
     "corner_effect",
     "intrinsic_std",
     "residual_scale",
@@ -299,6 +301,48 @@ def automatic_base(
             if not all(getattr(base, key) == value for key, value in step[1].items())
         ]
     return base, tuple(steps)
+
+
+def choose_sharing(
+    trial: Callable[[BundleResult, Intrinsics], BundleResult],
+    full: Callable[[BundleResult, Intrinsics], BundleResult],
+    bundle: BundleResult,
+    current: Intrinsics,
+    xy: FloatArray,
+    weights: FloatArray,
+) -> tuple[BundleResult, Intrinsics, ModelStep]:
+    """Keep one focal length for all cameras unless one each lowers the cost significantly.
+
+    ``bundle`` was adjusted with ``current`` (shared). One focal length per camera is
+    tried from it (``trial``, a short adjustment); it is kept, and fully adjusted
+    (``full``), when its robust cost is lower by more than :data:`MIN_CHI2` noise
+    variances per added parameter -- the significance test of the automatic model, the
+    noise from the per-camera fit's residuals. Returns the result, its model and the
+    step as recorded in ``summary.json``.
+    """
+    candidate = replace(current, shared=False)
+    per_camera = trial(bundle, candidate)
+    seen = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(per_camera.points[None, ..., 0])
+    view, frame, point = np.nonzero(seen)
+    image = per_camera.cameras.project(per_camera.points[frame, point], view)
+    sigma2 = residual_scale(image - xy[view, frame, point], weights[view, frame, point]) ** 2
+    n_views = len(bundle.cameras.focal)
+    n_intr = len(parameter_names(current))
+    added = max(n_intr * (n_views - 1), 1)
+    chi2 = 2.0 * (bundle.cost - per_camera.cost) / max(sigma2, 1e-300) / added
+    accepted = bool(chi2 >= MIN_CHI2)
+    step = ModelStep(
+        "one focal length per camera", bundle.cost, per_camera.cost, chi2, 0.0, 0.0, accepted
+    )
+    if accepted:
+        return full(per_camera, candidate), candidate, step
+    return bundle, current, step
+
+
+def unshared_step(bundle: BundleResult, why: str) -> ModelStep:
+    """Record "auto" sharing decided without a test (``why``): one per camera."""
+    return ModelStep(f"one focal length per camera ({why})", bundle.cost, bundle.cost,
+                     float("nan"), 0.0, 0.0, True)  # fmt: skip
 
 
 def choose_model(

@@ -54,12 +54,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor.calibration.bundle import HUBER_PX, PRINCIPAL_PRIOR_PX, BundleResult, bundle_adjust
-from mvfactor.calibration.pinhole import Intrinsics, PinholeParameters
+from mvfactor.calibration.pinhole import AUTO, Intrinsics, PinholeParameters
 from mvfactor.calibration.selection import (
+    TRIAL_ITERATIONS,
     ModelStep,
     automatic_base,
     choose_model,
+    choose_sharing,
     residual_scale,
+    unshared_step,
 )
 from mvfactor.calibration.start import pinhole_from_affine, pinhole_from_epipolar
 from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
@@ -236,6 +239,7 @@ class SelfCalibration:
             "principal_point_estimated": self.principal_point_estimated,
             "model": {
                 "distortion": self.model.distortion,
+                "shared_intrinsics": bool(self.model.shared),
                 "principal_point": bool(self.model.principal_point),
                 "aspect": self.model.aspect,
                 "skew": self.model.skew,
@@ -348,7 +352,11 @@ def self_calibrate(
     if known_intrinsics is not None:
         focal_guess = np.asarray(known_intrinsics[0], dtype=np.float64)
         principal = np.asarray(known_intrinsics[1], dtype=np.float64)
-    model = replace(intrinsics, principal_point=estimate_principal)
+    # "auto" sharing: one focal length for cameras of one image size, tested below
+    share_auto = intrinsics.shared == AUTO and not intrinsics.fixed and len(views) > 1
+    same_size = image_sizes is not None and len({tuple(size) for size in image_sizes}) == 1
+    shared = same_size if intrinsics.shared == AUTO else bool(intrinsics.shared)
+    model = replace(intrinsics, principal_point=estimate_principal, shared=shared)
     # without the image size the start (the detections' centre) is a guess: a weak prior
     principal_prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))
     sub_xy = xy[:, frames]
@@ -510,6 +518,15 @@ def self_calibrate(
         scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
         if not scale < 0.5 * previous:
             break
+    if share_auto and model.shared:
+        bundle, model, sharing = choose_sharing(
+            lambda result, candidate: readjust(result, candidate, TRIAL_ITERATIONS),
+            lambda result, candidate: readjust(result, candidate),
+            bundle, model, sub_xy, sub_weights,
+        )  # fmt: skip
+        chosen = [*chosen, sharing]
+    elif share_auto:
+        chosen = [*chosen, unshared_step(bundle, "the image sizes differ or are not given")]
     if np.any(bundle.cameras.focal > limit):
         warnings.warn(
             "The focal lengths came out beyond "

@@ -288,7 +288,7 @@ def calibrate(
     robust: bool | None = None,
     image_size: tuple[int, int] | Sequence[tuple[int, int]] | None = None,
     distortion: str = "none",
-    shared_intrinsics: bool = False,
+    shared_intrinsics: bool | str = "auto",
     refine_principal_point: bool | str = False,
     bones: Sequence[tuple[str, str]] | None = None,
     intrinsics: Sequence[CalibratedCamera] | None = None,
