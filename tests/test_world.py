@@ -143,7 +143,13 @@ def test_the_summary_gives_each_person_its_frames_and_counts():
     points = np.concatenate([one.points3d, one.points3d], axis=1)
     points[5:8, n_points:] = np.nan  # person 2 away in frames 5-7
     points[12, n_points] = np.nan  # and one of its points not reconstructed in frame 12
-    two = replace(one, points3d=points, points=person_points((1, 2), one.points), people=(1, 2))
+    two = replace(
+        one,
+        points3d=points,
+        points=person_points((1, 2), one.points),
+        people=(1, 2),
+        point_uncertainty=None,
+    )
     people = two.summary()["people"]
     first, last = int(one.frames[0]), int(one.frames[-1])
     whole = {"frames": [[first, last]], "n_frames": n_frames}
