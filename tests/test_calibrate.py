@@ -162,6 +162,33 @@ def test_cli_calibrate_then_reconstruct_a_trial(trials, tmp_path):
     assert again.returncode == 0, again.stderr
 
 
+def test_cli_evaluate_compares_a_calibrate_folder_over_every_trial(trials, tmp_path):
+    """`evaluate` of a calibrate folder re-reads every trial (it said "cannot tell which
+    detections were used"): the 3-D of both trials is compared, frames numbered over the
+    trials as in its points3d.csv, against the detections triangulated with the true
+    cameras."""
+    from mvfactor.io.calibration import write_calibration
+
+    paths = []
+    for k, trial in enumerate(trials[:2]):
+        paths.append(tmp_path / f"trial{k + 1}.csv")
+        write_tracks(paths[-1], trial.tracks)
+    truth = tmp_path / "truth.toml"
+    write_calibration(truth, trials[0].cameras)
+    out = tmp_path / "calib"
+    process = run(tmp_path, "calibrate", *paths, "--image-size", *SIZE, "-o", out)
+    assert process.returncode == 0, process.stderr
+    process = run(tmp_path, "evaluate", out, "--reference-calibration", truth)
+    assert process.returncode == 0, process.stderr
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    own = evaluation["points_after_own_similarity"]
+    # every point of both trials (2 x 50 frames x 20 points, all seen here) is compared
+    assert own["n_pairs"] == 2 * 50 * 20
+    assert own["mean"] < 0.005  # metres: the joint calibration is close to the truth
+    focal = [abs(c["focal_error_percent"]) for c in evaluation["cameras"]["cameras"]]
+    assert max(focal) < 2.0
+
+
 def test_cli_calibrate_refuses_trials_of_other_cameras(trials, tmp_path):
     first = tmp_path / "first.csv"
     write_tracks(first, trials[0].tracks)

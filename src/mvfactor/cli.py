@@ -1117,8 +1117,6 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
     reference points, after that transform and after the points' own best similarity.
     Writes OUTDIR/evaluation.json.
     """
-    import json
-
     import numpy as np
 
     from mvfactor.evaluate import compare_calibrations, compare_points
@@ -1165,25 +1163,7 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
         theirs = read_points3d(reference_points)
         source = str(reference_points)
     else:
-        summary_path = outdir / "summary.json"
-        try:
-            summary = json.loads(summary_path.read_text(encoding="utf-8"))
-            recorded = summary["input"]
-            min_confidence = float(summary.get("min_confidence", 0.0))
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise click.UsageError(
-                f"{summary_path}: cannot tell which detections were used ({exc}); give "
-                "--reference-points."
-            ) from None
-        tracks = _read_inputs(
-            tuple(Path(p) for p in recorded["paths"]),
-            recorded["format"],
-            recorded["keypoints"],
-            recorded["person"],
-            recorded["individual"],
-            tuple(recorded["frame_offsets"]),
-            recorded["fps"],
-        )
+        tracks, min_confidence = _recorded_detections(outdir / "summary.json")
         from mvfactor.io.points3d import Points3D
 
         theirs = Points3D(
@@ -1231,6 +1211,41 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
             }
         ),
     )
+
+
+def _recorded_detections(summary_path: Path) -> tuple[Tracks, float]:
+    """Re-read the detections a result was computed from, as its summary.json records them.
+
+    A ``reconstruct`` folder records one input (``input``); a ``calibrate`` folder one
+    input per trial (``inputs``, read with ``input_options``), stacked along the frames
+    as ``calibrate`` stacked them (frames numbered over all trials, as its points3d.csv).
+    """
+    import json
+
+    from mvfactor.calibration.trials import stack_trials
+
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+        min_confidence = float(summary.get("min_confidence", 0.0))
+        if "input" in summary:
+            recorded = summary["input"]
+            groups, options = [recorded["paths"]], recorded
+        else:  # calibrate: one group of paths per trial
+            groups, options = summary["inputs"], summary["input_options"]
+        reading = [
+            options[key]
+            for key in ("format", "keypoints", "person", "individual", "frame_offsets", "fps")
+        ]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise click.UsageError(
+            f"{summary_path}: cannot tell which detections were used ({exc}); give "
+            "--reference-points."
+        ) from None
+    reading[4] = tuple(reading[4])
+    trials = [_read_inputs(tuple(Path(p) for p in group), *reading) for group in groups]
+    if len(trials) == 1:
+        return trials[0], min_confidence
+    return stack_trials(trials)[0], min_confidence
 
 
 def _has_people(outdir: Path) -> bool:
