@@ -1,21 +1,33 @@
-"""The README's own examples, run in order as a new user would type them.
+"""The README's and the docs pages' own examples, run in order as a new user would type them.
 
-Every ``mvfactor ...`` command of its ``bash`` blocks runs in one fresh folder, in the
-README's order (installing and the test suite itself are not rerun). The inputs the
-README assumes are laid out there first: the Pose2Sim demo's trial folders and its
-Qualisys calibration from ``../shared/data`` (linked, not copied), and a ``tracks.zarr``
-written from a simulation. Without the shared data the commands that need them are
-skipped, and said so. Then the Python block runs in the same folder, and its numbers
-must be those the command line gave for the same data and options.
+Every ``mvfactor ...`` command of their ``bash`` blocks runs in one fresh folder: the
+README's first, then the pages of ``docs/`` in the order of ``mkdocs.yml``'s ``nav``
+(installing and the test suite itself are not rerun; a command repeated word for word on
+another page runs once). The inputs the pages assume are laid out there first as their
+projects publish them: the Pose2Sim demo session's folders, the sleap-anipose mouse and the
+DeepFly3D fly from ``../shared/data`` (linked, not copied), and a ``tracks.zarr`` written
+from a simulation. Without the shared data the commands that need them are skipped, and
+said so. Then the one Python block runs in the same folder, and its numbers must be those
+the command line gave for the same data and options.
+
+The figures the pages quote from those commands are checked against what the commands
+wrote (``FIGURES``: the sentence, how the figure is computed, the tolerance), the pages'
+relative links and anchors must resolve, every option of every command must be in the
+command-line reference, and ``mkdocs build --strict`` must succeed where mkdocs is
+installed (the ``docs`` extra, part of ``test``).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 import shlex
 import subprocess
 import sys
+import unicodedata
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,30 +35,57 @@ import pytest
 
 from conftest import SHARED_DATA
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-TRIAL = SHARED_DATA / "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
-CALIBRATION = SHARED_DATA / "pose2sim-demo/S00_Calibration/Calib_qualisys.toml"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+DOCS = ROOT / "docs"
+POSE2SIM = SHARED_DATA / "pose2sim-demo"
+TRIAL = POSE2SIM / "S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+WAND = POSE2SIM / "S00_Calibration/Calib_qualisys.toml"
+#: What the pages' commands read, as its projects publish it: (link name, shared-data path).
+RECORDINGS = (
+    ("S00_Calibration", POSE2SIM / "S00_Calibration"),
+    ("S00_P00_SingleParticipant", POSE2SIM / "S00_P00_SingleParticipant"),
+    ("S00_P01_MultiParticipants", POSE2SIM / "S00_P01_MultiParticipants"),
+    ("sleap-anipose-mouse", SHARED_DATA / "sleap-anipose-mouse"),
+    ("deepfly3d-fly", SHARED_DATA / "deepfly3d-fly"),
+)
 #: Not run: installing, the tests themselves, the benchmarks, and placeholder addresses.
 NOT_RUN = ("pip ", "python ", "tcp://host")
+#: The suffixes of files a command reads.
+INPUT_SUFFIXES = r"\.(csv|toml|zarr|npz|h5|pkl|mat|nc|trc|c3d)$"
 
 
-def blocks(language: str) -> list[str]:
-    return re.findall(rf"^```{language}\n(.*?)^```", README.read_text(), re.M | re.S)
+def pages() -> list[Path]:
+    """The README, then the docs pages in the order of mkdocs.yml's nav."""
+    nav = re.findall(r"^\s*-\s*[^:\n]+:\s*(\S+\.md)\s*$", (ROOT / "mkdocs.yml").read_text(), re.M)
+    return [README, *(DOCS / name for name in nav)]
+
+
+def blocks(language: str) -> list[tuple[Path, str]]:
+    found = []
+    for page in pages():
+        for block in re.findall(rf"^```{language}\n(.*?)^```", page.read_text(), re.M | re.S):
+            found.append((page, block))
+    return found
 
 
 def commands() -> list[str]:
-    """The README's shell commands in order: continuations joined, comments dropped."""
-    found = []
-    for block in blocks("bash"):
+    """The pages' shell commands in order: continuations joined, comments dropped, a
+    command repeated word for word kept once."""
+    found: list[str] = []
+    for _, block in blocks("bash"):
         for line in block.replace("\\\n", " ").splitlines():
             for part in line.split("#")[0].split("&&"):
-                if part.strip():
-                    found.append(" ".join(part.split()))
+                command = " ".join(part.split())
+                if command and command not in found:
+                    found.append(command)
     return found
 
 
 def inputs_of(arguments: list[str]) -> list[str]:
     """The paths a command reads: the arguments that look like files or folders."""
+    if arguments[:1] == ["convert"]:  # its last argument is written
+        arguments = arguments[:-1]
     paths = []
     skip_next = False
     for argument in arguments:
@@ -56,13 +95,22 @@ def inputs_of(arguments: list[str]) -> list[str]:
         if argument in ("-o", "--out", "--output"):
             skip_next = True  # written, not read
             continue
-        if argument.endswith("/") or re.search(r"\.(csv|toml|zarr|npz)$", argument):
+        if argument.startswith("-"):
+            continue
+        if "/" in argument or re.search(INPUT_SUFFIXES, argument):
             paths.append(argument)
     return paths
 
 
+def output_of(words: list[str]) -> str | None:
+    for flag in ("-o", "--out"):
+        if flag in words:
+            return words[words.index(flag) + 1].rstrip("/")
+    return None
+
+
 def lay_out_inputs(folder: Path) -> bool:
-    """Put the files the README assumes into ``folder``; True when the real data are here."""
+    """Put the files the pages assume into ``folder``; True when the real data are here."""
     from mvfactor.io.zarr_store import write_tracks_zarr
     from mvfactor.simulate import simulate
 
@@ -79,12 +127,8 @@ def lay_out_inputs(folder: Path) -> bool:
     )
     if not TRIAL.is_dir():
         return False
-    for name in ("pose", "pose-associated"):
-        (folder / name).symlink_to(TRIAL / name, target_is_directory=True)
-    for trial in TRIAL.parent.iterdir():  # the calibrate example's trials
-        if trial.is_dir():
-            (folder / trial.name).symlink_to(trial, target_is_directory=True)
-    (folder / "Calib_qualisys.toml").symlink_to(CALIBRATION)
+    for name, source in RECORDINGS:
+        (folder / name).symlink_to(source, target_is_directory=True)
     return True
 
 
@@ -120,6 +164,11 @@ def test_the_readme_has_its_examples():
     found = commands()
     assert any(c.startswith("mvfactor demo") for c in found)
     assert sum(c.startswith("mvfactor reconstruct") for c in found) >= 4
+    readme = README.read_text()
+    # the way in: the lab recipe is the perspective one, and the README stays short
+    lab = readme.split("### A person in a lab")[1].split("###")[0]
+    assert "--camera perspective" in lab
+    assert len(readme.splitlines()) <= 250
 
 
 def test_every_readme_command_runs_in_order(ran):
@@ -129,8 +178,14 @@ def test_every_readme_command_runs_in_order(ran):
     if real:
         assert not skipped, skipped  # with the data, every command ran
     else:
-        assert skipped  # the Pose2Sim examples, and what reads their results
-        assert all("pose" in c or "result" in c for c, _ in skipped)
+        # only what reads the recordings, or the results of commands that did
+        assert skipped  # the recordings' examples, and what reads their results
+        recordings = tuple(name for name, _ in RECORDINGS)
+        written = set()
+        for command, missing in skipped:
+            for path in missing:
+                assert path.startswith(recordings) or path.split("/")[0] in written, command
+            written.add(output_of(shlex.split(command)))
 
 
 def test_the_readme_examples_write_distinct_folders():
@@ -138,9 +193,8 @@ def test_the_readme_examples_write_distinct_folders():
     outputs = []
     for command in commands():
         words = shlex.split(command)
-        for flag in ("-o", "--out"):
-            if flag in words and words[0] == "mvfactor" and words[1] != "plot":
-                outputs.append(words[words.index(flag) + 1].rstrip("/"))
+        if words[0] == "mvfactor" and words[1] != "plot" and output_of(words):
+            outputs.append(output_of(words))
     assert len(outputs) == len(set(outputs)), outputs
 
 
@@ -148,12 +202,208 @@ def test_the_readme_python_gives_the_command_line_numbers(ran, monkeypatch):
     folder, real, _, _ = ran
     if not real:
         pytest.skip(f"the Pose2Sim demo is not here ({TRIAL}); it is in CI")
-    (code,) = blocks("python")
+    ((page, code),) = blocks("python")
     monkeypatch.chdir(folder)
     namespace: dict[str, object] = {}
-    exec(compile(code, str(README), "exec"), namespace)  # the README's own text
+    exec(compile(code, str(page), "exec"), namespace)  # the page's own text
     summary = json.loads((folder / "result" / "summary.json").read_text())
     cli_rms = [summary["reprojection_error_px"][v]["rms"] for v in summary["views"]]
     result = namespace["result"]
     # the same detections and options give the same fit, to rounding
     np.testing.assert_allclose(result.reprojection_rms, cli_rms, rtol=1e-6)
+
+
+# --- the figures the pages quote -------------------------------------------------------
+
+
+def evaluation(folder: Path, name: str) -> dict:
+    return json.loads((folder / name / "evaluation.json").read_text())
+
+
+def max_camera(folder: Path, name: str, key: str, factor: float = 1.0) -> float:
+    return factor * max(abs(c[key]) for c in evaluation(folder, name)["cameras"]["cameras"])
+
+
+def mean_3d_mm(folder: Path, name: str) -> float:
+    """The 3-D error (mean, mm) after the points' own similarity, as evaluate prints it."""
+    return 1000 * evaluation(folder, name)["points_after_own_similarity"]["mean"]
+
+
+def scale_excess_percent(folder: Path, name: str) -> float:
+    """How much larger (%) the result is than the same detections triangulated with the
+    wand calibration (independent of mvfactor's self-calibration), after the best
+    similarity: a check of the scale assumed from average adult proportions."""
+    import mvfactor
+    from mvfactor.alignment import align_similarity
+    from mvfactor.io.load import read_points3d
+
+    tracks = mvfactor.read_tracks(TRIAL / "pose-associated")
+    reference = mvfactor.triangulate(tracks, mvfactor.read_calibration(WAND), min_confidence=0.3)
+    points = read_points3d(folder / name / "points3d.csv")
+    ours = np.full(reference.shape, np.nan)
+    rows = np.searchsorted(tracks.frames, points.frames)
+    for j, point in enumerate(points.points):
+        ours[rows, tracks.points.index(point)] = points.xyz[:, j]
+    transform = align_similarity(ours, reference, allow_reflection=True)
+    return 100 * (1 / transform.scale - 1)
+
+
+def report_megabytes(folder: Path, name: str) -> float:
+    return (folder / name / "report.html").stat().st_size / 1e6
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure a page quotes: the sentence (a regex, one group per number) and, per
+    number, how it is computed from the run folder and how far it may be from the text."""
+
+    page: str
+    sentence: str
+    values: tuple[tuple[Callable[[Path], float], float], ...]
+
+
+FIGURES = (
+    Figure(
+        "README.md",
+        r"the 3-D lies (\d+) mm \(mean\) from the same detections triangulated with the wand",
+        ((lambda f: mean_3d_mm(f, "balancing"), 3.0),),
+    ),
+    Figure(
+        "docs/perspective.md",
+        r"orientations within ([\d.]+) deg, centres within ([\d.]+) cm, and the 3-D (\d+) mm",
+        (
+            (lambda f: max_camera(f, "balancing-intrinsics", "orientation_error_deg"), 0.15),
+            (lambda f: max_camera(f, "balancing-intrinsics", "centre_error", 100), 0.8),
+            (lambda f: mean_3d_mm(f, "balancing-intrinsics"), 3.0),
+        ),
+    ),
+    Figure(
+        "docs/perspective.md",
+        r"focal errors of at most ([\d.]+)% and centres within ([\d.]+) cm",
+        (
+            (lambda f: max_camera(f, "calib", "focal_error_percent"), 0.5),
+            (lambda f: max_camera(f, "calib", "centre_error", 100), 1.0),
+        ),
+    ),
+    Figure(
+        "docs/perspective.md",
+        r"largest focal error is ([\d.]+)% and its centres lie within ([\d.]+) cm",
+        (
+            (lambda f: max_camera(f, "calib-balancing", "focal_error_percent"), 1.0),
+            (lambda f: max_camera(f, "calib-balancing", "centre_error", 100), 1.5),
+        ),
+    ),
+    Figure(
+        "docs/world.md",
+        r"it came out (\d+)% too large with the weak-perspective model and (\d+)% too large "
+        "with the perspective one",
+        (
+            (lambda f: scale_excess_percent(f, "result"), 2.0),
+            (lambda f: scale_excess_percent(f, "balancing"), 2.0),
+        ),
+    ),
+    Figure(
+        "docs/outputs.md",
+        r"one self-contained file \(about (\d+) MB",
+        ((lambda f: report_megabytes(f, "balancing"), 2.0),),
+    ),
+)
+
+
+@pytest.mark.parametrize("figure", FIGURES, ids=lambda f: f"{f.page}:{f.sentence[:30]}")
+def test_the_figures_quoted_are_what_the_commands_give(ran, figure):
+    folder, real, _, _ = ran
+    text = " ".join((ROOT / figure.page).read_text().split())
+    found = re.findall(figure.sentence, text)
+    assert len(found) == 1, f"{figure.page}: the sentence {figure.sentence!r} is not there once"
+    quoted = found[0] if isinstance(found[0], tuple) else (found[0],)
+    if not real:
+        pytest.skip(f"the recordings are not here ({SHARED_DATA}); they are in CI")
+    for number, (compute, tolerance) in zip(quoted, figure.values, strict=True):
+        value = compute(folder)
+        assert abs(value - float(number)) <= tolerance, (figure.page, number, value)
+
+
+# --- links, the options' reference, mkdocs ---------------------------------------------
+
+
+def slugs(heading: str) -> set[str]:
+    """The anchors of a heading, as mkdocs (Python-Markdown's toc) and GitHub make them."""
+    text = re.sub(r"[`*_]", "", heading).strip()
+    plain = unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode()
+    mkdocs = re.sub(r"[-\s]+", "-", re.sub(r"[^\w\s-]", "", plain).strip().lower())
+    github = re.sub(r"[^\w\- ]", "", text.lower()).replace(" ", "-")
+    return {mkdocs, github}
+
+
+def anchors(page: Path) -> set[str]:
+    """The anchors both mkdocs and GitHub give the page's headings."""
+    text = re.sub(r"^```.*?^```", "", page.read_text(), flags=re.M | re.S)
+    found = set()
+    for heading in re.findall(r"^#{1,6}\s+(.+?)\s*$", text, re.M):
+        both = slugs(heading)
+        if len(both) == 1:  # an anchor the two disagree on is not one to link to
+            found |= both
+    return found
+
+
+def links(page: Path) -> list[str]:
+    text = re.sub(r"^```.*?^```", "", page.read_text(), flags=re.M | re.S)
+    return re.findall(r"\]\(([^)\s]+)\)", text)
+
+
+@pytest.mark.parametrize("page", [README, *sorted(DOCS.glob("*.md"))], ids=lambda p: p.name)
+def test_the_pages_links_and_anchors_resolve(page):
+    for link in links(page):
+        if re.match(r"[a-z]+:", link):  # an address on the web
+            continue
+        target, _, anchor = link.partition("#")
+        path = (page.parent / target).resolve() if target else page
+        assert path.is_relative_to(ROOT), (page.name, link)
+        assert path.exists(), f"{page.name}: {link} does not exist"
+        if page.parent == DOCS:  # mkdocs builds docs/ alone: links stay in it
+            assert path.is_relative_to(DOCS), f"{page.name}: {link} leaves docs/"
+        if anchor:
+            assert path.suffix == ".md", (page.name, link)
+            assert anchor in anchors(path), f"{page.name}: no heading #{anchor} in {path.name}"
+
+
+def test_every_docs_page_is_in_the_nav_and_the_readme():
+    listed = {path.name for path in pages()[1:]}
+    assert listed == {path.name for path in DOCS.glob("*.md")}
+    readme_links = {link.split("#")[0] for link in links(README)}
+    assert {f"docs/{name}" for name in listed} <= readme_links
+
+
+def test_every_option_is_in_the_command_line_reference():
+    import click
+
+    from mvfactor.cli import cli
+
+    reference = (DOCS / "cli.md").read_text()
+    common = reference.split("\n## mvfactor ")[0]
+    sections = {s.split("\n", 1)[0]: s for s in reference.split("\n## mvfactor ")[1:]}
+    for option in cli.params:
+        assert max(option.opts, key=len) in common, option.opts
+    for name, command in cli.commands.items():
+        assert name in sections, f"docs/cli.md: no section for mvfactor {name}"
+        for option in command.params:
+            if isinstance(option, click.Option) and option.name not in ("quiet", "verbose"):
+                flag = max(option.opts, key=len)
+                assert flag in sections[name], f"docs/cli.md: mvfactor {name} lacks {flag}"
+
+
+def test_mkdocs_builds_the_docs_strictly(tmp_path):
+    pytest.importorskip("mkdocs")
+    pytest.importorskip("material")
+    process = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
+    )
+    assert process.returncode == 0, process.stderr
+    assert (tmp_path / "site" / "perspective" / "index.html").is_file()
