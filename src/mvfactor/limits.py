@@ -38,7 +38,7 @@ PEAK_FACTOR_OTHER = 12.0
 HEADROOM = 0.8
 DASK_HINT = (
     "use the Dask backend, which works block by block: `mvfactor reconstruct TRACKS.zarr "
-    "--backend dask` (see README, 'Recordings larger than memory')"
+    "--backend dask` (see docs/dask.md, 'Recordings larger than memory')"
 )
 
 
