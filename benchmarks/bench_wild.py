@@ -17,7 +17,13 @@ recording's reference calibration:
   and with the reference cameras (the same detections, the same triangulation);
 - **sigma**: the calibration's own standard deviations (``summary.json``,
   ``calibration.uncertainty``) of focal (percent), orientation (degrees) and centre;
-- **gate**: ``calibration.quality.status`` and the first reason.
+- **gate**: ``calibration.quality.status`` and the first reason;
+- **3-D %**: the median distance of our triangulated points from the reference's
+  triangulation of the same detections (after one similarity), as a percentage of the
+  subject's size (:func:`mvfactor.point_uncertainty.subject_size` of the reference's
+  points), beside the **claimed sigma %** (``summary.json`` ->
+  ``points3d.uncertainty.median_percent_of_size``): a sigma is honest within a factor 3.
+  An accepted ("good") result more than 3% off is the bug the gate exists to prevent.
 
 The recordings (``../shared/data``, read in place; see its README):
 
@@ -58,6 +64,7 @@ from mvfactor.evaluate import compare_calibrations  # noqa: E402
 from mvfactor.io import read_tracks  # noqa: E402
 from mvfactor.io.calibration import read_calibration  # noqa: E402
 from mvfactor.io.load import write_tracks  # noqa: E402
+from mvfactor.point_uncertainty import subject_size  # noqa: E402
 from mvfactor.triangulation import reprojection_errors  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -120,12 +127,12 @@ def recordings(tmp: Path, only: set[str]) -> list[Recording]:
                     demo_read,
                 )
             )
-        if wanted("Pose2Sim demo, --shared-intrinsics"):
+        if wanted("Pose2Sim demo, --no-shared-intrinsics"):
             out.append(
                 Recording(
-                    "Pose2Sim demo, --shared-intrinsics",
+                    "Pose2Sim demo, --no-shared-intrinsics",
                     [DEMO_TRIAL],
-                    [*base, "--image-size", "1088", "1920", "--shared-intrinsics"],
+                    [*base, "--image-size", "1088", "1920", "--no-shared-intrinsics"],
                     qualisys,
                     "m",
                     0.3,
@@ -269,13 +276,18 @@ def run(recording: Recording, out: Path) -> tuple[float, dict[str, object], list
     distance = np.linalg.norm(by_points(our_points) - reference_points, axis=-1)
     quality = calibration.get("quality", {})
     status = str(quality.get("status", "n/a"))
+    size = subject_size(reference_points)
+    error_percent = 100.0 * float(np.nanmedian(distance)) / size
+    claimed = (summary.get("points3d") or {}).get("uncertainty", {})
+    sigma_percent = claimed.get("median_percent_of_size")
     reasons = quality.get("reasons") or []
     note = (
         f"3-D {np.nanmean(distance):.4g} {recording.unit} mean from the reference's triangulation"
     )
     if reasons:
         note += f"; gate: {reasons[0]}"
-    return seconds, {"status": status}, rows, note
+    info = {"status": status, "error_percent": error_percent, "sigma_percent": sigma_percent}
+    return seconds, info, rows, note
 
 
 def _fmt(value: float | None, digits: str = ".2f") -> str:
@@ -292,7 +304,13 @@ def table(results: list[tuple[Recording, float, dict[str, object], list[Row], st
         "|---|---|---:|---:|---:|---:|---:|---|---|---:|",
     ]
     wrong_good = 0
+    off_accepted = 0
     notes = []
+    verdicts = [
+        "",
+        "| recording | 3-D error, % of size | claimed sigma, % of size | ratio | verdict |",
+        "|---|---:|---:|---:|---|",
+    ]
     for recording, seconds, info, rows, note in results:
         status = str(info.get("status", "failed"))
         if not rows:
@@ -303,6 +321,13 @@ def table(results: list[tuple[Recording, float, dict[str, object], list[Row], st
             for r in rows
         )
         wrong_good += int(wrong and status == "good")
+        error, sigma = info.get("error_percent"), info.get("sigma_percent")
+        off_accepted += int(status == "good" and isinstance(error, float) and error > 3.0)
+        ratio = sigma / error if isinstance(error, float) and sigma and error else None
+        verdicts.append(
+            f"| {recording.name} | {_fmt(error if isinstance(error, float) else None)} | "
+            f"{_fmt(sigma if isinstance(sigma, float) else None)} | {_fmt(ratio)} | {status} |"
+        )
         for k, r in enumerate(rows):
             lines.append(
                 f"| {recording.name if k == 0 else ''} | {r.camera} | {r.focal_error:+.1f} | "
@@ -314,6 +339,12 @@ def table(results: list[tuple[Recording, float, dict[str, object], list[Row], st
             )
         notes.append(f"- {recording.name}: {note}{'; WRONG' if wrong else ''}.")
     lines += ["", *notes, "", f"Calibrations that are good and wrong: **{wrong_good}**."]
+    lines += [
+        *verdicts,
+        "",
+        "Accepted results whose 3-D is more than 3% of the subject's size off: "
+        f"**{off_accepted}**.",
+    ]
     return "\n".join(lines)
 
 
