@@ -131,7 +131,7 @@ def test_reconstruct_end_to_end(simulated, tmp_path, camera, algorithm):
         "summary.json",
     ]
 
-    assert (out / "points3d.csv").read_text().splitlines()[0] == "frame,point,x,y,z"
+    assert (out / "points3d.csv").read_text().splitlines()[0] == "frame,point,x,y,z,sigma"
     estimate_file = read_points3d_csv(out / "points3d.csv")
     estimate, frames, points = estimate_file.xyz, estimate_file.frames, estimate_file.points
     truth_file = read_points3d_csv(tmp_path / "sim" / "truth.csv")

@@ -45,7 +45,7 @@ def test_every_person_comes_out_with_a_person_column(two_people):
     sim, out, done = two_people
     assert "People: 2 found" in done.stdout
     header = (out / "points3d.csv").read_text().splitlines()[0]
-    assert header == "person,frame,point,x,y,z"
+    assert header == "person,frame,point,x,y,z,sigma"
     summary = json.loads((out / "summary.json").read_text())
     assert sorted(summary["people"]) == ["1", "2"]
     assert summary["input"]["people"] == "all"

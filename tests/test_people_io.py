@@ -517,6 +517,7 @@ def people_result():
         units="m (test: taken as metres)",
         observation_status=None,
         withheld=None,
+        point_uncertainty=None,
     ), keypoints
 
 

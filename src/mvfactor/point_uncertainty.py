@@ -272,17 +272,17 @@ def propagate(
                 "mki,mkj->mij", jc[rows] * weights[rows, None, None], jp[rows]
             )
             np.add.at(w_b, (block[rows][:, None] - start, cols[rows]), contribution)
-            d = -np.einsum("bij,bcj->bic", v_inverse[start:stop], w_b)  # (b, 3, n_c)
+            d = -v_inverse[start:stop] @ w_b.transpose(0, 2, 1)  # (b, 3, n_c)
             d[~determined[start:stop]] = 0.0
             displacements.append(d)
-            projected += np.einsum("bki,bkc->ic", similarity[start:stop], d)
+            projected += similarity[start:stop].reshape(-1, 7).T @ d.reshape(-1, n_c)
         coefficients = np.linalg.lstsq(gram, projected, rcond=None)[0]  # (7, n_c)
         camera_terms = np.zeros(n_blocks)
         for start, d in zip(range(0, n_blocks, _BLOCK), displacements, strict=True):
             stop = start + len(d)
-            aligned = d - np.einsum("bki,ic->bkc", similarity[start:stop], coefficients)
+            aligned = d - similarity[start:stop] @ coefficients
             camera_terms[start:stop] = np.max(
-                [np.einsum("bkc,cd,bkd->b", aligned, c, aligned) for c in camera_covariances],
+                [np.sum((aligned @ c) * aligned, axis=(1, 2)) for c in camera_covariances],
                 axis=0,
             )
         total = own + np.maximum(camera_terms, 0.0)

@@ -170,6 +170,15 @@ class Reconstruction:
     people: tuple[int, ...] | None = None
     point_uncertainty: PointUncertainty | None = None
 
+    def __post_init__(self) -> None:
+        uncertainty = self.point_uncertainty
+        if uncertainty is not None and uncertainty.sigma.shape != self.points3d.shape[:2]:
+            raise ValueError(
+                f"point_uncertainty.sigma has shape {uncertainty.sigma.shape}, expected "
+                f"{self.points3d.shape[:2]} (the points3d's frames and points): replace it "
+                "(or set it to None) with the points."
+            )
+
     @property
     def n_reconstructed(self) -> int:
         """(frame, point) pairs with a 3-D point."""
