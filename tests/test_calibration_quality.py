@@ -354,3 +354,18 @@ def test_the_centres_uncertainty_scales_with_the_world():
     ):
         assert after["centre"] == pytest.approx(factor * before["centre"])
         assert after["orientation_deg"] == before["orientation_deg"]
+
+
+def test_no_start_is_the_datas_poverty_exit_3():
+    """Too few shared observations for any start: refused as undetermined, not as misuse."""
+    from mvfactor.calibration import self_calibrate
+    from mvfactor.errors import FactorizationError, NoStartError
+
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(100, 500, size=(2, 1, 6, 2))  # 6 points in one frame: no geometry
+    with pytest.raises(NoStartError, match="do not determine the cameras") as caught:
+        self_calibrate(xy, None, None, None, None, None, views=("a", "b"),
+                       image_sizes=[(640, 480)] * 2)  # fmt: skip
+    assert isinstance(caught.value, PoorCalibrationError)  # the command line's exit 3
+    assert isinstance(caught.value, FactorizationError)
+    assert "mvfactor calibrate" in str(caught.value)

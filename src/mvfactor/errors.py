@@ -27,6 +27,7 @@ __all__ = [
     "InputWarning",
     "MetricUpgradeWarning",
     "MvfactorError",
+    "NoStartError",
     "PoorCalibrationError",
 ]
 
@@ -53,6 +54,14 @@ class PoorCalibrationError(MvfactorError):
     def __init__(self, message: str, quality: Any = None) -> None:
         super().__init__(message)
         self.quality = quality
+
+
+class NoStartError(PoorCalibrationError, FactorizationError):
+    """No start for a self-calibration: the data are too poor to calibrate (exit 3).
+
+    The data's poverty (too few observations shared by cameras), not a user's mistake, so
+    the command line exits 3 as for a poor calibration; it is a FactorizationError too.
+    """
 
 
 class MetricUpgradeWarning(UserWarning):

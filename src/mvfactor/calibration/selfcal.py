@@ -67,7 +67,7 @@ from mvfactor.calibration.selection import (
 from mvfactor.calibration.start import pinhole_from_affine, pinhole_from_epipolar
 from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
 from mvfactor.cameras import nearest_rotation
-from mvfactor.errors import DegenerateDataWarning, FactorizationError
+from mvfactor.errors import DegenerateDataWarning, FactorizationError, NoStartError
 from mvfactor.io.calibration import CalibratedCamera
 
 __all__ = [
@@ -427,9 +427,12 @@ def self_calibrate(
             continue  # not enough common observations: the affine hypotheses remain
         hypotheses.append((f"epipolar f0 x {factor:g}", epipolar.cameras, epipolar.points))
     if not hypotheses:
-        raise FactorizationError(
-            "No start for the self-calibration: the weak-perspective factorization failed "
-            "and no two cameras share enough observations for their epipolar geometry."
+        raise NoStartError(
+            "the data do not determine the cameras: no start for the self-calibration (the "
+            "weak-perspective factorization failed and no two cameras share enough "
+            "observations for their epipolar geometry); calibrate over other trials of the "
+            "same rig (mvfactor calibrate), give --intrinsics if the lenses are known, or "
+            "record more motion that several cameras see at once."
         )
     # a start that leaves many points behind its cameras (NaN) is not scored: it would
     # shrink the observations every start is scored on
