@@ -29,19 +29,21 @@ def test_the_sample_reads_with_its_cameras_keypoints_and_visibility(sample):
     tracks = read_tracks(sample)  # .pkl -> deepfly3d
     assert tracks.xy.shape == (7, 15, 38, 2)
     assert tracks.views == tuple(f"camera_{c}" for c in range(7))
-    assert tracks.points[:5] == ("RFCoxa", "RFFemur", "RFTibia", "RFTarsus", "RFClaw")
-    assert tracks.points[15:19] == ("RAntenna", "RStripe1", "RStripe2", "RStripe3")
-    assert tracks.points[19] == "LFCoxa" and tracks.points[-1] == "LStripe3"
+    # the left side first: DeepFly3D's skeleton_fly.py makes 0-18 "visible_left", seen by
+    # its config.py's left_cameras 0-2 (test_handedness checks the side on the 3-D)
+    assert tracks.points[:5] == ("LFCoxa", "LFFemur", "LFTibia", "LFTarsus", "LFClaw")
+    assert tracks.points[15:19] == ("LAntenna", "LStripe1", "LStripe2", "LStripe3")
+    assert tracks.points[19] == "RFCoxa" and tracks.points[-1] == "RStripe3"
     assert tracks.frames.tolist() == list(range(15))
     assert tracks.confidence is None
     seen = ~np.isnan(tracks.xy).any(axis=-1)
     # 3 cameras x 19 keypoints unseen on each side, of 7 x 38: 3/7 exactly
     assert (~seen).sum() * 7 == 3 * seen.size
-    right, left = np.arange(38) < 19, np.arange(38) >= 19
-    for camera, block in [(0, right), (1, right), (2, right), (3, right | left)]:
+    left, right = np.arange(38) < 19, np.arange(38) >= 19
+    for camera, block in [(0, left), (1, left), (2, left), (3, right | left)]:
         assert seen[camera][:, block].all() and not seen[camera][:, ~block].any()
     for camera in (4, 5, 6):
-        assert seen[camera][:, left].all() and not seen[camera][:, ~left].any()
+        assert seen[camera][:, right].all() and not seen[camera][:, ~right].any()
     # x along the 960 px width, y along the 480 px height, as points2d[..., 0] and [..., 1]
     raw = plain_pickle(sample)["points2d"]
     np.testing.assert_array_equal(tracks.xy[seen], raw[seen])

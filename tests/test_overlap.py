@@ -366,7 +366,7 @@ def test_mirror_pairs_of_the_usual_naming_styles():
 
 def test_mirror_pairs_of_deepfly3d_keypoints():
     pairs = mirror_pairs(DEEPFLY3D_POINTS)
-    # keypoints 0-18 are the right side's (RFCoxa ...), 19-37 the same on the left
-    assert pairs == tuple((19 + k, k) for k in range(19))
+    # keypoints 0-18 are the left side's (LFCoxa ...), 19-37 the same on the right
+    assert pairs == tuple((k, 19 + k) for k in range(19))
     for left, right in pairs:
         assert DEEPFLY3D_POINTS[left] == "L" + DEEPFLY3D_POINTS[right][1:]

@@ -797,7 +797,25 @@ def reconstruct(
     _echo_intrinsics(result.calibration, intrinsics)
     if result.calibration is not None:
         _echo_calibration_verdict(result.calibration)
+    _echo_handedness(result.world)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
+
+
+def _echo_handedness(world: dict[str, Any] | None) -> None:
+    """Say, on one line, how the mirror was chosen (summary.json's world.handedness)."""
+    handedness = (world or {}).get("handedness")
+    if not handedness or not handedness["determined"]:
+        return  # undetermined: resolve_mirror warned
+    frames = f"{handedness['agreement']:.0%} of {handedness['n_frames']} frames"
+    if handedness["mirror"].startswith("fixed"):
+        if handedness.get("agrees"):
+            click.echo(f"Mirror: {handedness['mirror']}; the body's handedness agrees ({frames}).")
+        return  # disagreeing: resolve_mirror warned
+    done = "reflected" if handedness["reflected"] else "kept as factorized"
+    click.echo(
+        f"Mirror: from the body's handedness, {done} so that its left side is on its left "
+        f"({frames} agree; summary.json's ambiguities say which points)."
+    )
 
 
 def _associate(

@@ -165,8 +165,12 @@ def skeleton_of_people(
 
 #: A side token of a point name: "left"/"right" anywhere (any case), or a single L/R
 #: starting the name before a capital, digit or separator ("LHip", "RFCoxa", "L_knee"), or
-#: ending it after a separator ("hip_L").
-_SIDE = re.compile(r"(?i:left|right)|^[LR](?=[A-Z0-9_\-. ])|(?<=[_\-. ])[LRlr]$|^[lr](?=[_\-. ])")
+#: ending it after a separator ("hip_L") or, capital, after a small letter (DANNCE's
+#: "EarL", "HindpawR").
+_SIDE = re.compile(
+    r"(?i:left|right)|^[LR](?=[A-Z0-9_\-. ])|(?<=[_\-. ])[LRlr]$|(?<=[a-z])[LR]$"
+    r"|^[lr](?=[_\-. ])"
+)
 _SWAP = {"l": "r", "r": "l", "left": "right", "right": "left"}
 
 
@@ -181,8 +185,8 @@ def mirror_pairs(point_names: Sequence[str]) -> tuple[tuple[int, int], ...]:
     """Return the (left, right) index pairs of points whose names differ only by their side.
 
     ``"LHip"``/``"RHip"``, ``"left_wrist"``/``"right_wrist"``, ``"hip_L"``/``"hip_R"``,
-    DeepFly3D's ``"LFCoxa"``/``"RFCoxa"``: the same part of a bilaterally symmetric body on
-    its two sides. Each pair once, the left (or first) index first, in name order.
+    DANNCE's ``"EarL"``/``"EarR"``, DeepFly3D's ``"LFCoxa"``/``"RFCoxa"``: the same part
+    of a bilaterally symmetric body on its two sides. Each pair once, the left (or first) index first, in name order.
     """
     index = {name: k for k, name in enumerate(point_names)}
     pairs = []

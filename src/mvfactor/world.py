@@ -13,12 +13,18 @@ convention) or +Z, with camera 1's image x axis, made horizontal, as the world's
 :func:`to_world` applies that to a whole reconstruction (points and cameras, of any camera
 model): levelled, the origin on the floor (the lowest points of the recording) below the
 subject's centroid at the first frame, and metric when a known length or the subject's
-height is given. What it cannot know: the levelling assumes level cameras (no roll);
-without a known length the scale stays arbitrary and the summary says so.
+height is given. Affine cameras leave the mirror undetermined: :func:`to_world` resolves
+it from the body's handedness where the point names allow
+(:func:`mvfactor.handedness.body_handedness`), reflecting the reconstruction when the
+body comes out as its mirror image, and warns where they do not; for pinhole cameras
+(perspective, a calibration) it only checks that the body agrees. What it cannot know:
+the levelling assumes level cameras (no roll); without a known length the scale stays
+arbitrary and the summary says so.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
@@ -28,7 +34,8 @@ from numpy.typing import NDArray
 
 from mvfactor.alignment import SimilarityTransform
 from mvfactor.cameras import AffineCamera
-from mvfactor.errors import InputError
+from mvfactor.errors import DegenerateDataWarning, InputError
+from mvfactor.handedness import Handedness, body_handedness
 from mvfactor.io.calibration import CalibratedCamera
 
 if TYPE_CHECKING:
@@ -43,6 +50,7 @@ __all__ = [
     "down_from_cameras",
     "level_rotation",
     "proportion_scale",
+    "resolve_mirror",
     "to_world",
     "transform_camera",
 ]
@@ -251,6 +259,7 @@ def to_world(
     known_length: tuple[str, str, float] | None = None,
     subject_height: float | None = None,
     assume_proportions: bool = True,
+    resolve: bool = True,
 ) -> Reconstruction:
     """Return the reconstruction in a world a user recognises.
 
@@ -281,6 +290,11 @@ def to_world(
         proportions, in metres, about :data:`ASSUMED_SCALE_PERCENT` percent off for one
         adult (``units`` and ``world["scale"]`` say so). False leaves the scale arbitrary.
         Never applied to a given calibration, whose unit is the file's.
+    resolve : bool, default True
+        Resolve the affine cameras' mirror from the body's handedness
+        (:func:`resolve_mirror`; ``world["handedness"]`` says what was found and done),
+        and warn (DegenerateDataWarning) where it cannot be resolved or, for pinhole
+        cameras, where the body disagrees. False keeps the mirror as factorized.
 
     Returns
     -------
@@ -297,13 +311,16 @@ def to_world(
         raise InputError("Give either a known length or the subject's height, not both.")
     if subject_height is not None and up != "auto":
         raise InputError("The subject's height needs the vertical: use up='auto'.")
-    points = result.points3d
-    if not np.isfinite(points[..., 0]).any():
+    if not np.isfinite(result.points3d[..., 0]).any():
         raise InputError("No point was reconstructed: there is no world to set up.")
+    result, handedness, flip = resolve_mirror(result) if resolve else (result, None, np.eye(3))
+    points = result.points3d
     rotation = np.eye(3)
     shift = np.zeros(3)
     vertical = 1 if up_axis == "y" else 2
     info: dict[str, Any] = {"up": up}
+    if handedness is not None:
+        info["handedness"] = _handedness_info(result, handedness, flip)
     if up == "auto":
         rotation = level_rotation(result.cameras, up=up_axis)
         levelled = points @ rotation.T
@@ -377,9 +394,10 @@ def to_world(
     transform = SimilarityTransform(scale, rotation, scale * shift)
     info["transform"] = {
         "note": "X_world = scale * rotation @ X + translation, X in the reconstruction's "
-        "own frame",
+        "own frame (rotation a reflection, determinant -1, when the mirror was resolved "
+        "by reflecting it)",
         "scale": scale,
-        "rotation": rotation.tolist(),
+        "rotation": (rotation @ flip).tolist(),
         "translation": (scale * shift).tolist(),
     }
     cameras = tuple(transform_camera(camera, transform) for camera in result.cameras)
@@ -399,6 +417,141 @@ def to_world(
         world=info,
         calibration=calibration,
         ambiguities=_world_ambiguities(result, info),
+    )
+
+
+def resolve_mirror(result: Reconstruction) -> tuple[Reconstruction, Handedness, FloatArray]:
+    """Choose the mirror image of an affine reconstruction from the body's handedness.
+
+    Parameters
+    ----------
+    result : Reconstruction
+        In its own frame (camera 1's), any camera model.
+
+    Returns
+    -------
+    result : Reconstruction
+        Affine cameras whose body came out as its mirror image: the points and the
+        cameras reflected through camera 1's image plane (z -> -z in its frame), which
+        leaves every image unchanged. Otherwise the result itself.
+    handedness : Handedness
+        Of the body as ``result`` had it (before any reflection); the up of an animal
+        without named feet from the cameras (:func:`down_from_cameras`).
+    flip : (3, 3) array
+        The reflection applied (the identity when none): ``points_out = points @ flip``.
+
+    Warns
+    -----
+    DegenerateDataWarning
+        Affine cameras and a handedness that the body does not determine: the result may
+        be the subject's mirror image. Pinhole cameras and a body that comes out mirrored:
+        perspective (or the calibration) and the body's names disagree.
+    """
+    body, names = _bodies(result, result.points3d)
+    handedness = body_handedness(body, names, up=-down_from_cameras(result.cameras))
+    affine = all(isinstance(camera, AffineCamera) for camera in result.cameras)
+    flip = np.eye(3)
+    if affine and handedness.sign < 0:
+        axis = np.cross(*_axes(result.cameras[0]))
+        axis /= np.linalg.norm(axis)
+        flip = np.eye(3) - 2.0 * np.outer(axis, axis)
+        mirror = SimilarityTransform(1.0, flip, np.zeros(3))
+        result = replace(
+            result,
+            points3d=result.points3d @ flip,
+            cameras=tuple(transform_camera(c, mirror) for c in result.cameras),  # type: ignore[arg-type]
+        )
+    elif affine and handedness.sign == 0:
+        warnings.warn(
+            "the result may be the subject's mirror image (left and right swapped): affine "
+            "cameras cannot tell a scene from its mirror image, and the body could not "
+            f"either ({handedness.reason}). Name the points' sides (LHip/RHip, "
+            "Ear_L/Ear_R) and a front (nose, head; tail), or use --camera perspective "
+            "(camera='perspective').",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    elif handedness.sign < 0:
+        by = (
+            "the calibration's cameras"
+            if result.camera_model == "calibrated"
+            else "perspective (the mirror test, calibration.mirror)"
+        )
+        warnings.warn(
+            f"the body comes out as its mirror image (its left side on its right when it "
+            f"faces forward, {handedness.agreement:.0%} of {handedness.n_frames} frames), "
+            f"although {by} fixed the mirror: check the points' left/right names, or "
+            "whether a camera's images are mirrored.",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    return result, handedness, flip
+
+
+def _handedness_info(
+    result: Reconstruction, handedness: Handedness, flip: FloatArray
+) -> dict[str, Any]:
+    """``world["handedness"]``: what the body said and what was done about the mirror."""
+    info = handedness.to_dict()
+    reflected = bool(np.linalg.det(flip) < 0)
+    affine = all(isinstance(camera, AffineCamera) for camera in result.cameras)
+    if not affine:
+        info["mirror"] = (
+            "fixed by the calibration"
+            if result.camera_model == "calibrated"
+            else "fixed by perspective"
+        )
+        info["agrees"] = None if not handedness.determined else handedness.sign > 0
+    else:
+        info["mirror"] = (
+            "reflected (z -> -z in camera 1's frame) to the body's handedness"
+            if reflected
+            else "as factorized, the body's handedness"
+            if handedness.determined
+            else "as factorized: undetermined, may be the mirror image"
+        )
+    info["reflected"] = reflected
+    info["resolved"] = handedness.determined or not affine
+    right = handedness.sign != 0 and (handedness.sign > 0) != reflected if affine else None
+    info["result"] = (
+        "the subject's handedness"
+        if (right if affine else handedness.sign >= 0)
+        else "undetermined: may be the subject's mirror image"
+        if affine
+        else "the body's mirror image by its names (perspective and the body disagree)"
+    )
+    return info
+
+
+def _mirror_note(result: Reconstruction, info: dict[str, Any], note: str) -> str:
+    """Return the ``mirror:`` ambiguity as the body's handedness left it."""
+    handedness = info.get("handedness")
+    if handedness is None:
+        return note
+    first = result.views[0] if result.views else "1"
+    cues = "; ".join(handedness["cues"])
+    if handedness["mirror"].startswith("fixed"):  # pinhole cameras: checked, not changed
+        agrees = handedness.get("agrees")
+        if agrees is None:
+            return f"{note}; the body's handedness could not check it ({handedness['reason']})"
+        said = "agrees" if agrees else "DISAGREES (its left side comes out on its right)"
+        return f"{note}; the body's handedness {said} ({cues})"
+    if handedness["determined"]:
+        done = (
+            f"the reconstruction was reflected (z -> -z in camera {first!r}'s frame, the "
+            "cameras alike, the images unchanged) so that"
+            if handedness["reflected"]
+            else "as factorized,"
+        )
+        return (
+            "mirror: resolved from the body's handedness, as affine cameras cannot: "
+            f"{done} the body's left side is on its left when it faces forward ({cues}; "
+            f"{handedness['agreement']:.0%} of {handedness['n_frames']} frames agree)"
+        )
+    return (
+        f"mirror: NOT resolved: the reflection z -> -z in camera {first!r}'s frame gives the "
+        "same images and the body could not tell them apart "
+        f"({handedness.get('reason')}); the result may be the mirror image of the subject"
     )
 
 
@@ -424,10 +577,14 @@ def _world_ambiguities(result: Reconstruction, info: dict[str, Any]) -> tuple[st
             else:
                 notes.append("rotation and translation: the calibration file's world")
             notes.append(metric or "scale: the calibration file's unit")
+            if info.get("handedness", {}).get("agrees") is False:
+                notes.append(_mirror_note(result, info, "mirror: fixed by the calibration"))
         elif info["up"] == "auto" and note.startswith(("rotation", "translation")):
             notes.extend(n for n in levelled if n not in notes)
         elif note.startswith("scale") and metric is not None:
             notes.append(metric)
+        elif note.startswith("mirror"):
+            notes.append(_mirror_note(result, info, note))
         else:
             notes.append(note)
     return tuple(notes)

@@ -24,10 +24,17 @@ camera, so such files are refused rather than guessed at.
 
 The keypoints are named as DeepFly3D's 38-point skeleton (``df3d/skeleton_fly.py``:
 per leg body-coxa, coxa-femur, femur-tibia, tibia-tarsus, tarsus tip; then the antenna
-and three abdominal stripes, right side first), spelled as in NeLy-EPFL's
-df3dPostProcessing: ``RFCoxa`` .. ``RFClaw``, ``RM...``, ``RH...``, ``RAntenna``,
-``RStripe1..3``, then the same on the left. The cameras are ``camera_0`` ..
-``camera_6``, as DeepFly3D names their images (``camera_0_img_0.jpg``).
+and three abdominal stripes, the **left** side first): ``LFCoxa`` .. ``LFClaw``,
+``LM...``, ``LH...``, ``LAntenna``, ``LStripe1..3``, then the same on the right
+(``RFCoxa`` ..), as df3dPostProcessing's first ``tracked_joints`` spelled them. The
+side is DeepFly3D's own: its ``skeleton_fly.py`` makes keypoints 0-18 "visible_left",
+seen by cameras 0-2, which its ``config.py`` calls ``left_cameras`` (4-6 the
+``right_cameras``); and in the shared sample's world (proper rotations, positive focal
+lengths, x along the image width: a right-handed world, not a mirror image) keypoints
+0-18 lie on the fly's left when its antennae point forward and its claws down. (A later
+df3dPostProcessing names 0-18 right, for the normalised (row, column) layout, whose
+world is the mirror image.) The cameras are ``camera_0`` .. ``camera_6``, as DeepFly3D
+names their images (``camera_0_img_0.jpg``).
 
 A pickle runs code when loaded: these files are read by an unpickler that builds only
 dicts, lists, tuples, numbers, strings and NumPy arrays, and refuses anything else
@@ -66,9 +73,9 @@ _SIDE_POINTS = (
 )
 
 DEEPFLY3D_POINTS: tuple[str, ...] = tuple(
-    f"{side}{name}" for side in "RL" for name in _SIDE_POINTS
+    f"{side}{name}" for side in "LR" for name in _SIDE_POINTS
 )
-"""DeepFly3D's 38 keypoints in the order of ``points2d``: right side (0-18), left (19-37).
+"""DeepFly3D's 38 keypoints in the order of ``points2d``: left side (0-18), right (19-37).
 
 Per side: the front (F), middle (M) and hind (H) leg's Coxa (body-coxa joint), Femur
 (coxa-femur), Tibia (femur-tibia), Tarsus (tibia-tarsus) and Claw (tarsus tip), then the
