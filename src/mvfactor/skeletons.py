@@ -186,7 +186,8 @@ def mirror_pairs(point_names: Sequence[str]) -> tuple[tuple[int, int], ...]:
 
     ``"LHip"``/``"RHip"``, ``"left_wrist"``/``"right_wrist"``, ``"hip_L"``/``"hip_R"``,
     DANNCE's ``"EarL"``/``"EarR"``, DeepFly3D's ``"LFCoxa"``/``"RFCoxa"``: the same part
-    of a bilaterally symmetric body on its two sides. Each pair once, the left (or first) index first, in name order.
+    of a bilaterally symmetric body on its two sides. Each pair once, the left (or first)
+    index first, in name order.
     """
     index = {name: k for k, name in enumerate(point_names)}
     pairs = []
