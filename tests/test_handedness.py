@@ -282,3 +282,33 @@ def test_a_calibration_and_swapped_names_warn_that_the_body_disagrees(shared_dat
         )
     assert world.world["handedness"]["agrees"] is False
     assert any("DISAGREES" in a for a in world.ambiguities)
+
+
+# ---------------------------------------------------------------- the report's words
+
+
+def test_the_report_no_longer_says_kept_mirrored_of_a_right_handed_result():
+    from mvfactor.report import mirror_rows
+
+    calibration = {"mirror": {"kept": "mirrored", "cost_ratio": 4.37}}
+    world = {"handedness": {"mirror": "fixed by perspective", "agrees": True}}
+    ((name, text),) = mirror_rows(calibration, world)
+    assert name == "Mirror test" and "kept mirrored" not in text
+    assert "mirror image of the affine start" in text and "handedness agrees" in text
+    world["handedness"]["agrees"] = False
+    assert "DISAGREES" in mirror_rows(calibration, world)[0][1]
+
+
+def test_the_report_says_how_an_affine_mirror_was_resolved(shared_data, tmp_path):
+    from mvfactor.cli import main
+
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exit_info:
+        main([
+            "reconstruct", str(shared_data / BALANCING / "pose-associated"), "--min-confidence",
+            "0.3", "--report", "-o", str(out),
+        ])  # fmt: skip
+    assert exit_info.value.code == 0
+    html = (out / "report.html").read_text()
+    assert "reflected so that its left side is on its left" in html
+    assert "the affine model misfits" in html and "--camera perspective" in html

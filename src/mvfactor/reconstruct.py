@@ -16,6 +16,7 @@ from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.factorization import AffineFit, algorithm_r, algorithm_s
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.metric import CAMERA_MODELS as AFFINE_MODELS
+from mvfactor.model_check import WRONG_MODEL, perspective_effects
 from mvfactor.tracks import Tracks, as_tracks
 
 __all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "reconstruct"]
@@ -135,6 +136,9 @@ class Reconstruction:
     units : str
     ambiguities : tuple of str
         What the data cannot determine.
+    perspective_effects : dict or None
+        Affine models, Algorithm S: the perspective left in the residuals and whether the
+        affine model misfits (:func:`mvfactor.model_check.perspective_effects`).
 
     """
 
@@ -163,6 +167,7 @@ class Reconstruction:
     calibration: dict[str, Any] | None = None
     world: dict[str, Any] | None = None
     people: tuple[int, ...] | None = None
+    perspective_effects: dict[str, Any] | None = None
 
     @property
     def n_reconstructed(self) -> int:
@@ -220,6 +225,8 @@ class Reconstruction:
             summary["people"] = self._people_summary(self.people)
         if self.calibration is not None:
             summary["calibration"] = self.calibration
+        if self.perspective_effects is not None:
+            summary["perspective_effects"] = self.perspective_effects
         if self.world is not None:
             summary["world"] = self.world
         if self.observation_status is not None and self.withheld is not None:
@@ -533,7 +540,38 @@ def reconstruct(
         observation_status=status,
         withheld=withheld,
         robust_sigma=sigma,
+        perspective_effects=_perspective_effects(tracks, cameras, fit, algorithm, status),
     )
+
+
+def _perspective_effects(
+    tracks: Tracks,
+    cameras: tuple[AffineCamera, ...],
+    fit: AffineFit,
+    algorithm: str,
+    status: NDArray[np.int8] | None,
+) -> dict[str, Any] | None:
+    """Algorithm S: the perspective left in the affine residuals; warn when it is large."""
+    if algorithm != "S":
+        return None
+    from mvfactor.robust import USED
+
+    used = None if status is None else status == USED
+    effects = perspective_effects(tracks.xy, cameras, fit.points3d, used)
+    if effects["affine_misfits"]:
+        focal = [c["focal_px"] for c in effects["cameras"] if c["focal_px"] is not None]
+        warnings.warn(
+            f"{WRONG_MODEL} for these cameras: perspective is "
+            f"measurable in its residuals ({effects['term_rms_px']:.1f} px RMS of "
+            f"perspective, the same depth order in {effects['sign_agreement']:.0%} of the "
+            f"cameras, implied focal lengths {min(map(abs, focal)):.0f}-"
+            f"{max(map(abs, focal)):.0f} px): the cameras are close to the subject. Use the "
+            "perspective model: --camera perspective, with --image-size W H or --intrinsics "
+            "(camera='perspective' in Python).",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    return effects
 
 
 def _placement(bridges: tuple[Any, ...], views: tuple[str, ...]) -> tuple[str, ...]:
@@ -830,6 +868,7 @@ def _perspective(
                 warnings.filterwarnings(
                     "ignore", "the weak-perspective model", DegenerateDataWarning
                 )
+                warnings.filterwarnings("ignore", WRONG_MODEL, DegenerateDataWarning)
                 # the plain Algorithm S on the complete columns: a start only, among
                 # others (the epipolar ones are robust to gross errors, and the robust
                 # bundle adjustment decides), at a fraction of the robust path's cost

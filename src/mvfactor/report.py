@@ -568,17 +568,7 @@ def _overview(result: ResultFolder, data: dict[str, Any]) -> tuple[str, str]:
         if quality.get("reasons"):
             verdict += ": " + "; ".join(quality["reasons"])
         rows.append(("Calibration quality", _e(verdict)))
-    mirror = calibration.get("mirror") or {}
-    if mirror.get("cost_ratio") is not None:  # None: no affine start, no mirror test
-        rows.append(
-            (
-                "Mirror test",
-                _e(
-                    f"kept {mirror.get('kept')}, cost ratio "
-                    f"{mirror['cost_ratio']:.2f} (near 1: unclear)"
-                ),
-            )
-        )
+    rows.extend((name, _e(text)) for name, text in mirror_rows(calibration, world, s))
     start = calibration.get("start") or {}
     if start.get("kept"):
         rows.append(("Start", _e(f"kept {start['kept']} of {len(start['hypotheses'])} tried")))
@@ -635,6 +625,65 @@ def _observation_text(s: dict[str, Any]) -> str:
     if s.get("min_confidence"):
         text += f" (confidence at least {s['min_confidence']})"
     return text
+
+
+def mirror_rows(
+    calibration: dict[str, Any], world: dict[str, Any], summary: dict[str, Any] | None = None
+) -> list[tuple[str, str]]:
+    """Say how the mirror was chosen (perspective's mirror test, the body's handedness).
+
+    ``calibration["mirror"]["kept"]`` names which of the two affine starts perspective
+    adjusted ("mirrored": the start's mirror image), not the result's handedness, which
+    ``world["handedness"]`` judges from the body's named points. With ``summary``, also
+    whether the affine model misfits (``perspective_effects``).
+    """
+    mirror = calibration.get("mirror") or {}
+    handedness = world.get("handedness") or {}
+    rows = []
+    body = ""
+    if handedness.get("agrees") is True:
+        body = "; the body's handedness agrees (its left side on its left)"
+    elif handedness.get("agrees") is False:
+        body = "; the body's handedness DISAGREES (its left side comes out on its right)"
+    if mirror.get("cost_ratio") is not None:  # None: no affine start, no mirror test
+        start = (
+            "the mirror image of the affine start"
+            if mirror.get("kept") == "mirrored"
+            else "the affine start as factorized"
+        )
+        rows.append(
+            (
+                "Mirror test",
+                f"perspective chose the depth order of {start}, cost ratio "
+                f"{mirror['cost_ratio']:.2f} (near 1: unclear){body}",
+            )
+        )
+    elif handedness and handedness.get("mirror", "").startswith("fixed"):
+        rows.append(("Mirror", f"{handedness['mirror']}{body}"))
+    elif handedness:
+        frames = f"{handedness['agreement']:.0%} of {handedness['n_frames']} frames"
+        if not handedness.get("determined"):
+            text = f"NOT resolved, may be the mirror image ({handedness.get('reason')})"
+        elif handedness.get("reflected"):
+            text = (
+                "from the body's handedness: reflected so that its left side is on its "
+                f"left ({frames})"
+            )
+        else:
+            text = (
+                f"from the body's handedness: as factorized, its left side on its left ({frames})"
+            )
+        rows.append(("Mirror", text))
+    effects = (summary or {}).get("perspective_effects") or {}
+    if effects.get("affine_misfits"):
+        rows.append(
+            (
+                "Camera model",
+                f"the affine model misfits: {effects['term_rms_px']:.1f} px of perspective "
+                "in its residuals; use --camera perspective",
+            )
+        )
+    return rows
 
 
 def _world_text(world: dict[str, Any], camera_model: Any = None) -> str:

@@ -356,41 +356,16 @@ def to_world(
         units = f"m (the mean distance {a}-{b} over the recording set to {metres} m)"
         info["scale"] = {"known_length": [a, b, metres], "factor": scale}
     elif subject_height is not None:
-        if not (np.isfinite(subject_height) and subject_height > 0):
-            raise InputError(f"Expected a subject height above 0 metres, got {subject_height}.")
         # the levelled heights, per person (a subject height needs up="auto")
         heights = _bodies(result, levelled)[0][..., vertical]
-        seen = np.isfinite(heights).any(axis=1)  # a person absent from a frame has no extent
-        extent = np.nanmax(heights[seen], axis=1) - np.nanmin(heights[seen], axis=1)
-        measured = float(np.nanpercentile(extent, HEIGHT_PERCENTILE)) if extent.size else 0.0
-        if not measured > 0:
-            raise InputError("The points have no vertical extent: the height cannot set a scale.")
-        scale = subject_height / measured
-        units = (
-            f"m (the {HEIGHT_PERCENTILE:.0f}th percentile of the points' vertical extent "
-            f"set to the subject's height, {subject_height} m)"
-        )
-        info["scale"] = {"subject_height": subject_height, "factor": scale}
+        scale, units = _height_scale(heights, subject_height, info)
     elif result.camera_model == "calibrated":
         info["scale"] = "the calibration file's unit"
     else:
         assumed = proportion_scale(body, body_names) if assume_proportions else None
         info["scale"] = "arbitrary: give a known length or the subject's height for metres"
         if assumed is not None:
-            scale = assumed
-            said = f"assumed from average adult proportions, about ±{ASSUMED_SCALE_PERCENT}%"
-            units = f"m ({said})"
-            info["scale"] = (
-                f"{said}: the limbs' lengths set to those of a {ASSUMED_STATURE} m adult "
-                "(Winter 2009, after Drillis & Contini 1966); give a known length or the "
-                "subject's height for an exact scale"
-            )
-            info["scale_assumed"] = {
-                "stature_m": ASSUMED_STATURE,
-                "factor": scale,
-                "uncertainty_percent": ASSUMED_SCALE_PERCENT,
-                "segments": [f"{a}-{b}" for a, b in SEGMENT_FRACTIONS],
-            }
+            scale, units = assumed, _say_assumed(assumed, info)
     transform = SimilarityTransform(scale, rotation, scale * shift)
     info["transform"] = {
         "note": "X_world = scale * rotation @ X + translation, X in the reconstruction's "
@@ -418,6 +393,42 @@ def to_world(
         calibration=calibration,
         ambiguities=_world_ambiguities(result, info),
     )
+
+
+def _height_scale(
+    heights: FloatArray, subject_height: float, info: dict[str, Any]
+) -> tuple[float, str]:
+    """Return the scale and unit from the subject's height (``info["scale"]`` says so)."""
+    if not (np.isfinite(subject_height) and subject_height > 0):
+        raise InputError(f"Expected a subject height above 0 metres, got {subject_height}.")
+    seen = np.isfinite(heights).any(axis=1)  # a person absent from a frame has no extent
+    extent = np.nanmax(heights[seen], axis=1) - np.nanmin(heights[seen], axis=1)
+    measured = float(np.nanpercentile(extent, HEIGHT_PERCENTILE)) if extent.size else 0.0
+    if not measured > 0:
+        raise InputError("The points have no vertical extent: the height cannot set a scale.")
+    scale = subject_height / measured
+    info["scale"] = {"subject_height": subject_height, "factor": scale}
+    return scale, (
+        f"m (the {HEIGHT_PERCENTILE:.0f}th percentile of the points' vertical extent "
+        f"set to the subject's height, {subject_height} m)"
+    )
+
+
+def _say_assumed(scale: float, info: dict[str, Any]) -> str:
+    """Describe the scale assumed from adult proportions in ``info``; return the unit."""
+    said = f"assumed from average adult proportions, about ±{ASSUMED_SCALE_PERCENT}%"
+    info["scale"] = (
+        f"{said}: the limbs' lengths set to those of a {ASSUMED_STATURE} m adult "
+        "(Winter 2009, after Drillis & Contini 1966); give a known length or the "
+        "subject's height for an exact scale"
+    )
+    info["scale_assumed"] = {
+        "stature_m": ASSUMED_STATURE,
+        "factor": scale,
+        "uncertainty_percent": ASSUMED_SCALE_PERCENT,
+        "segments": [f"{a}-{b}" for a, b in SEGMENT_FRACTIONS],
+    }
+    return f"m ({said})"
 
 
 def resolve_mirror(result: Reconstruction) -> tuple[Reconstruction, Handedness, FloatArray]:
@@ -460,6 +471,7 @@ def resolve_mirror(result: Reconstruction) -> tuple[Reconstruction, Handedness, 
             result,
             points3d=result.points3d @ flip,
             cameras=tuple(transform_camera(c, mirror) for c in result.cameras),  # type: ignore[arg-type]
+            perspective_effects=_reversed_depth(result.perspective_effects),
         )
     elif affine and handedness.sign == 0:
         warnings.warn(
@@ -485,7 +497,35 @@ def resolve_mirror(result: Reconstruction) -> tuple[Reconstruction, Handedness, 
             DegenerateDataWarning,
             stacklevel=3,
         )
+    effects = result.perspective_effects
+    reversed_depth = (
+        effects is not None
+        and effects["affine_misfits"]
+        and effects["depth_order"] != "as the reconstruction's"
+    )
+    if affine and handedness.determined and reversed_depth:
+        warnings.warn(
+            "the body's handedness and the perspective measured in the affine residuals "
+            "disagree on the mirror image (perspective_effects in summary.json): check "
+            "the points' left/right names, or use --camera perspective.",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
     return result, handedness, flip
+
+
+def _reversed_depth(effects: dict[str, Any] | None) -> dict[str, Any] | None:
+    """Return the perspective effects once reflected: the depths, so the focals, negated."""
+    if effects is None:
+        return None
+    cameras = [
+        {**c, "focal_px": None if c["focal_px"] is None else -c["focal_px"]}
+        for c in effects["cameras"]
+    ]
+    order = effects["depth_order"]
+    reverse = "the reverse of the reconstruction's"
+    flipped = "as the reconstruction's" if order == reverse else reverse
+    return {**effects, "cameras": cameras, "depth_order": flipped}
 
 
 def _handedness_info(
@@ -512,6 +552,10 @@ def _handedness_info(
         )
     info["reflected"] = reflected
     info["resolved"] = handedness.determined or not affine
+    effects = result.perspective_effects
+    if affine and effects is not None and effects["affine_misfits"] and handedness.determined:
+        # perspective is measurable in the residuals: its depth order is a second opinion
+        info["perspective_agrees"] = effects["depth_order"] == "as the reconstruction's"
     right = handedness.sign != 0 and (handedness.sign > 0) != reflected if affine else None
     info["result"] = (
         "the subject's handedness"
@@ -543,10 +587,14 @@ def _mirror_note(result: Reconstruction, info: dict[str, Any], note: str) -> str
             if handedness["reflected"]
             else "as factorized,"
         )
+        second = {
+            True: "; the perspective measured in the residuals agrees",
+            False: "; the perspective measured in the residuals DISAGREES",
+        }.get(handedness.get("perspective_agrees"), "")
         return (
             "mirror: resolved from the body's handedness, as affine cameras cannot: "
             f"{done} the body's left side is on its left when it faces forward ({cues}; "
-            f"{handedness['agreement']:.0%} of {handedness['n_frames']} frames agree)"
+            f"{handedness['agreement']:.0%} of {handedness['n_frames']} frames agree){second}"
         )
     return (
         f"mirror: NOT resolved: the reflection z -> -z in camera {first!r}'s frame gives the "

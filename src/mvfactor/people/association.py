@@ -56,8 +56,9 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from mvfactor.cameras import AffineCamera, motion_matrix
-from mvfactor.errors import InputError, InputWarning
+from mvfactor.errors import DegenerateDataWarning, InputError, InputWarning
 from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.model_check import WRONG_MODEL
 from mvfactor.people.detections import Detections
 from mvfactor.people.epipolar import EPIPOLAR_TOLERANCE, Seed, choose_seed
 from mvfactor.people.identities import Piece, join_pieces
@@ -336,7 +337,9 @@ def associate_people(
         options = dict(reconstruct_options or {})
         if image_size is not None:
             options["image_size"] = image_size
-        seed_fit = reconstruct(seed_tracks, camera=camera, **options)
+        with warnings.catch_warnings():  # the final reconstruction says it, once
+            warnings.filterwarnings("ignore", WRONG_MODEL, DegenerateDataWarning)
+            seed_fit = reconstruct(seed_tracks, camera=camera, **options)
         cameras = seed_fit.cameras
     elif len(cameras) != detections.n_views or not all(
         isinstance(c, AffineCamera | CalibratedCamera) for c in cameras

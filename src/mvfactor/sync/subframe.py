@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor.errors import DegenerateDataWarning
+from mvfactor.model_check import WRONG_MODEL
 from mvfactor.tracks import Tracks
 
 __all__ = ["refine_delays"]
@@ -88,7 +90,9 @@ def refine_delays(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", InputWarning)
             shifted = apply_offsets(tracks, offsets)
-        result = reconstruct(shifted, **options)
+        with warnings.catch_warnings():  # the final reconstruction says it, once
+            warnings.filterwarnings("ignore", WRONG_MODEL, DegenerateDataWarning)
+            result = reconstruct(shifted, **options)
         predicted = result.reproject()
         xy = shifted.xy
         if "min_confidence" in options and shifted.confidence is not None:
