@@ -19,8 +19,8 @@ negative for its mirror image.
   forward, the simulator's 15 joints have no face or feet). Animals: the mean of the
   front points minus that of the back points (:data:`FRONT_WORDS`, :data:`BACK_WORDS`);
 - **up** U, humans: the head, neck and shoulders above the hips and legs. Animals: the
-  body above its feet (:data:`FOOT_WORDS`), else the direction given (the cameras' up,
-  :func:`mvfactor.world.down_from_cameras`, which assumes upright cameras).
+  body above its feet (:data:`FOOT_WORDS`). Without either, the direction given (the
+  cameras' up, :func:`mvfactor.world.down_from_cameras`, which assumes upright cameras).
 
 Each cue gives ``s = (F x L) . U / (|F| |L| |U|)`` per frame (+1 for a body with its
 three directions perpendicular, in a right-handed frame); the frame's score is their mean.
@@ -225,7 +225,7 @@ def _knee_cue(points3d: FloatArray, index: dict[str, int]) -> FloatArray | None:
 
 
 def _animal_cues(
-    points3d: FloatArray, names: Sequence[str], up: FloatArray | None
+    points3d: FloatArray, names: Sequence[str]
 ) -> tuple[list[tuple[str, FloatArray]], tuple[str, FloatArray] | None]:
     """Return the forward cue and the up direction of an animal, from its point names."""
     lower = [name.lower() for name in names]
@@ -253,10 +253,21 @@ def _animal_cues(
         above, below = _mean(points3d, body), _mean(points3d, feet)
         assert above is not None and below is not None
         return forward, (f"the body above {_listing([names[k] for k in feet])}", above - below)
-    if up is not None:
-        direction = np.broadcast_to(np.asarray(up, dtype=np.float64), points3d.shape[::2])
-        return forward, ("the cameras' up (assuming upright cameras)", direction)
     return forward, None
+
+
+_NO_FRONT = (
+    "no named points show which way the body faces (a nose, toes, bent knees; an animal's "
+    "nose, snout, head or antennae and its tail or abdomen)"
+)
+_NO_UP = (
+    "no named points show which way is up (a head above hips, an animal's paws, claws, "
+    "tarsi) and no up direction was given"
+)
+
+
+def _undetermined(cues: Sequence[str], reason: str) -> Handedness:
+    return Handedness(0, float("nan"), 0.0, 0, tuple(cues), reason)
 
 
 def body_handedness(
@@ -282,7 +293,7 @@ def body_handedness(
     names = list(names)
     pairs = mirror_pairs(names)
     if not pairs:
-        return Handedness(0, float("nan"), 0.0, 0, reason="no points are named left and right")
+        return _undetermined((), "no points are named left and right")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a frame without any pair: NaN
         left = np.nanmean(np.stack([points[:, a] - points[:, b] for a, b in pairs]), axis=0)
@@ -293,16 +304,14 @@ def body_handedness(
     if human:
         forward, upward = _human_cues(points, [_key(n) for n in names])
     else:
-        forward, upward = _animal_cues(points, names, None if up is None else np.asarray(up))
+        forward, upward = _animal_cues(points, names)
+    if upward is None and up is not None:  # no named top and bottom: the cameras' up
+        direction = np.broadcast_to(np.asarray(up, dtype=np.float64), points.shape[::2])
+        upward = ("the cameras' up (assuming upright cameras)", direction)
     if not forward:
-        return Handedness(0, float("nan"), 0.0, 0, tuple(cues),
-                          "no named points show which way the body faces (a nose, toes, "
-                          "bent knees; an animal's nose, snout, head or antennae and its "
-                          "tail or abdomen)")  # fmt: skip
+        return _undetermined(cues, _NO_FRONT)
     if upward is None:
-        return Handedness(0, float("nan"), 0.0, 0, tuple(cues),
-                          "no named points show which way is up (an animal's paws, claws, "
-                          "tarsi) and no up direction was given")  # fmt: skip
+        return _undetermined(cues, _NO_UP)
     cues += [f"forward: {', '.join(name for name, _ in forward)}", f"up: {upward[0]}"]
     scores = np.stack([_score(direction, left, upward[1]) for _, direction in forward])
     with warnings.catch_warnings():
@@ -310,8 +319,7 @@ def body_handedness(
         per_frame = np.nanmean(scores, axis=0)
     per_frame = per_frame[np.isfinite(per_frame)]
     if per_frame.size == 0:
-        return Handedness(0, float("nan"), 0.0, 0, tuple(cues),
-                          "the named points are never reconstructed together")  # fmt: skip
+        return _undetermined(cues, "the named points are never reconstructed together")
     score = float(np.median(per_frame))
     agreement = float(np.mean(np.sign(per_frame) == np.sign(score)))
     sign = int(np.sign(score)) if abs(score) >= MIN_SCORE and agreement >= MIN_AGREEMENT else 0
