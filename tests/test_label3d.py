@@ -76,3 +76,19 @@ def test_a_label3d_file_without_labels_is_refused(tmp_path):
         read_tracks(path)
     with pytest.raises(InputError, match="one input|every view"):
         read_tracks([path, path], format="label3d")
+
+
+def test_a_skeleton_in_the_file_names_the_keypoints(label3d_file, tmp_path):
+    from scipy.io import loadmat
+
+    path, _ = label3d_file
+    assert read_tracks(path).points == ("point0", "point1", "point2")  # no skeleton
+    document = {k: v for k, v in loadmat(path).items() if not k.startswith("__")}
+    names = np.array(["EarL", "EarR", "Snout"], dtype=object)
+    document["skeleton"] = {"joint_names": names, "joints_idx": np.array([[1, 3], [2, 3]])}
+    named = tmp_path / "named_label3d_dannce.mat"
+    savemat(named, document)
+    assert read_tracks(named).points == ("EarL", "EarR", "Snout")
+    document["skeleton"] = {"joint_names": names[:2]}  # not one name per keypoint: ignored
+    savemat(named, document)
+    assert read_tracks(named).points == ("point0", "point1", "point2")

@@ -10,7 +10,9 @@ Label3D (the labelling tool of DANNCE) saves one MATLAB file per session, read w
 - ``params``: per camera MATLAB's camera calibration: ``K`` the transposed intrinsic
   matrix (``[fx 0 0; s fy 0; cx cy 1]``), ``r``, ``t`` with ``x_cam = X r + t`` (row
   vectors: OpenCV's R is ``r.T``), ``RDistort`` radial (k1, k2 (, k3)) and ``TDistort``
-  tangential (p1, p2) coefficients, as in OpenCV's model.
+  tangential (p1, p2) coefficients, as in OpenCV's model;
+- ``skeleton`` (optional, Label3D saves it; DANNCE's demo keeps it in a separate
+  ``*_skeleton.mat``): ``joint_names``, the keypoints' names, and ``joints_idx``.
 
 :func:`read_label3d` gives the labels as :class:`~mvfactor.Tracks` and
 :func:`read_label3d_calibration` the cameras as
@@ -85,7 +87,8 @@ def read_label3d(path: PathLike, *, fps: float | None = None) -> Tracks:
     Returns
     -------
     Tracks
-        One view per camera (``camnames``), points ``point00``... in the file's order,
+        One view per camera (``camnames``), points named as the file's ``skeleton``
+        (``joint_names``, as Label3D saves it) or else ``point00``... in the file's order,
         the labelled frames only (``data_frame``; a frame one camera did not label is NaN
         there), pixels in OpenCV's convention (MATLAB's minus 1), no confidence.
 
@@ -127,8 +130,20 @@ def read_label3d(path: PathLike, *, fps: float | None = None) -> Tracks:
     for v, (frames, data) in enumerate(per_view):
         xy[v, np.searchsorted(all_frames, frames)] = data
     width = len(str(max(n_points - 1, 0)))
-    points = tuple(f"point{p:0{width}d}" for p in range(n_points))
+    points = _joint_names(document, n_points) or tuple(
+        f"point{p:0{width}d}" for p in range(n_points)
+    )
     return Tracks(xy=xy, views=views, points=points, frames=all_frames, fps=fps)
+
+
+def _joint_names(document: dict[str, Any], n_points: int) -> tuple[str, ...] | None:
+    """Return the keypoints' names of the file's ``skeleton`` (Label3D saves one), if any."""
+    skeleton = document.get("skeleton")
+    names = skeleton.get("joint_names") if isinstance(skeleton, dict) else None
+    if names is None:
+        return None
+    names = tuple(str(n) for n in np.atleast_1d(names))
+    return names if len(names) == n_points and len(set(names)) == n_points else None
 
 
 def read_label3d_calibration(
