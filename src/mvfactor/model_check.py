@@ -11,7 +11,9 @@ camera's reprojection residuals, ``r ~ -kappa (u - u0) d``, by least squares:
 - ``term_px``: the RMS of the fitted term, pixels: how much perspective the affine model
   leaves unmodelled in this camera;
 - ``focal_px``: ``s / kappa``, the focal length this implies (s the camera's scale,
-  pixels per 3-D unit). It is positive when perspective agrees with the reconstruction's
+  pixels per 3-D unit), roughly: the affine fit absorbs part of the perspective, so it
+  comes out too long (the demo 4,000-6,400 px for 1,680; the DANNCE mice 2,000-3,100 px
+  for 1,640-1,670). It is positive when perspective agrees with the reconstruction's
   depth order (its mirror); a camera whose sign disagrees with the others' measures noise;
 - ``after_px``: the RMS of the residuals once the term is removed, about what a
   first-order perspective model would leave (a full one leaves less: on the DANNCE mouse's

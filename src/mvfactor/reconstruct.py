@@ -559,14 +559,13 @@ def _perspective_effects(
     used = None if status is None else status == USED
     effects = perspective_effects(tracks.xy, cameras, fit.points3d, used)
     if effects["affine_misfits"]:
-        focal = [c["focal_px"] for c in effects["cameras"] if c["focal_px"] is not None]
+        rms = ", ".join(f"{c['residual_px']:.0f}" for c in effects["cameras"])
         warnings.warn(
-            f"{WRONG_MODEL} for these cameras: perspective is "
-            f"measurable in its residuals ({effects['term_rms_px']:.1f} px RMS of "
-            f"perspective, the same depth order in {effects['sign_agreement']:.0%} of the "
-            f"cameras, implied focal lengths {min(map(abs, focal)):.0f}-"
-            f"{max(map(abs, focal)):.0f} px): the cameras are close to the subject. Use the "
-            "perspective model: --camera perspective, with --image-size W H or --intrinsics "
+            f"{WRONG_MODEL} for these cameras: perspective is measurable in its residuals "
+            f"({effects['term_rms_px']:.1f} px RMS of perspective, the same depth order in "
+            f"{effects['sign_agreement']:.0%} of the cameras; residuals {rms} px): the "
+            "subject is too deep for its distance from the cameras. Use the perspective "
+            "model: --camera perspective, with --image-size W H or --intrinsics "
             "(camera='perspective' in Python).",
             DegenerateDataWarning,
             stacklevel=3,
