@@ -49,15 +49,16 @@ def alignment_errors(estimate, reference):
     )
 
 
+@pytest.mark.parametrize("up_axis", ["y", "z"])  # both world frames right-handed
 @pytest.mark.parametrize("motion", ["walk", "sit-stand"])
 @pytest.mark.parametrize("flip", [False, True])
-def test_the_simulated_body_comes_out_right_handed_from_either_mirror_image(motion, flip):
+def test_the_simulated_body_comes_out_right_handed_from_either_mirror_image(motion, flip, up_axis):
     sim = simulate(motion, n_views=3, noise_px=1.0, seed=0)
     result = reconstruct(sim.tracks)
     if flip:
         result = mirrored(result)
         np.testing.assert_allclose(result.reproject(), reconstruct(sim.tracks).reproject())
-    world = to_world(result)
+    world = to_world(result, up_axis=up_axis)
     proper, reflected = alignment_errors(world.points3d, sim.points3d)
     assert proper < 0.05 * reflected  # the truth's handedness, whichever image came in
     handedness = world.world["handedness"]
