@@ -16,6 +16,7 @@ from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.factorization import AffineFit, algorithm_r, algorithm_s
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.metric import CAMERA_MODELS as AFFINE_MODELS
+from mvfactor.model_check import WRONG_MODEL, perspective_effects
 from mvfactor.point_uncertainty import WITH_CAMERAS, PointUncertainty, subject_size
 from mvfactor.tracks import Tracks, as_tracks
 
@@ -140,6 +141,9 @@ class Reconstruction:
     units : str
     ambiguities : tuple of str
         What the data cannot determine.
+    perspective_effects : dict or None
+        Affine models, Algorithm S: the perspective left in the residuals and whether the
+        affine model misfits (:func:`mvfactor.model_check.perspective_effects`).
 
     """
 
@@ -168,6 +172,7 @@ class Reconstruction:
     calibration: dict[str, Any] | None = None
     world: dict[str, Any] | None = None
     people: tuple[int, ...] | None = None
+    perspective_effects: dict[str, Any] | None = None
     point_uncertainty: PointUncertainty | None = None
 
     def __post_init__(self) -> None:
@@ -239,6 +244,8 @@ class Reconstruction:
             }
         if self.calibration is not None:
             summary["calibration"] = self.calibration
+        if self.perspective_effects is not None:
+            summary["perspective_effects"] = self.perspective_effects
         if self.world is not None:
             summary["world"] = self.world
         if self.observation_status is not None and self.withheld is not None:
@@ -557,6 +564,7 @@ def reconstruct(
         withheld=withheld,
         robust_sigma=sigma,
         point_uncertainty=uncertainty,
+        perspective_effects=_perspective_effects(tracks, cameras, fit, algorithm, status),
     )
 
 
@@ -580,6 +588,35 @@ def _affine_uncertainty(
     if status is not None:
         weights = np.where((status == USED) | (status == DOWN_WEIGHTED), weights, 0.0)
     return affine_uncertainty(cameras, fit.points3d, tracks.xy, weights)
+
+
+def _perspective_effects(
+    tracks: Tracks,
+    cameras: tuple[AffineCamera, ...],
+    fit: AffineFit,
+    algorithm: str,
+    status: NDArray[np.int8] | None,
+) -> dict[str, Any] | None:
+    """Algorithm S: the perspective left in the affine residuals; warn when it is large."""
+    if algorithm != "S":
+        return None
+    from mvfactor.robust import USED
+
+    used = None if status is None else status == USED
+    effects = perspective_effects(tracks.xy, cameras, fit.points3d, used)
+    if effects["affine_misfits"]:
+        rms = ", ".join(f"{c['residual_px']:.0f}" for c in effects["cameras"])
+        warnings.warn(
+            f"{WRONG_MODEL} for these cameras: perspective is measurable in its residuals "
+            f"({effects['term_rms_px']:.1f} px RMS of perspective, the same depth order in "
+            f"{effects['sign_agreement']:.0%} of the cameras; residuals {rms} px): the "
+            "subject is too deep for its distance from the cameras. Use the perspective "
+            "model: --camera perspective, with --image-size W H or --intrinsics "
+            "(camera='perspective' in Python).",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    return effects
 
 
 def _placement(bridges: tuple[Any, ...], views: tuple[str, ...]) -> tuple[str, ...]:
@@ -886,6 +923,7 @@ def _perspective(
                 warnings.filterwarnings(
                     "ignore", "the weak-perspective model", DegenerateDataWarning
                 )
+                warnings.filterwarnings("ignore", WRONG_MODEL, DegenerateDataWarning)
                 # the plain Algorithm S on the complete columns: a start only, among
                 # others (the epipolar ones are robust to gross errors, and the robust
                 # bundle adjustment decides), at a fraction of the robust path's cost
