@@ -131,7 +131,9 @@ def test_reconstruct_end_to_end(simulated, tmp_path, camera, algorithm):
         "summary.json",
     ]
 
-    assert (out / "points3d.csv").read_text().splitlines()[0] == "frame,point,x,y,z,sigma"
+    # Algorithm R's frames each have their own cameras: no sigma column for it
+    sigma = ",sigma" if algorithm == "S" else ""
+    assert (out / "points3d.csv").read_text().splitlines()[0] == "frame,point,x,y,z" + sigma
     estimate_file = read_points3d_csv(out / "points3d.csv")
     estimate, frames, points = estimate_file.xyz, estimate_file.frames, estimate_file.points
     truth_file = read_points3d_csv(tmp_path / "sim" / "truth.csv")

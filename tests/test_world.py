@@ -119,7 +119,11 @@ def test_lengths_and_heights_are_measured_per_person():
     two_points = np.concatenate([one.points3d, one.points3d + [5.0, 0.0, 0.0]], axis=1)
     two_points[:10, one.points3d.shape[1] :] = np.nan  # person 2 arrives at frame 10
     two = replace(
-        one, points3d=two_points, points=person_points((1, 2), one.points), people=(1, 2)
+        one,
+        points3d=two_points,
+        points=person_points((1, 2), one.points),
+        people=(1, 2),
+        point_uncertainty=None,
     )
     for kwargs in ({"known_length": ("head", "neck", 0.25)}, {"subject_height": 1.8}):
         alone = to_world(one, **kwargs)
