@@ -1,6 +1,7 @@
 """The Dask backend (mvfactor.chunked) against the in-memory path, on 2 worker processes."""
 
 import json
+import os
 import warnings
 
 import numpy as np
@@ -27,16 +28,27 @@ UNEVEN = (17, 3, 40, 25, 33, 2)
 
 
 @pytest.fixture(scope="module")
-def client():
+def workers_folder(tmp_path_factory):
+    """The working directory of the workers: their own, never the repository's."""
+    return tmp_path_factory.mktemp("workers")
+
+
+@pytest.fixture(scope="module")
+def client(workers_folder):
     import logging
 
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    # the worker processes inherit the working directory: anything a worker writes by a
+    # relative path lands here, not in the folder pytest was started from (two zarr
+    # stores written so were once committed to the repository)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(workers_folder)
+        cluster = distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
     with distributed.Client(cluster) as connected:
         yield connected
     cluster.close()
@@ -218,13 +230,17 @@ def test_bad_zarr_inputs_exit_2_with_one_line_and_no_output(tmp_path):
     assert_user_error(process, "--fill-gaps", "not with --backend dask")
 
 
-def test_cli_on_a_running_scheduler(client, tmp_path):
+def test_cli_on_a_running_scheduler(client, tmp_path, workers_folder):
     """--scheduler ADDRESS: the blocks go to that cluster (here the tests' two workers)."""
     xy, _ = long_walk(90)
     store = write_tracks_zarr(tmp_path / "tracks.zarr", xy.shape[:3], xy, chunk_frames=30)
     address = client.scheduler.address
+    assert set(client.run(os.getcwd).values()) == {str(workers_folder)}
     process = run(tmp_path, "reconstruct", store, "--scheduler", address, "-o", "out")
     assert process.returncode == 0, process.stderr
+    # the workers have another working directory than the command: a store opened by a
+    # relative path would have been written there (`.out.partial-<pid>/...zarr...tmp`)
+    assert list(workers_folder.iterdir()) == []
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["backend"]["scheduler"] == address
     points = zarr.open_group(str(tmp_path / "out" / "points3d.zarr"), mode="r")["points3d"][:]
