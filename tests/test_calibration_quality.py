@@ -276,6 +276,42 @@ def test_reconstruct_raises_with_the_verdict_unless_accepted():
     assert result.calibration["quality"]["status"] == "poor"
 
 
+AFFINE_LIMIT_REMEDY = "the focal lengths came out beyond 20 times the image size"
+
+
+def test_a_refusal_at_the_affine_limit_leads_with_the_weak_perspective_remedy(tmp_path):
+    """Issue 22: "perspective too weak, use weak perspective" comes before the gate's reasons."""
+    from helpers import run
+    from mvfactor.io import write_tracks
+    from mvfactor.simulate import simulate
+
+    far = simulate("walk", n_views=4, camera="weak-perspective", seed=0)  # affine cameras
+    with pytest.raises(PoorCalibrationError) as caught:
+        reconstruct(far.tracks, camera="perspective", image_size=(640, 480))
+    message = str(caught.value)
+    assert message.startswith(AFFINE_LIMIT_REMEDY), message
+    assert 'camera="weak-perspective"' in message and "--camera" not in message
+    assert "poor self-calibration: " in message  # the gate's reasons follow
+    assert caught.value.quality.status == "poor"
+    write_tracks(tmp_path / "far.csv", far.tracks)
+    process = run(
+        tmp_path,
+        "reconstruct",
+        "far.csv",
+        "--camera",
+        "perspective",
+        "--image-size",
+        640,
+        480,
+        "-o",
+        "out",
+    )
+    assert process.returncode == 3, process.stderr
+    assert process.stderr.startswith(f"mvfactor: error: far.csv: {AFFINE_LIMIT_REMEDY}")
+    assert "--camera weak-perspective" in process.stderr.splitlines()[0]
+    assert "camera=" not in process.stderr
+
+
 def test_the_centres_uncertainty_scales_with_the_world():
     from mvfactor import to_world
     from mvfactor.simulate import simulate

@@ -218,3 +218,17 @@ def test_the_sample_is_reconstructed_in_one_frame_for_both_sides(sample):
     assert np.nanmedian(error) < 0.10 * size, np.nanmedian(error) / size
     (note,) = [a for a in result.ambiguities if a.startswith("placement:")]
     assert "'camera_3'" in note
+
+
+@pytest.mark.slow
+def test_perspective_on_the_sample_is_refused_in_one_line_not_a_traceback(tmp_path, sample):
+    """Issue 22: cv2.solvePnPRansac asserted on this sample's start and the program died."""
+    process = run(tmp_path, "reconstruct", sample, "--camera", "perspective", "-o", "f1")
+    assert "Traceback" not in process.stderr and "cv2.error" not in process.stderr
+    # 7 cameras over 15 frames do not determine the pinhole cameras: the gate refuses
+    assert process.returncode == 3, process.stderr
+    assert len(process.stderr.splitlines()) == 1, process.stderr
+    assert process.stderr.startswith("mvfactor: error: ") and "poor self-calibration" in (
+        process.stderr
+    )
+    assert not (tmp_path / "f1").exists()

@@ -567,3 +567,105 @@ def test_point_input_errors():
         compare_points(estimate, truth, transform="best")  # type: ignore[arg-type]
     identity = SimilarityTransform(1.0, np.eye(3), np.zeros(3))
     assert compare_points(truth, truth, transform=identity).mean == 0.0
+
+
+# --- the command line: every length in the reference's unit (issue 22) ------------------
+
+
+def _evaluate(cwd, *args):
+    from helpers import run
+
+    process = run(cwd, "evaluate", *args)
+    assert process.returncode == 0, process.stderr
+    return process.stdout
+
+
+def _length_cells(text):
+    """Every '<number> <unit>' of the tables (not px, %, deg)."""
+    import re
+
+    units = re.findall(r"-?\d+\.\d+ ([a-z-]+)\b", text)
+    return [unit for unit in units if unit not in ("px", "deg")]
+
+
+def test_evaluate_in_millimetres_for_a_millimetre_reference(tmp_path, shared_data):
+    """The anipose mouse's calibration is in mm: evaluate printed '186.777 m' before."""
+    from helpers import run
+    from mvfactor.io.calibration import read_calibration, write_calibration
+
+    mouse = shared_data / "sleap-anipose-mouse"
+    reference = mouse / "calibration.toml"
+    process = run(tmp_path, "reconstruct", mouse, "--calibration", reference, "-o", "out")
+    assert process.returncode == 0, process.stderr
+    # our result in metres, saying so: the transform into the reference world is x1000
+    metres = [
+        CalibratedCamera(c.name, c.size, c.matrix, c.distortions, c.rotation, c.translation / 1e3)
+        for c in read_calibration(reference)
+    ]
+    write_calibration(tmp_path / "out" / "calibration.toml", metres, {"units": "m"})
+    out = _evaluate(tmp_path, "out", "--reference-calibration", reference)
+    assert "Units: mm (" in out and "guessed from its cameras' spacing" in out
+    assert "scale 1000" in out and "0.000 mm" in out
+    cells = _length_cells(out.split("Cameras against", 1)[1])
+    assert cells and set(cells) == {"mm"}, out
+    saved = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    assert saved["units"] == "mm"
+    # a unit the file states wins over the guess; --reference-units over both
+    stated = tmp_path / "stated.toml"
+    write_calibration(stated, read_calibration(reference), {"units": "m"})
+    assert "Units: m (stated in stated.toml)" in _evaluate(
+        tmp_path, "out", "--reference-calibration", "stated.toml"
+    )
+    given = _evaluate(
+        tmp_path, "out", "--reference-calibration", reference, "--reference-units", "cm"
+    )
+    assert "Units: cm (given" in given and set(_length_cells(given.split("Cameras", 1)[1])) == {
+        "cm"
+    }
+
+
+def test_the_unit_of_a_calibration_that_does_not_state_it(shared_data):
+    from mvfactor.io.calibration import guess_calibration_units, read_calibration
+
+    pose2sim = shared_data / "pose2sim-demo" / "S00_Calibration" / "Calib_qualisys.toml"
+    mouse = shared_data / "sleap-anipose-mouse" / "calibration.toml"
+    assert guess_calibration_units(read_calibration(pose2sim))[0] == "m"  # Qualisys: metres
+    unit, spacing = guess_calibration_units(read_calibration(mouse))
+    assert unit == "mm" and 200 < spacing < 500  # a mouse arena's cameras, ~0.3 m apart
+
+
+def test_evaluate_a_simulation_against_its_truth(tmp_path):
+    """`mvfactor simulate`, `reconstruct`, then `evaluate --reference-points truth.csv`."""
+    from helpers import run
+
+    assert run(tmp_path, "simulate", "-o", "sim").returncode == 0
+    assert run(tmp_path, "reconstruct", "sim/tracks.csv", "-o", "res").returncode == 0
+    out = _evaluate(tmp_path, "res", "--reference-points", "sim/truth.csv")
+    assert "Units: m (stated in sim/truth_cameras.json)" in out
+    saved = json.loads((tmp_path / "res" / "evaluation.json").read_text())
+    own = saved["points_after_own_similarity"]
+    # noise-free weak-perspective tracks: the shape is exact up to a similarity
+    assert own["n_pairs"] > 0 and own["mean"] < 1e-6
+    assert "points_after_camera_transform" not in saved
+    process = run(tmp_path, "evaluate", "res")
+    assert process.returncode == 2 and "--reference-points" in process.stderr
+    # a reference that does not state its unit is not given one
+    (tmp_path / "other.csv").write_bytes((tmp_path / "sim" / "truth.csv").read_bytes())
+    out = _evaluate(tmp_path, "res", "--reference-points", "other.csv")
+    assert "does not state its unit" in out and " m " not in out
+
+
+def test_the_console_gives_the_centres_uncertainty_in_the_results_unit(tmp_path):
+    """'centre 0.02 units' was printed for a result in metres."""
+    from helpers import run
+
+    sim = run(tmp_path, "simulate", "--camera", "perspective", "--views", 4, "-o", "sim")
+    assert sim.returncode == 0, sim.stderr
+    common = ("reconstruct", "sim/tracks.csv", "--camera", "perspective")
+    metric = run(tmp_path, *common, "--image-size", 640, 480, "--subject-height", 1.75, "-o", "a")
+    assert metric.returncode == 0, metric.stderr
+    line = next(x for x in metric.stdout.splitlines() if x.startswith("Uncertainty"))
+    assert " units" not in line and line.count(" m, orientation") == 4, line
+    arbitrary = run(tmp_path, *common, "--image-size", 640, 480, "-o", "b")
+    line = next(x for x in arbitrary.stdout.splitlines() if x.startswith("Uncertainty"))
+    assert line.count(" x the cameras' mean distance, orientation") == 4, line

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from helpers import run
 from mvfactor.errors import InputError, InputWarning
 from mvfactor.io.keypoints import KEYPOINT_SETS, keypoint_set
 from mvfactor.io.openpose import read_openpose
@@ -697,7 +698,11 @@ def test_the_subject_followed_is_named(tmp_path):
     (note,) = [str(w.message) for w in caught if "several people" in str(w.message)]
     assert "cam01: person 1 of 2 in its first file, found in 19 of 20 frames" in note
     assert "cam02" not in note  # one person there: nothing to choose
-    assert "--person N" in note
+    # issue 22: a Python caller is told in Python's terms, the command line in its own
+    assert "Give person=N to follow" in note and "--person" not in note
+    process = run(tmp_path, "convert", "pose", "tracks.csv", "--format", "openpose")
+    assert process.returncode == 0, process.stderr
+    assert "Give --person N to follow" in process.stderr and "person=N" not in process.stderr
     with pytest.warns(InputWarning, match=r"\(asked for\): cam01: person 0 of 2"):
         read_openpose(tmp_path / "pose", keypoints="BODY_25", person=0)
     with warnings.catch_warnings():

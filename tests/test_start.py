@@ -235,3 +235,23 @@ def test_reconstruct_goes_on_from_the_epipolar_starts_when_the_factorization_fai
     orientation, focal = errors(result.cameras, small.cameras)
     assert orientation.max() < 2.0
     assert np.abs(focal).max() < 5.0
+
+
+def test_an_opencv_assertion_in_pnp_drops_the_start_not_the_program(lab, affine, monkeypatch):
+    """Issue 22: SQPnP asserts on degenerate points (the DeepFly3D fly): that start is out."""
+    cv2 = pytest.importorskip("cv2")
+
+    def asserting(*args, **kwargs):
+        # what OpenCV 5 raises there: "(-215:Assertion failed) ++num_null_vectors_ <= 6"
+        raise cv2.error("sqpnp.cpp:274: error: (-215:Assertion failed) ++num_null_vectors_ <= 6")
+
+    monkeypatch.setattr(cv2, "solvePnPRansac", asserting)
+    xy = lab.tracks.xy
+    with pytest.raises(FactorizationError, match="could not be registered"):
+        epipolar(xy, np.isfinite(xy[..., 0]), focal=1700.0)
+    subset, cameras, points = affine
+    result = calibrate(subset, cameras, points)  # the affine starts remain in the race
+    assert result.start_kept.startswith("affine")
+    assert not any(name.startswith("epipolar") for name, _ in result.start_costs)
+    orientation, _ = errors(result.cameras, lab.cameras)
+    assert orientation.max() < 3.0

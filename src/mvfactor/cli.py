@@ -19,7 +19,7 @@ from typing import Any, NoReturn, TextIO
 
 import click
 
-from mvfactor.errors import MvfactorError, PoorCalibrationError
+from mvfactor.errors import MvfactorError, PoorCalibrationError, command_line_spelling
 from mvfactor.io.atomic import check_output_folder, staged_folder
 from mvfactor.io.load import TRACK_FORMATS
 from mvfactor.io.results import EXPORT_FORMATS
@@ -734,7 +734,7 @@ def reconstruct(
                 min_confidence=min_confidence,
             )
         except MvfactorError as exc:
-            raise type(exc)(f"{label}: {exc}") from None
+            raise _about(exc, label) from None
     size = _image_size(image_sizes, tracks.n_views)
     try:
         result = run(
@@ -758,7 +758,7 @@ def reconstruct(
             result, up, up_axis, known_length=known_length, subject_height=subject_height
         )
     except MvfactorError as exc:  # the data's fault: say which input
-        raise type(exc)(f"{label}: {exc}") from None
+        raise _about(exc, label) from None
     result, postprocessing = _postprocess(result, fill_gaps, filter_name, cutoff)
     exports = _exports(result, output_formats)
     with staged_folder(out, overwrite) as staging:
@@ -796,7 +796,7 @@ def reconstruct(
     )
     _echo_intrinsics(result.calibration, intrinsics)
     if result.calibration is not None:
-        _echo_calibration_verdict(result.calibration)
+        _echo_calibration_verdict(result.calibration, result.units)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 
@@ -861,7 +861,7 @@ def _associate(
                         detections, cameras=everyone.cameras, min_confidence=min_confidence
                     )
     except MvfactorError as exc:
-        raise type(exc)(f"{label}: {exc}") from None
+        raise _about(exc, label) from None
     people = ", ".join(
         f"{item['person']} in {item['frames_present']} frames"
         for item in association.summary()["people"]
@@ -870,16 +870,22 @@ def _associate(
     return association, association.tracks
 
 
-def _echo_calibration_verdict(calibration: dict[str, Any]) -> None:
-    """Print the uncertainty and the quality gate's verdict; warn when not converged/poor."""
+def _echo_calibration_verdict(calibration: dict[str, Any], units: str) -> None:
+    """Print the uncertainty and the quality gate's verdict; warn when not converged/poor.
+
+    ``units``: the result's (``Reconstruction.units``), whose unit the centres are in.
+    """
+    from mvfactor.reconstruct import length_unit
+
     if "uncertainty" in calibration:
 
         def number(value: float | None, digits: str) -> str:
             return "undetermined" if value is None else format(value, digits)
 
+        unit = length_unit(units)
         parts = [
             f"{item['name']} focal {number(item['focal_percent'], '.2g')}%, centre "
-            f"{number(item['centre'], '.2g')} units, orientation "
+            f"{number(item['centre'], '.2g')} {unit}, orientation "
             f"{number(item['orientation_deg'], '.2g')} deg"
             for item in calibration["uncertainty"]
         ]
@@ -1002,7 +1008,7 @@ def calibrate(
                 min_confidence=min_confidence,
             )
         except MvfactorError as exc:
-            raise type(exc)(f"{label}: {exc}") from None
+            raise _about(exc, label) from None
         trials.append(tracks)
         if entry is not None:
             synced[label] = entry
@@ -1054,7 +1060,7 @@ def calibrate(
         click.echo(f"{entry['name']} ({entry['n_frames']} frames): median px {medians}.")
     _echo_intrinsics(world.calibration, intrinsics)
     if world.calibration is not None:
-        _echo_calibration_verdict(world.calibration)
+        _echo_calibration_verdict(world.calibration, world.units)
     click.echo(f"Wrote {', '.join(p.name for p in written)} to {out}/.")
 
 
@@ -1096,110 +1102,213 @@ def _echo_intrinsics(calibration: dict[str, Any] | None, intrinsics: Path | None
 @click.argument("outdir", type=click.Path(file_okay=False, path_type=Path))
 @click.option(
     "--reference-calibration",
-    required=True,
     type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
     help="The reference cameras (anipose/Pose2Sim TOML, e.g. a wand calibration), in the "
-    "order of the reconstruction's views.",
+    "order of the reconstruction's views. Needed unless --reference-points is given.",
 )
 @click.option(
     "--reference-points",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Reference 3-D points (TRC, C3D, 3-D CSV or NPZ), matched by point name and "
-    "frame; default: the same detections triangulated with the reference cameras.",
+    help="Reference 3-D points (TRC, C3D, 3-D CSV or NPZ, e.g. simulate's truth.csv), "
+    "matched by point name and frame; default: the same detections triangulated with the "
+    "reference cameras.",
 )
-def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path | None) -> None:
-    """Compare a reconstruction in OUTDIR with a reference calibration (and 3-D points).
+@click.option(
+    "--reference-units",
+    type=click.Choice(["m", "cm", "mm"]),
+    default=None,
+    help="The length unit of the reference world. Default: the one the reference files "
+    "state (a TOML's [metadata] units, a TRC's or C3D's units), else guessed from the "
+    "reference cameras' spacing (said so), else unnamed.",
+)
+def evaluate(
+    outdir: Path,
+    reference_calibration: Path | None,
+    reference_points: Path | None,
+    reference_units: str | None,
+) -> None:
+    """Compare a reconstruction in OUTDIR with a reference calibration and/or 3-D points.
 
     Our cameras are moved into the reference's world by one similarity transform fitted
     to the camera centres and orientations; printed per camera: focal length, principal
     point, centre and orientation errors. Then the 3-D error of points3d.csv against the
-    reference points, after that transform and after the points' own best similarity.
-    Writes OUTDIR/evaluation.json.
+    reference points, after that transform and after the points' own best similarity
+    (only the latter without --reference-calibration: any reconstruction, e.g. of
+    `mvfactor simulate`'s tracks against its truth.csv). Every length is in the reference
+    world's unit. Writes OUTDIR/evaluation.json.
     """
-    import json
-
-    import numpy as np
-
-    from mvfactor.evaluate import compare_calibrations, compare_points
     from mvfactor.io.atomic import to_jsonable, write_json_atomic
     from mvfactor.io.calibration import read_calibration
     from mvfactor.io.load import read_points3d
-    from mvfactor.io.results import CALIBRATION_FILE
-    from mvfactor.triangulation import triangulate
 
-    calibration_path = outdir / CALIBRATION_FILE
-    if not calibration_path.is_file():
+    if reference_calibration is None and reference_points is None:
+        raise click.UsageError("Give --reference-calibration, --reference-points, or both.")
+    points_path = outdir / "points3d.csv"
+    if not points_path.is_file():
         raise click.UsageError(
-            f"{calibration_path}: not found; evaluate needs the output folder of "
-            "`mvfactor reconstruct --camera perspective` (or --calibration)."
+            f"{points_path}: not found; evaluate needs the output folder of `mvfactor "
+            "reconstruct`."
         )
-    estimated = read_calibration(calibration_path)
-    reference = read_calibration(reference_calibration)
-    cameras = compare_calibrations(estimated, reference)
-    ours = read_points3d(outdir / "points3d.csv")
-    if reference_points is None and _has_people(outdir):
-        # which detection is whose is the association's and is not in the folder: there
-        # are no "same detections" to triangulate with the reference
+    ours = read_points3d(points_path)
+    theirs = read_points3d(reference_points) if reference_points is not None else None
+    reference = cameras = None
+    if reference_calibration is not None:
+        reference = read_calibration(reference_calibration)
+        cameras = _compare_cameras(outdir, reference)
+    unit, unit_source = _reference_units(
+        reference_units, reference_calibration, reference, reference_points, theirs
+    )
+    document: dict[str, Any] = {
+        "reference_calibration": None
+        if reference_calibration is None
+        else str(reference_calibration),
+        "units": unit,
+        "units_source": unit_source,
+    }
+    click.echo(f"Units: {unit} ({unit_source}).")
+    if cameras is not None:
         click.echo(
             f"Cameras against {reference_calibration}, after one similarity of the world "
             "fitted to their centres and orientations:"
         )
-        click.echo(cameras.format_table())
+        click.echo(cameras.format_table(unit))
+        document["cameras"] = cameras.to_dict()
+    if theirs is None and _has_people(outdir):
+        # which detection is whose is the association's and is not in the folder: there
+        # are no "same detections" to triangulate with the reference
         click.echo(
             "3-D: not compared (a result of several people; give --reference-points, a "
             "points3d CSV with a person column, to compare it)."
         )
-        write_json_atomic(
-            outdir / "evaluation.json",
-            to_jsonable(
-                {
-                    "reference_calibration": str(reference_calibration),
-                    "reference_points": None,
-                    "cameras": cameras.to_dict(),
-                }
-            ),
-        )
-        return
-    if reference_points is not None:
-        theirs = read_points3d(reference_points)
-        source = str(reference_points)
+        document["reference_points"] = None
     else:
-        summary_path = outdir / "summary.json"
-        try:
-            summary = json.loads(summary_path.read_text(encoding="utf-8"))
-            recorded = summary["input"]
-            min_confidence = float(summary.get("min_confidence", 0.0))
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise click.UsageError(
-                f"{summary_path}: cannot tell which detections were used ({exc}); give "
-                "--reference-points."
-            ) from None
-        tracks = _read_inputs(
-            tuple(Path(p) for p in recorded["paths"]),
-            recorded["format"],
-            recorded["keypoints"],
-            recorded["person"],
-            recorded["individual"],
-            tuple(recorded["frame_offsets"]),
-            recorded["fps"],
-        )
-        from mvfactor.io.points3d import Points3D
+        if theirs is None:
+            assert reference is not None and reference_calibration is not None
+            theirs = _triangulated_reference(outdir, reference)
+            source = f"the same detections triangulated with {reference_calibration}"
+        else:
+            source = str(reference_points)
+        document["reference_points"] = source
+        document.update(_compare_3d(ours, theirs, cameras, source, points_path, unit))
+    write_json_atomic(outdir / "evaluation.json", to_jsonable(document))
 
-        theirs = Points3D(
-            triangulate(tracks, reference, min_confidence=min_confidence),
-            tracks.frames,
-            tracks.points,
-            tracks.fps,
-            None,
+
+def _compare_cameras(outdir: Path, reference: Any) -> Any:
+    """Our calibration.toml against the reference cameras (evaluate)."""
+    from mvfactor.evaluate import compare_calibrations
+    from mvfactor.io.calibration import read_calibration
+    from mvfactor.io.results import CALIBRATION_FILE
+
+    calibration_path = outdir / CALIBRATION_FILE
+    if not calibration_path.is_file():
+        raise click.UsageError(
+            f"{calibration_path}: not found; --reference-calibration compares the cameras "
+            "of `mvfactor reconstruct --camera perspective` (or --calibration); for other "
+            "results give --reference-points alone."
         )
-        source = f"the same detections triangulated with {reference_calibration}"
+    return compare_calibrations(read_calibration(calibration_path), reference)
+
+
+def _reference_units(
+    given: str | None,
+    calibration_path: Path | None,
+    reference: Any,
+    points_path: Path | None,
+    points: Any,
+) -> tuple[str, str]:
+    """Return the reference world's length unit, and how it is known (evaluate)."""
+    from mvfactor.io.calibration import guess_calibration_units, read_calibration_units
+
+    if given is not None:
+        return given, "given, --reference-units"
+    if calibration_path is not None:
+        stated = read_calibration_units(calibration_path)
+        if stated is not None:
+            return stated, f"stated in {calibration_path}"
+    if points is not None and points.units:
+        return str(points.units), f"stated in {points_path}"
+    if points_path is not None:  # `mvfactor simulate`'s truth.csv: its cameras say
+        simulated = _simulated_units(points_path)
+        if simulated is not None:
+            return simulated
+    if reference is not None and len(reference) > 1:
+        unit, spacing = guess_calibration_units(reference)
+        return unit, (
+            f"{calibration_path} does not state its unit; guessed from its cameras' spacing, "
+            f"a median {spacing:.3g} apart; give --reference-units if wrong"
+        )
+    return "ref-units", (
+        f"{points_path} does not state its unit; give --reference-units to name it"
+    )
+
+
+def _simulated_units(points_path: Path) -> tuple[str, str] | None:
+    """Return the unit of `mvfactor simulate`'s truth.csv, which truth_cameras.json states."""
+    import json
+
+    beside = points_path.with_name(_SIMULATED_CAMERAS)
+    if points_path.name != _SIMULATED_TRUTH or not beside.is_file():
+        return None
+    try:
+        stated = str(json.loads(beside.read_text(encoding="utf-8"))["units"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return ("m", f"stated in {beside}") if stated.startswith("metres") else None
+
+
+def _triangulated_reference(outdir: Path, reference: Any) -> Any:
+    """Return the result's detections triangulated with the reference cameras (evaluate)."""
+    import json
+
+    from mvfactor.io.points3d import Points3D
+    from mvfactor.triangulation import triangulate
+
+    summary_path = outdir / "summary.json"
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+        recorded = summary["input"]
+        min_confidence = float(summary.get("min_confidence", 0.0))
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise click.UsageError(
+            f"{summary_path}: cannot tell which detections were used ({exc}); give "
+            "--reference-points."
+        ) from None
+    tracks = _read_inputs(
+        tuple(Path(p) for p in recorded["paths"]),
+        recorded["format"],
+        recorded["keypoints"],
+        recorded["person"],
+        recorded["individual"],
+        tuple(recorded["frame_offsets"]),
+        recorded["fps"],
+    )
+    return Points3D(
+        triangulate(tracks, reference, min_confidence=min_confidence),
+        tracks.frames,
+        tracks.points,
+        tracks.fps,
+        None,
+    )
+
+
+def _compare_3d(
+    ours: Any, theirs: Any, cameras: Any, source: str, points_path: Path, unit: str
+) -> dict[str, Any]:
+    """Print and return the 3-D comparisons (evaluate).
+
+    After the cameras' transform (when there are reference cameras), and after the
+    points' own similarity.
+    """
+    import numpy as np
+
+    from mvfactor.evaluate import compare_points
+
     names = [name for name in ours.points if name in theirs.points]
     frames = np.intersect1d(ours.frames, theirs.frames)
     if not names or frames.size == 0:
-        raise click.UsageError(
-            f"{source}: no point name and frame in common with {outdir / 'points3d.csv'}."
-        )
+        raise click.UsageError(f"{source}: no point name and frame in common with {points_path}.")
 
     def pick(points: Any) -> Any:
         order = np.argsort(points.frames)
@@ -1207,30 +1316,19 @@ def evaluate(outdir: Path, reference_calibration: Path, reference_points: Path |
         columns = [points.points.index(name) for name in names]
         return points.xyz[rows][:, columns]
 
-    with_cameras = compare_points(pick(ours), pick(theirs), transform=cameras, names=names)
     own = compare_points(pick(ours), pick(theirs), names=names)
-    click.echo(
-        f"Cameras against {reference_calibration}, after one similarity of the world fitted "
-        "to their centres and orientations:"
-    )
-    click.echo(cameras.format_table())
+    comparisons = [own]
+    document: dict[str, Any] = {"points_after_own_similarity": own.to_dict()}
+    if cameras is not None:
+        with_cameras = compare_points(pick(ours), pick(theirs), transform=cameras, names=names)
+        comparisons.insert(0, with_cameras)
+        document = {"points_after_camera_transform": with_cameras.to_dict(), **document}
     click.echo(f"3-D against {source} ({len(names)} points, per point in evaluation.json):")
-    for comparison in (with_cameras, own):
+    for comparison in comparisons:
         overall = compare_points(pick(ours), pick(theirs), transform=comparison.transform)
-        _, table = overall.format_table().split("\n", 1)  # our own caption instead
+        _, table = overall.format_table(unit).split("\n", 1)  # our own caption instead
         click.echo(f"Aligned by {_aligned_by(comparison)}:\n{table}")
-    write_json_atomic(
-        outdir / "evaluation.json",
-        to_jsonable(
-            {
-                "reference_calibration": str(reference_calibration),
-                "reference_points": source,
-                "cameras": cameras.to_dict(),
-                "points_after_camera_transform": with_cameras.to_dict(),
-                "points_after_own_similarity": own.to_dict(),
-            }
-        ),
-    )
+    return document
 
 
 def _has_people(outdir: Path) -> bool:
@@ -1428,6 +1526,10 @@ def simulate(
     click.echo(f"Wrote {out / 'tracks.csv'}, truth.csv, truth_cameras.json.")
 
 
+#: What `mvfactor simulate` writes: the true points, and the cameras (with the units).
+_SIMULATED_TRUTH, _SIMULATED_CAMERAS = "truth.csv", "truth_cameras.json"
+
+
 def _write_simulation(out: Path, simulation: Any, motion: str) -> None:
     from mvfactor.io import write_csv, write_json_atomic, write_points3d_csv
 
@@ -1575,6 +1677,34 @@ for _command in (cli, *cli.commands.values()):
     _verbosity_options(_command)
 
 
+def _about(exc: MvfactorError, label: str | os.PathLike[str]) -> MvfactorError:
+    """Return the error with the input it concerns before it, unless it names it already.
+
+    A message that starts with ``label`` or a path inside it (``T/poses: no such file or
+    folder`` for the label ``T/poses`` or ``T``) keeps its own name: it is not said twice.
+    """
+    message = str(exc)
+    head = message.split(": ", 1)[0] if ": " in message else ""
+    where = Path(label)
+    if (
+        head
+        and (Path(head) == where or where in Path(head).parents)
+        and (Path(head).exists() or head in {str(where), *map(str, _current_inputs())})
+    ):
+        return exc
+    error = type(exc)(f"{label}: {message}")
+    if isinstance(exc, PoorCalibrationError):  # the verdict goes with the message
+        error.quality = exc.quality
+    return error
+
+
+def _current_inputs() -> tuple[Path, ...]:
+    """Return the command's INPUT paths (none outside a command)."""
+    context = click.get_current_context(silent=True)
+    inputs = context.params.get("inputs", ()) if context is not None else ()
+    return tuple(Path(p) for p in inputs or ())
+
+
 def _fail(message: str, code: int = EXIT_USER_ERROR) -> NoReturn:
     click.echo(f"mvfactor: error: {message}", err=True)
     sys.exit(code)
@@ -1588,7 +1718,8 @@ def main(argv: list[str] | None = None) -> None:
     previous = progress.mode()
     progress.configure("auto")  # a bar on a terminal, silence in pipes and logs
     try:
-        code = cli.main(args=argv, prog_name="mvfactor", standalone_mode=False)
+        with command_line_spelling():  # messages name options as --person N, not person=N
+            code = cli.main(args=argv, prog_name="mvfactor", standalone_mode=False)
     except click.UsageError as exc:
         if type(exc).__name__ == "NoArgsIsHelpError":  # `mvfactor` alone: the help
             click.echo(exc.format_message())

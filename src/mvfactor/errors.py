@@ -14,10 +14,16 @@ the numerics ran into:
 
 The command line turns every :class:`MvfactorError` into one line on stderr and
 exit code 2 (3 for a :class:`PoorCalibrationError`).
+
+A message that names an option says it the way the caller gives it: ``person=N`` to a
+Python caller, ``--person N`` on the command line (:func:`option_text`, which the
+command line switches with :func:`command_line_spelling`).
 """
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 __all__ = [
@@ -28,7 +34,32 @@ __all__ = [
     "MetricUpgradeWarning",
     "MvfactorError",
     "PoorCalibrationError",
+    "command_line_spelling",
+    "option_text",
 ]
+
+#: "api" (a Python caller) or "cli" (mvfactor's command line): how messages name options.
+_SPELLING = ["api"]
+
+
+def option_text(api: str, cli: str) -> str:
+    """Return how a message names an option: ``cli`` under the command line, else ``api``.
+
+    ``option_text("person=N", "--person N")`` is ``"--person N"`` while
+    :func:`command_line_spelling` is in effect (``mvfactor ...``), ``"person=N"`` in a
+    Python session. A message is then in one language, never both.
+    """
+    return cli if _SPELLING[-1] == "cli" else api
+
+
+@contextlib.contextmanager
+def command_line_spelling() -> Iterator[None]:
+    """Within the block, messages name options as the command line spells them."""
+    _SPELLING.append("cli")
+    try:
+        yield
+    finally:
+        _SPELLING.pop()
 
 
 class MvfactorError(Exception):
@@ -53,6 +84,19 @@ class PoorCalibrationError(MvfactorError):
     def __init__(self, message: str, quality: Any = None) -> None:
         super().__init__(message)
         self.quality = quality
+
+    def led_by(self, advice: Sequence[str]) -> PoorCalibrationError:
+        """Return the refusal with ``advice`` put before the quality gate's reasons.
+
+        ``advice``: what the calibration itself found to try first, each a sentence
+        without its full stop (e.g. ``SelfCalibration.advice``: perspective too weak to
+        measure, use the weak-perspective model); none: this very error.
+        """
+        if not advice:
+            return self
+        first = "; ".join(advice)
+        error = PoorCalibrationError(f"{first}. Besides, {self}", quality=self.quality)
+        return error
 
 
 class MetricUpgradeWarning(UserWarning):

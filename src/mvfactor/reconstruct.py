@@ -18,7 +18,7 @@ from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.metric import CAMERA_MODELS as AFFINE_MODELS
 from mvfactor.tracks import Tracks, as_tracks
 
-__all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "reconstruct"]
+__all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "length_unit", "reconstruct"]
 
 #: ``camera=``: the affine models of the factorization, and the full pinhole model.
 CAMERA_MODELS = (*AFFINE_MODELS, "perspective")
@@ -36,6 +36,27 @@ _UNITS = {
     "subject; images alone cannot tell the true size (give a known length)",
     "calibrated": "those of the calibration file's translations (metres for anipose and Pose2Sim)",
 }
+
+
+def length_unit(units: str) -> str:
+    """Return what to write after a length of a reconstruction whose ``units`` are these.
+
+    ``units`` is :attr:`Reconstruction.units`: ``"m (...)"`` (a metric world) gives
+    ``"m"``, and likewise ``"cm"``, ``"mm"``; the orthographic model's pixels ``"px"``;
+    the perspective model's arbitrary scale ``"x the cameras' mean distance"`` (its one
+    unit); any other arbitrary scale ``"arbitrary units"``; a given calibration's world
+    ``"calibration units"`` (the file's, which it may not state).
+    """
+    head = units.split(" ", 1)[0].rstrip(":")
+    if head in ("m", "cm", "mm"):
+        return head
+    if units == _UNITS["orthographic"]:
+        return "px"
+    if units == _UNITS["perspective"]:
+        return "x the cameras' mean distance"
+    if units.startswith("arbitrary"):
+        return "arbitrary units"
+    return "calibration units"
 
 
 def _ambiguities(
@@ -791,7 +812,7 @@ def _perspective(
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
     from mvfactor.calibration.quality import assess
-    from mvfactor.errors import FactorizationError
+    from mvfactor.errors import FactorizationError, PoorCalibrationError
     from mvfactor.triangulation import reprojection_errors, triangulate
 
     work = tracks
@@ -888,7 +909,12 @@ def _perspective(
         }
     points3d = triangulate(tracks, cameras)
     distances = reprojection_errors(cameras, points3d, tracks.xy)
-    quality = assess(calibration, cameras, distances, accept_poor=accept_poor)
+    try:
+        quality = assess(calibration, cameras, distances, accept_poor=accept_poor)
+    except PoorCalibrationError as refusal:  # the remedy the calibration found comes first
+        if not calibration.advice:
+            raise
+        raise refusal.led_by(calibration.advice) from None
     for caught in held:
         warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
     info["quality"] = quality.to_dict()

@@ -64,7 +64,7 @@ from mvfactor.calibration.selection import (
 from mvfactor.calibration.start import pinhole_from_affine, pinhole_from_epipolar
 from mvfactor.calibration.uncertainty import CameraUncertainty, camera_uncertainty
 from mvfactor.cameras import nearest_rotation
-from mvfactor.errors import DegenerateDataWarning, FactorizationError
+from mvfactor.errors import DegenerateDataWarning, FactorizationError, option_text
 from mvfactor.io.calibration import CalibratedCamera
 
 __all__ = [
@@ -172,6 +172,11 @@ class SelfCalibration:
     start_kept : str
         The hypothesis the final adjustment started from: the lowest probe cost, unless
         its refinement ended beyond the affine limit and the next one's did not.
+    advice : tuple of str
+        What the calibration itself found to try before anything else, each a sentence
+        without its full stop: a focal length beyond :data:`AFFINE_LIMIT` times the image
+        size (:func:`affine_limit_advice`). A refusal by the quality gate leads with it
+        (:meth:`~mvfactor.errors.PoorCalibrationError.led_by`).
 
     """
 
@@ -186,6 +191,7 @@ class SelfCalibration:
     model_steps: tuple[ModelStep, ...] = ()
     start_costs: tuple[tuple[str, float], ...] = ()
     start_kept: str = ""
+    advice: tuple[str, ...] = ()
 
     @property
     def mirror_cost_ratio(self) -> float:
@@ -510,15 +516,11 @@ def self_calibrate(
         scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
         if not scale < 0.5 * previous:
             break
+    advice: tuple[str, ...] = ()
     if np.any(bundle.cameras.focal > limit):
-        warnings.warn(
-            "The focal lengths came out beyond "
-            f"{AFFINE_LIMIT:.0f} times the image size (the affine limit): the perspective "
-            "effects in these detections are too weak to calibrate the cameras (subject "
-            "far or small). Use the weak-perspective camera model.",
-            DegenerateDataWarning,
-            stacklevel=3,
-        )
+        advice = (affine_limit_advice(),)
+        sentence = advice[0][0].upper() + advice[0][1:] + "."
+        warnings.warn(sentence, DegenerateDataWarning, stacklevel=3)
     size_list = [(int(w), int(h)) for w, h in np.round(sizes)]
     cameras = bundle.cameras.to_cameras(views, size_list)
     uncertainty = camera_uncertainty(
@@ -544,6 +546,23 @@ def self_calibrate(
             (name, float(cost)) for (name, _, _), cost in zip(hypotheses, all_costs, strict=True)
         ),
         start_kept=hypotheses[kept][0],
+        advice=advice,
+    )
+
+
+def affine_limit_advice() -> str:
+    """Return the remedy when focal lengths end beyond :data:`AFFINE_LIMIT` x the image size.
+
+    One sentence, without its full stop: the perspective effects are too weak to measure
+    (a subject far or small against the cameras' distance), and the weak-perspective
+    camera model fits such data.
+    """
+    model = option_text('camera="weak-perspective"', "--camera weak-perspective")
+    return (
+        f"the focal lengths came out beyond {AFFINE_LIMIT:.0f} times the image size (the "
+        "affine limit): the perspective effects in these detections are too weak to "
+        "calibrate the cameras (subject far or small); use the weak-perspective camera "
+        f"model ({model}, the default)"
     )
 
 

@@ -255,16 +255,23 @@ def pinhole_from_epipolar(
                 f"Camera {best + 1} sees only {usable.size} of the points triangulated by the "
                 "others: it cannot be registered."
             )
-        found, rvec, tvec, pnp_inliers = cv2.solvePnPRansac(
-            points[usable],
-            normalised[best, usable],
-            eye,
-            None,
-            iterationsCount=200,
-            reprojectionError=threshold,
-            confidence=0.999,
-            flags=cv2.SOLVEPNP_SQPNP,
-        )
+        try:
+            found, rvec, tvec, pnp_inliers = cv2.solvePnPRansac(
+                points[usable],
+                normalised[best, usable],
+                eye,
+                None,
+                iterationsCount=200,
+                reprojectionError=threshold,
+                confidence=0.999,
+                flags=cv2.SOLVEPNP_SQPNP,
+            )
+        except cv2.error as exc:
+            # OpenCV asserts on degenerate samples (SQPnP: "num_null_vectors_ <= 6" when
+            # the points are nearly collinear or coplanar): this start is not available
+            raise FactorizationError(
+                f"Camera {best + 1} could not be registered (PnP failed on degenerate points)."
+            ) from exc
         if not found or pnp_inliers is None or len(pnp_inliers) < MIN_REGISTRATION_POINTS:
             raise FactorizationError(f"Camera {best + 1} could not be registered (PnP failed).")
         chosen = usable[np.asarray(pnp_inliers).ravel().astype(np.intp)]

@@ -20,14 +20,18 @@ camera, then a ``[metadata]`` table. For example (Pose2Sim's demo, abridged)::
   (focal lengths and principal point in pixels). ``distortions``: OpenCV's k1, k2, p1, p2
   (a fifth, k3, is accepted and kept); for a fisheye camera, the fisheye model's k1..k4.
 - ``rotation``: Rodrigues vector (axis times angle, radians) of the rotation R from world
-  to camera coordinates; ``translation``: t, in the units of the world (metres in anipose
-  and Pose2Sim). A world point X is at ``R X + t`` in the camera frame (x right, y down,
+  to camera coordinates; ``translation``: t, in the units of the world (metres in
+  Pose2Sim, the board's unit in anipose). A world point X is at ``R X + t`` in the camera frame (x right, y down,
   z forward), whose centre is the world point ``-R^T t``.
 - Camera tables are those named ``cam_1``, ``cam_01``... and any other table with a
   camera key (``matrix``, ``rotation``...); a camera table lacking a key is an error. Their
   order in the file is kept (anipose sorts them by table name, which is the same order
-  for ``cam_01``, ``cam_02``...). ``[metadata]`` is ignored on reading. ``name`` defaults
-  to the table name, ``fisheye`` to false.
+  for ``cam_01``, ``cam_02``...). ``[metadata]`` is ignored on reading, but for its
+  ``units`` (``"m"``, ``"cm"``, ``"mm"``: the unit of the translations), which mvfactor
+  writes and :func:`read_calibration_units` reads; anipose and Pose2Sim write none
+  (anipose's unit is that of its board's squares, usually millimetres; Pose2Sim's metres:
+  :func:`guess_calibration_units`). ``name`` defaults to the table name, ``fisheye`` to
+  false.
 
 :meth:`CalibratedCamera.project` implements OpenCV's projection (``cv2.projectPoints``;
 ``cv2.fisheye.projectPoints`` when ``fisheye``), so the same calibration gives the same
@@ -51,7 +55,21 @@ from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, write_text_atomic
 from mvfactor.io.generic_csv import _read_text
 
-__all__ = ["CalibratedCamera", "as_cameras", "read_calibration", "write_calibration"]
+__all__ = [
+    "LENGTH_UNITS",
+    "CalibratedCamera",
+    "as_cameras",
+    "guess_calibration_units",
+    "read_calibration",
+    "read_calibration_units",
+    "write_calibration",
+]
+
+#: The length units a calibration or a 3-D file may state, in metres.
+LENGTH_UNITS: Mapping[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: Cameras further apart than this (median over the pairs, world units) are taken to be
+#: in millimetres when the file does not say: a lab's cameras are 0.2-20 m apart.
+MILLIMETRE_SPACING = 50.0
 
 FloatArray = NDArray[np.float64]
 
@@ -306,6 +324,51 @@ def read_calibration(path: PathLike) -> tuple[CalibratedCamera, ...]:
     if not cameras:
         raise InputError(f"{name}: no camera table found; expected {_EXPECTED}.")
     return tuple(cameras)
+
+
+def read_calibration_units(path: PathLike) -> str | None:
+    """Return the length unit a calibration TOML states (``[metadata] units``), or None.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_calibration`, and for a ``units`` other than those of
+        :data:`LENGTH_UNITS`.
+
+    """
+    name = os.fspath(path)
+    try:
+        document = tomllib.loads(_read_text(path, _EXPECTED))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{name}: not valid TOML: {exc}; expected {_EXPECTED}.") from None
+    metadata = document.get("metadata")
+    units = metadata.get("units") if isinstance(metadata, dict) else None
+    if units is None:
+        return None
+    if units not in LENGTH_UNITS:
+        raise InputError(
+            f"{name}, [metadata]: expected `units` to be one of {', '.join(LENGTH_UNITS)}, "
+            f"got {units!r}."
+        )
+    return str(units)
+
+
+def guess_calibration_units(cameras: Sequence[CalibratedCamera]) -> tuple[str, float]:
+    """Guess the unit of a calibration that does not state it, from its cameras' spacing.
+
+    Returns ``"mm"`` when the median distance between two camera centres is above
+    :data:`MILLIMETRE_SPACING` world units, else ``"m"``, and that median. A guess: cameras
+    50 m apart in metres (a stadium) or 5 cm apart in millimetres (a stereo head) are
+    taken wrongly; a file's stated ``units`` (:func:`read_calibration_units`) decides.
+    """
+    centres = np.array([camera.centre for camera in as_cameras(cameras)])
+    pairs = [
+        float(np.linalg.norm(centres[a] - centres[b]))
+        for a in range(len(centres))
+        for b in range(a + 1, len(centres))
+    ]
+    spacing = float(np.median(pairs)) if pairs else float("nan")
+    return ("mm" if spacing > MILLIMETRE_SPACING else "m"), spacing
 
 
 def write_calibration(

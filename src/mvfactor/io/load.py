@@ -16,6 +16,10 @@ label3d    Label3D / DANNCE labels (MATLAB), all views  ``.mat``
 deepfly3d  DeepFly3D result pickle, all views           ``.pkl``
 ========== ============================================ ==================================
 
+anipose's layout, one folder per camera each holding that camera's SLEAP, DeepLabCut or
+movement file (``session/back/``, ``session/mid/``, ... or the camera folders themselves),
+is read as those files, the cameras named after the folders (:func:`camera_folder_layout`).
+
 3-D points (:func:`read_points3d`, :func:`write_points3d`): ``csv`` (frame, point, x, y,
 z), ``trc`` (OpenSim), ``c3d``, ``npz`` (with ``points3d``).
 
@@ -31,10 +35,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from mvfactor.errors import InputError
+from mvfactor.errors import InputError, option_text
 from mvfactor.io.atomic import PathLike
 from mvfactor.io.generic_csv import read_csv, write_csv
-from mvfactor.io.multiview import ViewTracks, as_paths, stack_views
+from mvfactor.io.multiview import ViewTracks, as_paths, named_after_folders, stack_views
 from mvfactor.io.npz import read_npz, write_npz
 from mvfactor.io.points3d import (
     Points3D,
@@ -52,6 +56,7 @@ __all__ = [
     "DETECTION_FORMATS",
     "POINTS3D_FORMATS",
     "TRACK_FORMATS",
+    "camera_folder_layout",
     "detect_points3d_format",
     "detect_tracks_format",
     "is_points3d_input",
@@ -76,6 +81,9 @@ TRACK_FORMATS = (
 
 #: Formats with one file (or folder) per camera, given in camera order.
 PER_CAMERA_FORMATS = ("openpose", "deeplabcut", "sleap", "movement")
+
+#: Formats read from camera folders (anipose's layout, :func:`camera_folder_layout`).
+_FOLDER_FORMATS = ("auto", "deeplabcut", "sleap", "movement")
 
 DETECTION_FORMATS = PER_CAMERA_FORMATS
 """The names of the formats :func:`read_detections` reads: those that hold several people."""
@@ -110,25 +118,142 @@ def _missing(path: Path) -> InputError:
     return InputError(f"{path}: no such file or folder.")
 
 
+#: The suffixes of one camera's tracks file in a camera folder (anipose's layout), the
+#: preferred first: DeepLabCut writes the same analysis as .h5 and .csv.
+_CAMERA_FILE_SUFFIXES = (".h5", ".hdf5", ".nc", ".csv")
+
+
+def _entries(folder: Path) -> list[Path]:
+    """Return the folder's entries that are not hidden, in natural order (cam2, cam10)."""
+    import re
+
+    try:
+        entries = [p for p in folder.iterdir() if not p.name.startswith(".")]
+    except OSError as exc:
+        raise InputError(f"{folder}: cannot list the folder: {exc.strerror or exc}.") from None
+    return sorted(
+        entries,
+        key=lambda p: [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", p.name)],
+    )
+
+
+def _holds_json(folder: Path) -> bool:
+    return any(p.suffix.lower() == ".json" and p.is_file() for p in _entries(folder))
+
+
+def camera_file(folder: Path) -> Path | None:
+    """Return the one tracks file a camera folder holds, or None when it holds none.
+
+    A tracks file is a SLEAP or DeepLabCut ``.h5``/``.hdf5``, a movement ``.nc`` or a
+    DeepLabCut ``.csv`` (its first cell ``scorer``); other files (videos, SLEAP's ``.slp``
+    projects, calibrations) are not. DeepLabCut's ``.h5`` and ``.csv`` of one analysis
+    (the same name) count as one, and the ``.h5`` is read.
+
+    Raises
+    ------
+    InputError
+        When the folder holds tracks files of several names: which one is the camera's
+        cannot be told.
+    """
+    files = [
+        p
+        for p in _entries(folder)
+        if p.suffix.lower() in _CAMERA_FILE_SUFFIXES
+        and p.is_file()
+        and (p.suffix.lower() != ".csv" or _first_cell(p) == "scorer")
+    ]
+    if not files:
+        return None
+    if len({p.with_suffix("") for p in files}) > 1:
+        names = ", ".join(p.name for p in files)
+        raise InputError(
+            f"{folder}: holds several tracks files ({names}); expected one per camera "
+            "folder: give the files themselves, one per camera."
+        )
+    return min(files, key=lambda p: _CAMERA_FILE_SUFFIXES.index(p.suffix.lower()))
+
+
+def camera_folder_layout(paths: Sequence[Path]) -> tuple[list[Path], list[str]] | None:
+    """Read anipose's layout: one folder per camera, each holding that camera's tracks file.
+
+    ``paths`` is one folder whose sub-folders are the camera folders (``session/`` holding
+    ``back/ mid/ side/ top/``, in natural order; sub-folders without a tracks file, and
+    the session's own files such as ``calibration.toml`` or anipose's ``points3d.h5``, are
+    left alone), or the camera folders themselves, in camera order. Returns the tracks
+    files (see :func:`camera_file`), one per camera, and the cameras' names: the
+    folders'. None when ``paths`` are not folders, or are OpenPose's (folders of ``.json``
+    files).
+
+    Raises
+    ------
+    InputError
+        When some of several camera folders given hold a tracks file and others none,
+        or a folder holds several.
+    """
+    if not paths or not all(p.is_dir() for p in paths) or any(map(_holds_json, paths)):
+        return None
+    folders = list(paths)
+    if len(paths) == 1:  # the session's folder (its own files are anipose's outputs)
+        below = [p for p in _entries(paths[0]) if p.is_dir()]
+        if any(map(_holds_json, below)):
+            return None
+        cameras = [p for p in below if camera_file(p) is not None]
+        folders = cameras or folders
+    files = [camera_file(folder) for folder in folders]
+    found = [file for file in files if file is not None]
+    if not found:
+        return None
+    for folder, file in zip(folders, files, strict=True):
+        if file is None:
+            raise InputError(
+                f"{folder}: holds no tracks file; expected one camera's SLEAP, DeepLabCut "
+                f"or movement file, as {found[0]} in its folder."
+            )
+    return found, [folder.name or folder.resolve().name for folder in folders]
+
+
+def _first_cell(path: Path) -> str:
+    return _first_line(path).split(",", 1)[0].strip().strip('"').lower()
+
+
+#: 3-D formats a user may give where 2-D tracks are read.
+_POINTS3D_SUFFIXES = {".trc": "OpenSim TRC", ".c3d": "C3D"}
+
+
 def detect_tracks_format(paths: PathLike | Sequence[PathLike]) -> str:
     """Return the track format of ``paths`` from their suffix and layout.
+
+    Folders of camera folders holding tracks files (:func:`camera_folder_layout`) have
+    the format of those files.
 
     Raises
     ------
     InputError
         When a path does not exist or its format cannot be told.
     """
-    first = as_paths(paths)[0]
+    path_list = as_paths(paths)
+    first = path_list[0]
     if not first.exists():
         raise _missing(first)
     suffix = first.suffix.lower()
     if first.is_dir():
         if suffix in _FILE_SUFFIXES:
             raise InputError(f"{first}: is a folder; expected a {suffix} file.")
-        return "openpose"
+        layout = camera_folder_layout(path_list)
+        return "openpose" if layout is None else detect_tracks_format(layout[0])
+    if suffix in _POINTS3D_SUFFIXES:
+        compare = option_text(
+            "mvfactor.evaluate.compare_points on the points read by read_points3d",
+            f"mvfactor evaluate RESULT --reference-points {first.name}",
+        )
+        raise InputError(
+            f"{first}: is a 3-D file ({_POINTS3D_SUFFIXES[suffix]}: points in space, not "
+            "what cameras saw); expected each camera's 2-D tracks (OpenPose, DeepLabCut, "
+            "SLEAP, movement, Label3D, DeepFly3D or the tracks CSV). To compare a "
+            f"reconstruction with it: {compare}."
+        )
     if suffix == ".csv":
-        head = _first_line(first).split(",", 1)[0].strip().strip('"').lower()
-        return "deeplabcut" if head == "scorer" else "csv"
+        return "deeplabcut" if _first_cell(first) == "scorer" else "csv"
     if suffix == ".npz":
         return "npz"
     if suffix in (".nc", ".netcdf", ".nc4"):
@@ -206,6 +331,18 @@ def read_tracks(
     """
     path_list = as_paths(paths)
     format = str(format).strip().lower()
+    layout = camera_folder_layout(path_list) if format in _FOLDER_FORMATS else None
+    if layout is not None:  # anipose's: the files inside, named after their folders
+        with named_after_folders(*layout):
+            return read_tracks(
+                layout[0],
+                format,
+                keypoints=keypoints,
+                person=person,
+                individual=individual,
+                frame_offsets=frame_offsets,
+                fps=fps,
+            )
     name = detect_tracks_format(path_list) if format == "auto" else format
     if name not in TRACK_FORMATS:
         raise InputError(
@@ -328,6 +465,12 @@ def read_detections(
     """
     path_list = as_paths(paths)
     format = str(format).strip().lower()
+    layout = camera_folder_layout(path_list) if format in _FOLDER_FORMATS else None
+    if layout is not None:  # anipose's: the files inside, named after their folders
+        with named_after_folders(*layout):
+            return read_detections(
+                layout[0], format, keypoints=keypoints, frame_offsets=frame_offsets, fps=fps
+            )
     name = detect_tracks_format(path_list) if format == "auto" else format
     if name not in TRACK_FORMATS:
         raise InputError(

@@ -33,6 +33,7 @@ __all__ = [
     "ViewTracks",
     "as_paths",
     "keep_every_frame",
+    "named_after_folders",
     "parse_frame_offsets",
     "stack_view_detections",
     "stack_views",
@@ -60,6 +61,30 @@ def keep_every_frame() -> Iterator[None]:
         yield
     finally:
         _EVERY_FRAME.reset(token)
+
+
+# The files inside camera folders (anipose's layout) and the camera each one is.
+_FOLDER_NAMES: ContextVar[dict[Path, str] | None] = ContextVar(
+    "mvfactor_folder_names", default=None
+)
+
+
+@contextmanager
+def named_after_folders(files: Sequence[Path], names: Sequence[str]) -> Iterator[None]:
+    """Within this block, the cameras of these files are called ``names``.
+
+    For one camera folder per camera, each holding that camera's file (anipose's
+    ``back/``, ``mid/``, ...): the folder the user gave names the camera, not the file
+    inside it (``minimal_back_proofread.analysis.h5``). :func:`view_names_from_files`,
+    which every per-camera reader uses, answers with them.
+    """
+    token = _FOLDER_NAMES.set(
+        {Path(f).absolute(): str(n) for f, n in zip(files, names, strict=True)}
+    )
+    try:
+        yield
+    finally:
+        _FOLDER_NAMES.reset(token)
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,8 +128,12 @@ def view_names_from_files(files: Sequence[Path], suffix: str = "") -> list[str]:
     """Name each camera after its file: the stem, or the folder when the stems coincide.
 
     ``suffix`` is removed from the end of the stems (e.g. ``.analysis`` for SLEAP's
-    ``*.analysis.h5``).
+    ``*.analysis.h5``). Files read from camera folders (:func:`named_after_folders`) are
+    named after those folders.
     """
+    given = _FOLDER_NAMES.get()
+    if given and all(Path(f).absolute() in given for f in files):
+        return [given[Path(f).absolute()] for f in files]
     stems = [f.stem.removesuffix(suffix) if suffix else f.stem for f in files]
     stems = [stem or f.stem for stem, f in zip(stems, files, strict=True)]
     if len(set(stems)) == len(stems):

@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor import progress
-from mvfactor.errors import InputError, InputWarning
+from mvfactor.errors import InputError, InputWarning, option_text
 from mvfactor.io.atomic import PathLike
 from mvfactor.io.keypoints import KEYPOINT_SETS, canonical_name, keypoint_set
 from mvfactor.io.multiview import (
@@ -218,8 +218,8 @@ def read_openpose(
         where = _display(folders[0].parent) if len(folders) > 1 and len(parents) == 1 else ""
         notes.append(
             f"{where or ', '.join(map(_display, folders))}: several people are detected; followed "
-            f"({how}): {'; '.join(chosen)}. Pass person=N (--person N) to follow the N-th "
-            "person of the first file instead (from 0)."
+            f"({how}): {'; '.join(chosen)}. Give {option_text('person=N', '--person N')} to "
+            "follow the N-th person of the first file instead (from 0)."
         )
     for note in notes:
         warnings.warn(note, InputWarning, stacklevel=2)
@@ -391,7 +391,8 @@ def _camera_folders(paths: PathLike | Sequence[PathLike]) -> list[Path]:
             raise InputError(
                 f"{_display(root)}: holds no .json file and no sub-folder of .json files; "
                 "expected one camera's OpenPose JSON files (one per frame), or one folder of "
-                f"them per camera (e.g. cam01_json/, cam02_json/).{hint}"
+                "them per camera (e.g. cam01_json/, cam02_json/), or one folder per camera "
+                f"holding its SLEAP or DeepLabCut file (anipose's layout).{hint}"
             )
         return cameras
     folders = [Path(p) for p in paths]
@@ -997,7 +998,8 @@ def _follow_subject(
         if person >= len(first_rows):
             raise InputError(
                 f"{first}: has {len(first_rows)} people; expected at least {person + 1} to "
-                f"follow person={person} (counted from 0)."
+                f"follow {option_text(f'person={person}', f'--person {person}')} (counted "
+                "from 0)."
             )
         if first_rows[person] < 0:
             raise InputError(

@@ -159,7 +159,12 @@ def write_reconstruction(
         write_calibration(
             calibration_path,
             result.cameras,  # type: ignore[arg-type]
-            {"adjusted": result.camera_model == "perspective", "error": _mean_rms(result)},
+            {
+                "adjusted": result.camera_model == "perspective",
+                "error": _mean_rms(result),
+                # the translations' unit, when the world is metric (evaluate reads it)
+                **({"units": "m"} if result.units.startswith("m (") else {}),
+            },
         )
         paths.append(calibration_path)
     write_json_atomic(paths[1], to_jsonable(cameras_document(result)))
