@@ -21,8 +21,8 @@ camera, then a ``[metadata]`` table. For example (Pose2Sim's demo, abridged)::
   (a fifth, k3, is accepted and kept); for a fisheye camera, the fisheye model's k1..k4.
 - ``rotation``: Rodrigues vector (axis times angle, radians) of the rotation R from world
   to camera coordinates; ``translation``: t, in the units of the world (metres in
-  Pose2Sim, the board's unit in anipose). A world point X is at ``R X + t`` in the camera frame (x right, y down,
-  z forward), whose centre is the world point ``-R^T t``.
+  Pose2Sim, the board's unit in anipose). A world point X is at ``R X + t`` in the camera
+  frame (x right, y down, z forward), whose centre is the world point ``-R^T t``.
 - Camera tables are those named ``cam_1``, ``cam_01``... and any other table with a
   camera key (``matrix``, ``rotation``...); a camera table lacking a key is an error. Their
   order in the file is kept (anipose sorts them by table name, which is the same order
