@@ -160,6 +160,28 @@ def test_no_person_consistent_across_cameras() -> None:
         associate_people(detections)
 
 
+@pytest.mark.parametrize("others", [(3,), (2, 3)])
+def test_cameras_with_nobody_consistent_are_named_in_good_grammar(others) -> None:
+    """Issue 22: "cam01, cam02 has"."""
+    sim = simulate_people(1, n_frames=150, n_views=4, switches=0, seed=4)
+    xy = sim.detections.xy.copy()
+    rng = np.random.default_rng(0)
+    for v in others:  # each frame's points shuffled: not the scene the others film
+        xy[v] = xy[v][:, :, rng.permutation(xy.shape[3])]
+    detections = Detections(xy, views=sim.detections.views, points=sim.detections.points)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(InputError) as caught:
+            associate_people(detections)
+    if others == (3,):
+        expected = "cam4 has no 2-D track", "of its size, so it cannot", "leave it out"
+    else:
+        expected = "cam3, cam4 have no 2-D track", "of their size, so they cannot"
+        expected += ("leave them out, or check that they film",)
+    for phrase in expected:
+        assert phrase in str(caught.value)
+
+
 def test_bad_inputs() -> None:
     with pytest.raises(InputError, match="Detections"):
         associate_people(np.zeros((2, 3, 1, 15, 2)))  # type: ignore[arg-type]

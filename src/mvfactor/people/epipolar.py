@@ -262,11 +262,15 @@ def choose_seed(
     (_, _, frames), chosen, residuals, window = chosen_best
     missing = [views[v] for v in range(n_views) if v not in chosen]
     if missing:
+        one = len(missing) == 1
+        has, it, its, films = (
+            ("has", "it", "its", "films") if one else ("have", "they", "their", "film")
+        )
         raise InputError(
-            f"No person is consistent across all cameras: {', '.join(missing)} has no 2-D "
+            f"No person is consistent across all cameras: {', '.join(missing)} {has} no 2-D "
             f"track that fits the epipolar geometry of the others within {100 * limit:.1f} "
-            "% of its size, so it cannot be calibrated (leave it out, or check that it "
-            "films the same scene at the same time)."
+            f"% of {its} size, so {it} cannot be calibrated (leave {'it' if one else 'them'} "
+            f"out, or check that {it} {films} the same scene at the same time)."
         )
     slots = np.full(xy.shape[:2], -1, dtype=np.int64)
     for v, k in chosen.items():
