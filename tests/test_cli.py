@@ -447,6 +447,31 @@ def test_demo(tmp_path):
         assert sorted(entry["figures"]) == sorted(p.name for p in pngs if motion in p.name)
 
 
+def test_the_demo_says_why_its_times_and_e_p_maxima_differ_from_the_paper(tmp_path):
+    """Issue 22: S/R 0.16 beside the paper's 7.69, and e_p maxima of 0.5-1.1, unexplained."""
+    from mvfactor.measurement import image_centroids
+
+    process = run(tmp_path, "demo", "-o", "d", "--repeats", 1)
+    assert process.returncode == 0, process.stderr
+    out = " ".join(process.stdout.split())
+    assert "SparcStation 20" in out and "numpy's BLAS/LAPACK" in out and "Python" in out
+    assert "the paper's Eq. 6-7" in out and "divides by the measured distance" in out
+    summary = json.loads((tmp_path / "d" / "summary.json").read_text())
+    assert "not the algorithms" in summary["notes"]["timing"]
+    for motion, entry in summary["motions"].items():
+        sim = simulate(motion, n_views=3, noise_px=1.0, seed=0)  # the demo's simulation
+        xy = sim.tracks.xy
+        distance = np.linalg.norm(xy[0] - image_centroids(xy)[0], axis=-1)
+        for algorithm in ("S", "R"):
+            peak = entry[algorithm]["e_p_max_at"]
+            frame = list(sim.tracks.frames).index(peak["frame"])
+            at = distance[frame, sim.tracks.points.index(peak["point"])]
+            # what the note claims: the maximum is at a point near the centroid
+            assert peak["distance_px"] == pytest.approx(at)
+            assert at < 0.1 * np.median(distance), (motion, algorithm, at)
+            assert f"{peak['point']}, frame {peak['frame']}" in out
+
+
 # ---------------------------------------------------------------------- determinism
 
 

@@ -40,6 +40,36 @@ PAPER_SECONDS = {
 DEMO_VIEWS = 3
 DEMO_CAMERA = "weak-perspective"
 
+#: Why S/R is not the paper's: printed under the timing table.
+TIMING_NOTE = (
+    "The paper's times are its own implementation on a SparcStation 20 (1990s), where",
+    "the SVD of the 2F x PT matrix W~ (Eq. 4) made Algorithm S 6-8 times slower than",
+    "Algorithm R's T small factorizations. Here numpy's BLAS/LAPACK factorizes W~ in a",
+    "few vectorised calls, while Algorithm R loops over the T frames in Python: S/R",
+    "measures the two implementations and the machine, not the algorithms.",
+)
+
+
+def _e_p_note(rows: list[tuple[str, Any, dict[str, Any]]]) -> tuple[str, ...]:
+    """Return the lines saying what e_p measures, and why its maxima far exceed its means."""
+    peaks = [entry[a]["e_p_max_at"] for _, _, entry in rows for a in ("S", "R")]
+    near = [peak["distance_px"] for peak in peaks]
+    median = float(np.median([peak["median_distance_px"] for peak in peaks]))
+    where = "; ".join(
+        f"{motion} {a}: {entry[a]['e_p_max_at']['point']}, frame {entry[a]['e_p_max_at']['frame']}"
+        for motion, _, entry in rows
+        for a in ("S", "R")
+    )
+    return (
+        "e_p(t) (the paper's Eq. 6-7): in camera 1, the relative difference between a",
+        "point's measured and recovered distance from the image centroid, each over point",
+        "1's at frame 1 (free of the scale). It divides by the measured distance: the",
+        f"maxima are at points {min(near):.1f}-{max(near):.1f} px from the centroid (the "
+        f"median point is {median:.0f} px away),",
+        "where the pixel of noise is most of the distance. The means and the 3-D errors",
+        f"are the typical accuracy. The maxima: {where}.",
+    )
+
 
 def _median_seconds(run: Callable[[], object], repeats: int) -> float:
     times = []
@@ -64,9 +94,20 @@ def recovery_error_camera1(result: Reconstruction, simulation: Simulation) -> np
 def _evaluate(result: Reconstruction, simulation: Simulation) -> dict[str, Any]:
     ep = recovery_error_camera1(result, simulation)
     error = point_error(result.points3d, simulation.points3d, allow_reflection=True)
+    xy = simulation.tracks.xy
+    distance = np.linalg.norm(xy[0] - image_centroids(xy)[0], axis=-1)  # l~_1p(t), Eq. 6
+    frame, point = np.unravel_index(int(np.nanargmax(ep)), ep.shape)
     return {
         "e_p_mean": float(np.nanmean(ep)),
         "e_p_max": float(np.nanmax(ep)),
+        # where e_p peaks: the point's measured distance from the centroid (Eq. 7 divides
+        # by it), against the median distance
+        "e_p_max_at": {
+            "point": simulation.tracks.points[point],
+            "frame": int(simulation.tracks.frames[frame]),
+            "distance_px": float(distance[frame, point]),
+            "median_distance_px": float(np.nanmedian(distance)),
+        },
         "reprojection_rms_px": float(
             np.sqrt(
                 np.sum(result.reprojection_rms**2 * result.n_reprojected)
@@ -243,6 +284,8 @@ def run_demo(
             f"{1e3 * entry['S']['seconds_median']:>8.3f} ms {entry['S']['paper_seconds_sparcstation20']:>7.3f} s   "  # noqa: E501
             f"{entry['time_ratio_S_over_R']:>5.2f} {entry['paper_time_ratio_S_over_R']:>7.2f}"
         )
+    for line in TIMING_NOTE:
+        echo(line)
     echo("")
     echo(
         f"Errors (F = {DEMO_VIEWS}, P = 15, {DEMO_CAMERA} cameras, {noise_px:g} px noise; "
@@ -260,6 +303,9 @@ def run_demo(
                 f"{e['reprojection_rms_px']:>13.3f} {e['error_3d_mean_mm']:>11.2f} "
                 f"{e['error_3d_relative']:>12.4f}"
             )
+    for line in _e_p_note(rows):
+        echo(line)
+    summary["notes"] = {"timing": " ".join(TIMING_NOTE), "e_p": " ".join(_e_p_note(rows))}
     if out is not None:
         write_json_atomic(out / "summary.json", to_jsonable(summary))
         echo("")
