@@ -148,3 +148,12 @@ def test_a_missing_input_is_named_once(tmp_path, given):
     assert process.stderr == "mvfactor: error: T/poses: no such file or folder.\n"
     process = run(tmp_path, "calibrate", *given, "-o", "out")
     assert process.stderr == "mvfactor: error: T/poses: no such file or folder.\n"
+
+
+def test_an_option_of_another_format_is_named_as_the_caller_gives_it(tmp_path, mouse):
+    """Issue 22: a Python caller is told `person`, the command line --person."""
+    with pytest.raises(InputError, match=r"^`person` applies to openpose input, not to sleap"):
+        read_tracks(mouse, person=0)
+    process = run(tmp_path, "reconstruct", mouse, "--person", 0, "-o", "out")
+    assert_user_error(process, "--person applies to openpose input, not to sleap")
+    assert "`person`" not in process.stderr

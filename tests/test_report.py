@@ -359,6 +359,18 @@ def test_the_pose2sim_report_runs_in_chromium_and_the_player_advances(pose2sim_r
     np.testing.assert_allclose(shown, nose, atol=2e-3, equal_nan=True)
 
 
+def test_nothing_on_the_pose2sim_report_overlaps(played):
+    """Issue 22: the toolbar covered cam04's title; the log axis' labels ran into each other.
+
+    The page measures what it drew (report.js ``overlaps``): the toolbar's box against
+    every panel and axis title, and each axis' unrotated tick labels against each other.
+    Before: "images2d: the toolbar covers 'cam04'", "singular: tick labels '8' and '9'
+    overlap", and every keypoint row of the heatmaps.
+    """
+    assert played["ready"]
+    assert played["overlaps"] == []
+
+
 def test_the_pose2sim_report_draws_the_3d_view_and_the_charts(pose2sim_report, played, tmp_path):
     rects = played["rects"]  # where the page put each chart (same window width)
     height = int(max(top + h for _, top, _, h in rects.values())) + 50

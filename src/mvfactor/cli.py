@@ -1692,10 +1692,9 @@ def _about(exc: MvfactorError, label: str | os.PathLike[str]) -> MvfactorError:
         and (Path(head).exists() or head in {str(where), *map(str, _current_inputs())})
     ):
         return exc
-    error = type(exc)(f"{label}: {message}")
     if isinstance(exc, PoorCalibrationError):  # the verdict goes with the message
-        error.quality = exc.quality
-    return error
+        return PoorCalibrationError(f"{label}: {message}", quality=exc.quality)
+    return type(exc)(f"{label}: {message}")
 
 
 def _current_inputs() -> tuple[Path, ...]:

@@ -536,7 +536,7 @@ def _check_options(name: str, **options: Any) -> None:
     }
     for option, value in options.items():
         if value is not None and value != {} and name not in applies[option]:
-            flag = "--" + option.replace("_", "-").removesuffix("s")
+            flag = option_text(f"`{option}`", "--" + option.replace("_", "-").removesuffix("s"))
             raise InputError(
                 f"{flag} applies to {', '.join(applies[option])} input, not to {name}."
             )

@@ -127,7 +127,8 @@
   function drawImages() {
     var pieces = imageTraces(0), traces = [], cols = Math.min(V, 4), rows = Math.ceil(V / cols);
     var layout = { grid: { rows: rows, columns: cols, pattern: "independent" }, showlegend: true,
-                   margin: { l: 40, r: 10, t: 30, b: 30 }, legend: { orientation: "h", y: -0.04 },
+                   // the top margin keeps the toolbar (top right, ~30 px) above the titles
+                   margin: { l: 40, r: 10, t: 64, b: 30 }, legend: { orientation: "h", y: -0.04 },
                    annotations: [] , height: rows * 430 };
     pieces.forEach(function (piece, v) {
       var xa = axisId("x", v), ya = axisId("y", v);
@@ -200,7 +201,8 @@
   function drawHeatmaps() {
     var traces = [], all = [];
     var layout = { grid: { rows: V, columns: 1, pattern: "independent" },
-                   height: V * Math.max(140, 9 * P + 40) + 50, margin: { l: 90, r: 10, t: 10, b: 40 },
+                   // 13 px a keypoint row: its 9 px label does not reach the next one's
+                   height: V * Math.max(140, 13 * P + 40) + 50, margin: { l: 90, r: 10, t: 10, b: 40 },
                    plot_bgcolor: "#bfbfbf",  // missing cells grey: the scale's 0 px is pale yellow
                    coloraxis: { colorscale: "YlOrRd", reversescale: true, cmin: 0, cmax: D.heat_max,
                                 colorbar: { title: { text: "px" } } } };
@@ -272,8 +274,12 @@
     for (var k = 0; k < n; k++) { x.push("\u03c3" + (k + 1)); colours.push(k < 3 ? BONE : "#9aa3b2"); }
     var traces = [{ type: "bar", x: x, y: D.sv, marker: { color: colours },
                     hovertemplate: "%{x} = %{y:.4g}<extra></extra>" }];
+    // a label per decade (10^3, 10^4): the minor digits 2-9 ran into each other
+    var low = Math.min.apply(null, D.sv.filter(function (v) { return v > 0; }));
+    var decades = Math.log10(Math.max.apply(null, D.sv) / low);
     var layout = { height: 300, margin: { l: 60, r: 10, t: 10, b: 40 },
-                   yaxis: { type: "log", title: { text: D.sv_label } } };
+                   yaxis: { type: "log", title: { text: D.sv_label }, exponentformat: "power",
+                            dtick: decades >= 1 ? 1 : "D2" } };
     return Plotly.newPlot("singular", traces, layout, CONFIG);
   }
   function drawCounts() {
@@ -368,6 +374,50 @@
     if (event.key === "ArrowLeft") { show(current - 1, true); }
   });
 
+  /* ------------------------------------------------------- layout self-check */
+  /* What overlaps on the page as drawn: a chart's toolbar (modebar) over a panel's title,
+   * or two tick labels of one axis over each other. The test suite reads state.overlaps. */
+  function boxesOf(el, selector) {
+    return Array.prototype.map.call(el.querySelectorAll(selector), function (node) {
+      return { node: node, r: node.getBoundingClientRect() };
+    }).filter(function (b) { return b.r.width > 0 && b.r.height > 0; });
+  }
+  function meet(a, b) {
+    return a.left < b.right - 0.5 && b.left < a.right - 0.5 && a.top < b.bottom - 0.5 &&
+           b.top < a.bottom - 0.5;
+  }
+  function overlaps() {
+    var found = [];
+    Array.prototype.forEach.call(document.querySelectorAll(".js-plotly-plot"), function (el) {
+      var bar = el.querySelector(".modebar");
+      var barBox = bar ? bar.getBoundingClientRect() : null;
+      boxesOf(el, "g.annotation, .g-gtitle, .g-xtitle, .g-ytitle, [class^='g-y'][class$='title']")
+        .forEach(function (title) {
+          if (barBox && barBox.width > 0 && meet(barBox, title.r)) {
+            found.push(el.id + ": the toolbar covers '" + title.node.textContent + "'");
+          }
+        });
+      ["xtick", "ytick"].forEach(function (kind) {
+        Array.prototype.forEach.call(el.querySelectorAll(".xaxislayer-above, .yaxislayer-above"),
+          function (layer) {
+            // rotated labels have boxes that meet when the glyphs do not: left out
+            var ticks = boxesOf(layer, "g." + kind + " text").filter(function (b) {
+              return !/rotate\((?!0[,)])/.test(b.node.getAttribute("transform") || "");
+            });
+            for (var i = 0; i < ticks.length; i++) {
+              for (var j = i + 1; j < ticks.length; j++) {
+                if (meet(ticks[i].r, ticks[j].r)) {
+                  found.push(el.id + ": tick labels '" + ticks[i].node.textContent + "' and '" +
+                             ticks[j].node.textContent + "' overlap");
+                }
+              }
+            }
+          });
+      });
+    });
+    return found;
+  }
+
   /* ------------------------------------------------------------------ start */
   var jobs = [drawn("player3d", drawPlayer()), drawn("images2d", drawImages())];
   if (D.obs) {
@@ -395,6 +445,7 @@
   if (D.sync) jobs.push(drawn("sync", drawSync()));
   Promise.all(jobs).then(function () {
     state.ready = true;
+    state.overlaps = overlaps();
     state.resources = performance.getEntriesByType("resource").map(function (e) { return e.name; });
     show(0, true);
     setInterval(tick, 30);
