@@ -669,3 +669,37 @@ def test_the_console_gives_the_centres_uncertainty_in_the_results_unit(tmp_path)
     arbitrary = run(tmp_path, *common, "--image-size", 640, 480, "-o", "b")
     line = next(x for x in arbitrary.stdout.splitlines() if x.startswith("Uncertainty"))
     assert line.count(" x the cameras' mean distance, orientation") == 4, line
+
+
+def test_a_millimetre_calibration_gives_a_trc_in_metres(tmp_path, shared_data):
+    """The mouse triangulated with anipose's calibration (mm) was written to TRC as metres."""
+    from helpers import run
+    from mvfactor.io import read_points3d
+    from mvfactor.io.calibration import read_calibration, write_calibration
+
+    mouse = shared_data / "sleap-anipose-mouse"
+    reference = mouse / "calibration.toml"
+    process = run(
+        tmp_path, "reconstruct", mouse, "--calibration", reference, "--fps", 30, "-o", "a"
+    )
+    assert process.returncode == 0, process.stderr
+    assert "does not state its unit; taken as mm" in process.stderr
+    csv = read_points3d(tmp_path / "a" / "points3d.csv")  # the calibration's own unit
+    trc = read_points3d(tmp_path / "a" / "points3d.trc")
+    assert trc.units == "m"
+    np.testing.assert_allclose(trc.xyz, csv.xyz / 1000.0, rtol=1e-6, atol=1e-9)
+    # a mouse is about 0.1 m from nose to tail base, not 100 m
+    nose, tail = csv.points.index("Nose"), csv.points.index("Tail_0")
+    length = np.nanmedian(np.linalg.norm(trc.xyz[:, nose] - trc.xyz[:, tail], axis=-1))
+    assert 0.03 < length < 0.2, length
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["units"].startswith("mm (the calibration file's unit, guessed")
+    # a file that states its unit is taken at its word, without a warning
+    stated = tmp_path / "stated.toml"
+    write_calibration(stated, read_calibration(reference), {"units": "mm"})
+    process = run(
+        tmp_path, "reconstruct", mouse, "--calibration", stated, "--fps", 30, "--units", "mm",
+        "-o", "b",
+    )  # fmt: skip
+    assert process.returncode == 0 and "unit" not in process.stderr, process.stderr
+    np.testing.assert_allclose(read_points3d(tmp_path / "b" / "points3d.trc").xyz, csv.xyz)

@@ -549,7 +549,9 @@ def _read_inputs(
     default="m",
     show_default=True,
     help="Unit of the TRC/C3D/NetCDF exports, which need a metric scale (a known length, "
-    "the subject's height, or a known human keypoint set's average proportions).",
+    "the subject's height, a known human keypoint set's average proportions, or "
+    "--calibration, whose unit its [metadata] units states or its cameras' spacing "
+    "suggests); the points are converted to it.",
 )
 @click.option(
     "--backend",
@@ -754,6 +756,8 @@ def reconstruct(
         )
         if association is not None:
             result = dataclasses.replace(result, people=association.people)
+        if calibration is not None and cameras is not None:  # the world is the file's
+            result = dataclasses.replace(result, units=_calibration_units(calibration, cameras))
         result = to_world(
             result, up, up_axis, known_length=known_length, subject_height=subject_height
         )
@@ -1145,6 +1149,10 @@ def evaluate(
 
     if reference_calibration is None and reference_points is None:
         raise click.UsageError("Give --reference-calibration, --reference-points, or both.")
+    reference = cameras = None
+    if reference_calibration is not None:
+        reference = read_calibration(reference_calibration)
+        cameras = _compare_cameras(outdir, reference)
     points_path = outdir / "points3d.csv"
     if not points_path.is_file():
         raise click.UsageError(
@@ -1153,10 +1161,6 @@ def evaluate(
         )
     ours = read_points3d(points_path)
     theirs = read_points3d(reference_points) if reference_points is not None else None
-    reference = cameras = None
-    if reference_calibration is not None:
-        reference = read_calibration(reference_calibration)
-        cameras = _compare_cameras(outdir, reference)
     unit, unit_source = _reference_units(
         reference_units, reference_calibration, reference, reference_points, theirs
     )
@@ -1167,7 +1171,6 @@ def evaluate(
         "units": unit,
         "units_source": unit_source,
     }
-    click.echo(f"Units: {unit} ({unit_source}).")
     if cameras is not None:
         click.echo(
             f"Cameras against {reference_calibration}, after one similarity of the world "
@@ -1175,6 +1178,7 @@ def evaluate(
         )
         click.echo(cameras.format_table(unit))
         document["cameras"] = cameras.to_dict()
+    click.echo(f"Units: {unit} ({unit_source}).")
     if theirs is None and _has_people(outdir):
         # which detection is whose is the association's and is not in the folder: there
         # are no "same detections" to triangulate with the reference
@@ -1329,6 +1333,30 @@ def _compare_3d(
         _, table = overall.format_table(unit).split("\n", 1)  # our own caption instead
         click.echo(f"Aligned by {_aligned_by(comparison)}:\n{table}")
     return document
+
+
+def _calibration_units(path: Path, cameras: Any) -> str:
+    """Return a calibrated result's ``units``: the calibration file's, stated or guessed.
+
+    Guessed (from the cameras' spacing) with a warning when the file does not state it;
+    anipose writes the unit of its board's squares (millimetres for the sleap-anipose
+    mouse), Pose2Sim metres, and neither says.
+    """
+    from mvfactor.io.calibration import guess_calibration_units, read_calibration_units
+
+    stated = read_calibration_units(path)
+    if stated is not None:
+        return f"{stated} (the calibration file's unit, stated in its [metadata])"
+    if len(cameras) < 2:
+        return "those of the calibration file's translations (it does not state them)"
+    unit, spacing = guess_calibration_units(cameras)
+    warnings.warn(
+        f"{path}: does not state its unit; taken as {unit} from its cameras' spacing (a "
+        f'median {spacing:.3g} apart). If wrong, add units = "m" (or "mm") to its '
+        "[metadata].",
+        stacklevel=2,
+    )
+    return f"{unit} (the calibration file's unit, guessed from its cameras' spacing)"
 
 
 def _has_people(outdir: Path) -> bool:

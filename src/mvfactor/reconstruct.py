@@ -34,7 +34,8 @@ _UNITS = {
     "(the mean of s_f^2 is 1); the true size is not recoverable",
     "perspective": "arbitrary: one 3-D unit is the mean distance of the cameras from the "
     "subject; images alone cannot tell the true size (give a known length)",
-    "calibrated": "those of the calibration file's translations (metres for anipose and Pose2Sim)",
+    "calibrated": "those of the calibration file's translations (metres in Pose2Sim's, the "
+    "board's unit, often millimetres, in anipose's)",
 }
 
 

@@ -21,10 +21,10 @@ from typing import Any
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import to_jsonable, write_json_atomic
-from mvfactor.io.calibration import CalibratedCamera, write_calibration
+from mvfactor.io.calibration import LENGTH_UNITS, CalibratedCamera, write_calibration
 from mvfactor.io.load import write_points3d
 from mvfactor.io.points3d import Points3D, by_person, write_points3d_csv, write_points3d_npz
-from mvfactor.reconstruct import Reconstruction
+from mvfactor.reconstruct import Reconstruction, length_unit
 
 __all__ = ["CALIBRATION_FILE", "EXPORT_FORMATS", "RESULT_FILES", "write_reconstruction"]
 
@@ -118,7 +118,11 @@ def write_reconstruction(
     if not metric and any(name in ("trc", "c3d") for name in exports):
         # OpenSim and C3D readers take the numbers as real lengths
         raise InputError(f"TRC and C3D exports need metric points; {METRIC_HINT}")
-    factor = 1000.0 if (metric and units == "mm") else 1.0
+    factor = 1.0
+    if metric:  # from the result's unit to the one asked for
+        have = length_unit(result.units)
+        if have in LENGTH_UNITS and units in LENGTH_UNITS:
+            factor = LENGTH_UNITS[have] / LENGTH_UNITS[units]
     exported = Points3D(
         xyz=result.points3d * factor,
         frames=result.frames,
@@ -132,7 +136,7 @@ def write_reconstruction(
             "units_label": units,
             "metric": metric,
             "note": "the exports hold the points of points3d.csv"
-            + (" in millimetres" if factor != 1.0 else "")
+            + (f" converted to {units} (x {factor:g})" if factor != 1.0 else "")
             + ("" if metric else "; the scale is arbitrary, so the unit label is nominal"),
         }
     paths = [folder / name for name in RESULT_FILES]
@@ -162,8 +166,8 @@ def write_reconstruction(
             {
                 "adjusted": result.camera_model == "perspective",
                 "error": _mean_rms(result),
-                # the translations' unit, when the world is metric (evaluate reads it)
-                **({"units": "m"} if result.units.startswith("m (") else {}),
+                # the translations' unit, when known (evaluate reads it)
+                **_units_metadata(result.units),
             },
         )
         paths.append(calibration_path)
@@ -191,3 +195,9 @@ def _mean_rms(result: Reconstruction) -> float:
     values = np.asarray(result.reprojection_rms, dtype=np.float64)
     values = values[np.isfinite(values)]
     return float(values.mean()) if values.size else 0.0
+
+
+def _units_metadata(units: str) -> dict[str, str]:
+    """Return ``{"units": "m"}`` (cm, mm) for calibration.toml when the world's unit is known."""
+    unit = length_unit(units)
+    return {"units": unit} if unit in LENGTH_UNITS else {}
