@@ -20,7 +20,7 @@ from mvfactor.model_check import WRONG_MODEL, perspective_effects
 from mvfactor.point_uncertainty import WITH_CAMERAS, PointUncertainty, subject_size
 from mvfactor.tracks import Tracks, as_tracks
 
-__all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "reconstruct"]
+__all__ = ["ALGORITHMS", "CAMERA_MODELS", "Reconstruction", "length_unit", "reconstruct"]
 
 #: ``camera=``: the affine models of the factorization, and the full pinhole model.
 CAMERA_MODELS = (*AFFINE_MODELS, "perspective")
@@ -36,8 +36,30 @@ _UNITS = {
     "(the mean of s_f^2 is 1); the true size is not recoverable",
     "perspective": "arbitrary: one 3-D unit is the mean distance of the cameras from the "
     "subject; images alone cannot tell the true size (give a known length)",
-    "calibrated": "those of the calibration file's translations (metres for anipose and Pose2Sim)",
+    "calibrated": "those of the calibration file's translations (metres in Pose2Sim's, the "
+    "board's unit, often millimetres, in anipose's)",
 }
+
+
+def length_unit(units: str) -> str:
+    """Return what to write after a length of a reconstruction whose ``units`` are these.
+
+    ``units`` is :attr:`Reconstruction.units`: ``"m (...)"`` (a metric world) gives
+    ``"m"``, and likewise ``"cm"``, ``"mm"``; the orthographic model's pixels ``"px"``;
+    the perspective model's arbitrary scale ``"x the cameras' mean distance"`` (its one
+    unit); any other arbitrary scale ``"arbitrary units"``; a given calibration's world
+    ``"calibration units"`` (the file's, which it may not state).
+    """
+    head = units.split(" ", 1)[0].rstrip(":")
+    if head in ("m", "cm", "mm"):
+        return head
+    if units == _UNITS["orthographic"]:
+        return "px"
+    if units == _UNITS["perspective"]:
+        return "x the cameras' mean distance"
+    if units.startswith("arbitrary"):
+        return "arbitrary units"
+    return "calibration units"
 
 
 def _ambiguities(
@@ -884,7 +906,7 @@ def _perspective(
     """
     from mvfactor.calibration import calibration_frames, self_calibrate
     from mvfactor.calibration.quality import assess
-    from mvfactor.errors import FactorizationError
+    from mvfactor.errors import FactorizationError, PoorCalibrationError
     from mvfactor.triangulation import reprojection_errors, triangulate
 
     work = tracks
@@ -987,7 +1009,14 @@ def _perspective(
     if sigma is not None and calibration.uncertainty is not None:
         noise = calibration.uncertainty.sigma_px
         uncertainty = PointUncertainty(sigma, WITH_CAMERAS, subject_size(points3d), noise)
-    quality = assess(calibration, cameras, distances, accept_poor=accept_poor, points=uncertainty)
+    try:
+        quality = assess(
+            calibration, cameras, distances, accept_poor=accept_poor, points=uncertainty
+        )
+    except PoorCalibrationError as refusal:  # the remedy the calibration found comes first
+        if not calibration.advice:
+            raise
+        raise refusal.led_by(calibration.advice) from None
     for caught in held:
         warnings.warn_explicit(caught.message, caught.category, caught.filename, caught.lineno)
     loose = quality.not_determined()

@@ -52,7 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor.calibration.selfcal import SelfCalibration
-from mvfactor.errors import PoorCalibrationError
+from mvfactor.errors import PoorCalibrationError, option_text
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.point_uncertainty import PointUncertainty
 
@@ -201,10 +201,8 @@ class CalibrationQuality:
             return "the calibration is good."
         lines = [f"poor self-calibration: {self.reasons[0]}"]
         lines += [f"  also: {reason}" for reason in self.reasons[1:]]
-        lines.append(
-            "  --accept-poor-calibration (accept_poor_calibration=True) keeps it, with every "
-            "reason in summary.json."
-        )
+        keep = option_text("accept_poor_calibration=True", "--accept-poor-calibration")
+        lines.append(f"  {keep} keeps it, with every reason in summary.json.")
         return "\n".join(lines)
 
     def not_determined(self) -> str | None:
