@@ -182,16 +182,117 @@ def test_cli_sync_auto_writes_the_offsets_to_summary_json(tmp_path):
     assert 'id="sync"' in (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
 
 
-def test_offsets_the_motion_does_not_determine_say_so(shared_data):
-    """The Pose2Sim demo's balancing trial: hardware-synchronised cameras (every offset 0),
-    a subject nearly still: the whole-frame search is 1-2 frames off, and says it cannot
-    tell (the thirds of the recording disagree), rather than reporting half a frame."""
+DEMO_TRIAL = "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+DEMO_CALIBRATION = "pose2sim-demo/S00_Calibration/Calib_qualisys.toml"
+
+
+def _demo(shared_data):
     from mvfactor.io import read_tracks
 
-    folder = shared_data / "pose2sim-demo/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
-    tracks = read_tracks(folder / "pose-associated").with_min_confidence(0.3)
-    with pytest.warns(InputWarning, match="barely determines the time offset"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        tracks = read_tracks(shared_data / DEMO_TRIAL / "pose-associated")
+    return tracks.with_min_confidence(0.3)
+
+
+def _started_late(tracks, late):
+    """Each camera's first ``late[v]`` frames dropped (it started late): known offsets."""
+    xy = np.full_like(tracks.xy, np.nan)
+    for v in range(tracks.n_views):
+        k = int(late[v])
+        xy[v, : tracks.n_frames - k] = tracks.xy[v, k:]
+    return Tracks(xy, views=tracks.views, points=tracks.points, fps=tracks.fps)
+
+
+def _assert_honest(estimate, truth):
+    """Every offset off by a frame or more lies within 2 sigma; the undetermined are named."""
+    for v, view in enumerate(estimate.offsets_frames):
+        error = abs(estimate.offsets_frames[view] - truth[v])
+        sigma = estimate.uncertainty_frames[view]
+        assert error < 1 or error <= 2 * sigma, (view, error, sigma)
+        if estimate.status[view] in ("determined", "whole frames only"):
+            assert error < 1, (view, error, estimate.status[view])
+
+
+def test_offsets_the_motion_does_not_determine_say_so(shared_data):
+    """The Pose2Sim demo's balancing trial: hardware-synchronised cameras (every offset 0),
+    a subject nearly still. Every camera's offset is either right to the frame or covered
+    by its uncertainty, and those whose whole frame the motion does not determine are
+    named in the warning and in ``status`` (the old code reported cam02 +9 at +-2)."""
+    tracks = _demo(shared_data)
+    with pytest.warns(InputWarning, match="does not determine the time offset") as told:
         estimate = estimate_offsets(tracks, subframe=False)
-    for view, offset in estimate.offsets_frames.items():
-        if offset != 0:  # wrong: then its uncertainty must reach the truth, 0
-            assert abs(offset) <= estimate.uncertainty_frames[view]
+    _assert_honest(estimate, [0, 0, 0, 0])
+    undetermined = estimate.undetermined()
+    assert undetermined  # measured: the thirds disagree by 0.8-1.5 frames RMS
+    message = " ".join(str(w.message) for w in told)
+    for view in undetermined:
+        assert view in message
+    assert estimate.summary()["status"][tracks.views[0]] == "reference"
+
+
+def test_the_demo_started_late_with_known_cameras_is_exact_or_undetermined(shared_data):
+    """cam02 started 7 frames late and cam04 3 (first frames dropped: known truth), the
+    Qualisys cameras given: exact or said to be undetermined, never +8.49 +- 0.03."""
+    from mvfactor.io.calibration import read_calibration
+
+    cameras = read_calibration(shared_data / DEMO_CALIBRATION)
+    late = _started_late(_demo(shared_data), [0, 7, 0, 3])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        estimate = estimate_offsets(late, calibration=cameras)
+    _assert_honest(estimate, [0, 7, 0, 3])
+    for view in ("cam02", "cam04"):
+        assert estimate.status[view] == "not determined" or (
+            abs(estimate.offsets_frames[view] - {"cam02": 7, "cam04": 3}[view]) < 0.5
+        )
+    if estimate.undetermined():
+        line = estimate.refusal()
+        assert "\n" not in line and all(view in line for view in estimate.undetermined())
+
+
+def test_a_nearly_still_mouse_started_late_is_refused_not_guessed(shared_data):
+    """The sleap-anipose mouse barely moves (0.04-0.9 px per frame against a rank-3 misfit
+    of 8 px): the old search put the cameras 5-28 frames off at a bootstrap spread near
+    one frame. Now every camera is honest (within 2 sigma) and the far ones undetermined."""
+    from mvfactor.io import read_tracks
+
+    folder = shared_data / "sleap-anipose-mouse"
+    paths = [next((folder / name).glob("*.h5")) for name in ("back", "mid", "side", "top")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        tracks = read_tracks(paths)
+    for late in ([0, 12, 10, 0], [0, 0, 5, 11]):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", InputWarning)
+            estimate = estimate_offsets(_started_late(tracks, late), subframe=False, max_lag=15)
+        _assert_honest(estimate, late)
+
+
+def test_cli_refuses_undetermined_offsets_with_exit_3_unless_accepted(shared_data, tmp_path):
+    from mvfactor.io.load import write_tracks
+
+    late = _started_late(_demo(shared_data), [0, 7, 0, 3])
+    path = tmp_path / "late.csv"
+    write_tracks(path, late)
+    common = ["reconstruct", str(path), "--sync", "auto", "--fps", "60"]
+    common += ["--calibration", str(shared_data / DEMO_CALIBRATION)]
+    refused = _cli(*common, "-o", str(tmp_path / "refused"))
+    assert refused.returncode == 3, refused.stderr
+    lines = [line for line in refused.stderr.splitlines() if line.strip()]
+    assert "does not determine the time offset" in lines[-1]
+    assert "cam02" in lines[-1] and "--accept-poor-sync" in lines[-1]
+    assert not (tmp_path / "refused").exists()
+    kept = _cli(*common, "--accept-poor-sync", "-o", str(tmp_path / "kept"))
+    assert kept.returncode == 0, kept.stderr
+    summary = json.loads((tmp_path / "kept" / "summary.json").read_text())
+    assert set(summary["sync"]["status"].values()) <= {
+        "reference",
+        "determined",
+        "whole frames only",
+        "not determined",
+    }
+    assert (
+        "known cameras" in summary["sync"]["method"]
+        or summary["sync"]["status"]["cam02"] == "not determined"
+    )

@@ -19,7 +19,7 @@ from typing import Any, NoReturn, TextIO
 
 import click
 
-from mvfactor.errors import MvfactorError, PoorCalibrationError
+from mvfactor.errors import MvfactorError, PoorCalibrationError, PoorSyncError
 from mvfactor.io.atomic import check_output_folder, staged_folder
 from mvfactor.io.load import TRACK_FORMATS
 from mvfactor.io.results import EXPORT_FORMATS
@@ -196,17 +196,33 @@ def _parse_fps(ctx: click.Context, _param: click.Parameter, values: tuple[str, .
     return plain
 
 
-_sync_option = click.option(
-    "--sync",
-    "sync",
-    type=click.Choice(["none", "auto"]),
-    default="none",
-    show_default=True,
-    help="auto: estimate each camera's time offset from the keypoints (whole frames by "
-    "motion-signal cross-correlation and rank-3 consistency, then sub-frame jointly with "
-    "the cameras), before anything else; --frame-offset VIEW=N keeps VIEW's by hand. "
-    "summary.json: sync.",
-)
+def _sync_option(function: Any) -> Any:
+    """Add --sync and --accept-poor-sync (the latter read from ``ctx.meta``)."""
+
+    def remember(ctx: click.Context, _param: click.Parameter, value: bool) -> bool:
+        ctx.meta["mvfactor.accept_poor_sync"] = value
+        return value
+
+    function = click.option(
+        "--accept-poor-sync",
+        is_flag=True,
+        expose_value=False,
+        callback=remember,
+        help="With --sync auto: go on when the motion does not determine a camera's time "
+        "offset (the search's offset is used; exit 3 otherwise).",
+    )(function)
+    return click.option(
+        "--sync",
+        "sync",
+        type=click.Choice(["none", "auto"]),
+        default="none",
+        show_default=True,
+        help="auto: estimate each camera's time offset from the keypoints (whole frames by "
+        "motion-signal cross-correlation and rank-3 consistency, then sub-frame jointly with "
+        "the cameras: the known ones with --calibration / --intrinsics), before anything "
+        "else; a fraction is applied only where measured. --frame-offset VIEW=N keeps "
+        "VIEW's by hand. summary.json: sync (offsets, uncertainty, status per camera).",
+    )(function)
 
 
 def _read_synchronised(
@@ -217,11 +233,14 @@ def _read_synchronised(
     camera: str,
     image_size: Any,
     min_confidence: float,
+    calibration: Any = None,
+    intrinsics: Any = None,
 ) -> tuple[Tracks, dict[str, Any] | None]:
     """Read the tracks; resample per-camera frame rates; with --sync auto, synchronise.
 
     Returns the tracks on the first camera's clock and the ``sync`` entry of
-    summary.json (None without --sync auto).
+    summary.json (None without --sync auto). Raises PoorSyncError (exit 3) when the
+    motion does not determine a camera's offset, unless --accept-poor-sync.
     """
     from mvfactor.io.multiview import keep_every_frame, parse_frame_offsets
 
@@ -245,7 +264,13 @@ def _read_synchronised(
         camera=camera,
         image_size=image_size,
         min_confidence=min_confidence,
+        calibration=calibration,
+        intrinsics=intrinsics,
     )
+    if estimate.undetermined():
+        if not click.get_current_context().meta.get("mvfactor.accept_poor_sync"):
+            raise PoorSyncError(estimate.refusal())
+        click.echo(f"mvfactor: warning: kept (--accept-poor-sync): {estimate.refusal()}", err=True)
     summary = estimate.summary()
     summary["offsets_frames"].update({view: float(n) for view, n in by_hand.items()})
     summary["by_hand"] = sorted(by_hand)
@@ -256,8 +281,15 @@ def _read_synchronised(
         summary[name] = [
             [None if not np.isfinite(x) else round(float(x), 3) for x in row] for row in signals
         ]
+    status = summary.get("status", {})
     offsets = ", ".join(
-        f"{view} {value:+.2f} (+-{summary['uncertainty_frames'][view]:.2f})"
+        f"{view} {value:+.2f} (+-{summary['uncertainty_frames'][view]:.2f}"
+        + (
+            f", {status[view]}"
+            if status.get(view) in ("whole frames only", "not determined")
+            else ""
+        )
+        + ")"
         for view, value in summary["offsets_frames"].items()
     )
     click.echo(f"Sync: time offsets in frames (add to each camera's frame numbers): {offsets}.")
@@ -732,6 +764,8 @@ def reconstruct(
                 camera=camera,
                 image_size=_image_size(image_sizes),
                 min_confidence=min_confidence,
+                calibration=cameras,
+                intrinsics=known,
             )
         except MvfactorError as exc:
             raise type(exc)(f"{label}: {exc}") from None
@@ -1000,6 +1034,7 @@ def calibrate(
                 camera="perspective",
                 image_size=_image_size(image_sizes),
                 min_confidence=min_confidence,
+                intrinsics=known,
             )
         except MvfactorError as exc:
             raise type(exc)(f"{label}: {exc}") from None
@@ -1599,7 +1634,7 @@ def main(argv: list[str] | None = None) -> None:
         _fail(exc.format_message())
     except click.exceptions.Abort:
         _fail("interrupted.")
-    except PoorCalibrationError as exc:
+    except (PoorCalibrationError, PoorSyncError) as exc:
         _fail(str(exc), EXIT_POOR_CALIBRATION)
     except MvfactorError as exc:
         _fail(str(exc))

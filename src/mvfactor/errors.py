@@ -11,9 +11,11 @@ the numerics ran into:
   upgrade with no solution). The message says why and what would help.
 - :class:`PoorCalibrationError`: a self-calibration came out, but the data say
   it cannot be trusted (:mod:`mvfactor.calibration.quality`); it carries the verdict.
+- :class:`PoorSyncError`: ``--sync auto`` could not determine a camera's time offset
+  from the motion (:mod:`mvfactor.sync`).
 
 The command line turns every :class:`MvfactorError` into one line on stderr and
-exit code 2 (3 for a :class:`PoorCalibrationError`).
+exit code 2 (3 for a :class:`PoorCalibrationError` or :class:`PoorSyncError`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ __all__ = [
     "MetricUpgradeWarning",
     "MvfactorError",
     "PoorCalibrationError",
+    "PoorSyncError",
 ]
 
 
@@ -53,6 +56,10 @@ class PoorCalibrationError(MvfactorError):
     def __init__(self, message: str, quality: Any = None) -> None:
         super().__init__(message)
         self.quality = quality
+
+
+class PoorSyncError(MvfactorError):
+    """The motion does not determine some camera's time offset (``--sync auto``)."""
 
 
 class MetricUpgradeWarning(UserWarning):

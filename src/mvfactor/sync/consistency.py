@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["pair_residual"]
+__all__ = ["frame_costs", "joint_residual", "pair_residual"]
 
 FloatArray = NDArray[np.float64]
 
@@ -105,3 +105,61 @@ def joint_residual(xy: FloatArray, offsets: NDArray[np.int64]) -> float:
         if keep.sum() < MIN_CORRESPONDENCES:
             break
     return float(np.median(distance))
+
+
+def frame_costs(xy: FloatArray, trial_offsets: NDArray[np.int64]) -> FloatArray:
+    """Per-frame misfit of the rank-3 model at each of several trial offsets.
+
+    Parameters
+    ----------
+    xy : (n_views, n_frames, n_points, 2) array
+        Every camera's pixels on its own clock, NaN where not seen.
+    trial_offsets : (n_trials, n_views) int array
+        Trial offsets of every camera (``--frame-offset``'s sign): camera v's frame n is
+        at the common frame n + offsets[v].
+
+    Returns
+    -------
+    (n_trials, n_common) array
+        For each trial, per frame of the common clock that *every* trial covers, the mean
+        over the (frame, point) pairs seen by every camera of their distance in pixels from
+        the best 3-D affine subspace of all of them (fitted as in :func:`joint_residual`),
+        each distance clipped at 3 median distances; NaN for a frame without such a pair.
+        The same frames for every trial, so that the rows compare: a cost over the frames
+        each trial happens to cover would favour the trials whose overlap holds less
+        motion (measured on the sleap-anipose mouse: 8-15 frames off).
+    """
+    n_views, n_frames, n_points = xy.shape[:3]
+    trial_offsets = np.asarray(trial_offsets, dtype=np.int64).reshape(-1, n_views)
+    low = int(np.max(trial_offsets))
+    high = int(np.min(trial_offsets)) + n_frames - 1
+    n_trials = trial_offsets.shape[0]
+    if high < low:
+        return np.full((n_trials, 0), np.nan)
+    n_common = high - low + 1
+    out = np.full((n_trials, n_common), np.nan)
+    frame_of_row = np.repeat(np.arange(n_common), n_points)
+    for i, trial in enumerate(trial_offsets):
+        stacked = np.concatenate(
+            [xy[u, low - trial[u] : high - trial[u] + 1] for u in range(n_views)], axis=-1
+        ).reshape(-1, 2 * n_views)
+        seen = np.isfinite(stacked).all(axis=1)
+        if seen.sum() < MIN_CORRESPONDENCES:
+            continue
+        rows, frames = stacked[seen], frame_of_row[seen]
+        keep = np.ones(rows.shape[0], dtype=bool)
+        distance = np.zeros(rows.shape[0])
+        for _ in range(3):
+            centre = rows[keep].mean(axis=0)
+            centred = rows - centre
+            _, vectors = np.linalg.eigh(centred[keep].T @ centred[keep])
+            distance = np.linalg.norm(centred @ vectors[:, :-3], axis=1)
+            keep = distance <= 3.0 * np.median(distance[keep])
+            if keep.sum() < MIN_CORRESPONDENCES:
+                break
+        clipped = np.minimum(distance, 3.0 * np.median(distance))
+        total = np.bincount(frames, weights=clipped, minlength=n_common)
+        count = np.bincount(frames, minlength=n_common)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[i] = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    return out

@@ -10,8 +10,20 @@ linear in a small change of ``d`` through the track's time derivative ``g = dx/d
 the track), ``r(d + e) = r - g e``, so
 ``e = sum(w g.r) / sum(w g.g)`` with Huber weights ``w`` at the residuals' robust scale;
 repeat. Differences never span a gap (a sample without both neighbours does not count).
-The uncertainty of a delay is ``s / sqrt(sum(w g.g))``: the robust residual scale ``s``
-over the square root of the cost's curvature.
+
+What the delay trades against is taken out of ``g`` before the step: the part of ``g`` a
+small change of the camera's own parameters could explain (its linearisation on the 3-D
+points: an affine camera's 8 parameters, a perspective camera's 11 projective ones; none
+for known cameras) is projected out, by weighted least squares over all its detections.
+A subject walking at constant speed moves every point alike, a change of the camera's
+translation explains it, and the delay is then (rightly) not determined.
+
+The uncertainty of a delay is from a moving-block bootstrap over time (blocks of
+``max(5, n / 10)`` frames, so that the detector's noise and the model's misfit, both
+correlated in time, stay together) of the last Gauss-Newton step: the root mean square of
+the replicates' steps. The curvature's ``s / sqrt(sum(w g.g))`` of independent noise
+was measured 100x too small on real walking motion (0.002-0.004 frame for errors up to
+0.49).
 """
 
 from __future__ import annotations
@@ -25,13 +37,93 @@ from numpy.typing import NDArray
 
 from mvfactor.tracks import Tracks
 
-__all__ = ["refine_delays"]
+__all__ = ["bootstrap_step", "camera_directions", "profiled_derivative", "refine_delays"]
 
 FloatArray = NDArray[np.float64]
 
 HUBER_K = 1.345  # in robust standard deviations: 95 % efficiency for Gaussian noise
 MAX_STEP = 0.5  # frames per Gauss-Newton step
 SPAN = 2  # frames either side of the central difference
+N_BOOT = 200  # bootstrap replicates of the delay step
+
+
+def camera_directions(points3d: FloatArray, pixels: FloatArray, projective: bool) -> FloatArray:
+    """Image motions a small change of one camera's parameters makes, per detection.
+
+    Parameters
+    ----------
+    points3d : (n, 3) array
+        The 3-D points of the camera's detections (any frame: the camera's own).
+    pixels : (n, 2) array
+        Their predicted pixels.
+    projective : bool
+        False: an affine camera (``x = A X + b``: 8 parameters); True: a projective one
+        (``x = (P_1 X~) / (P_3 X~)`` linearised: 11), which holds every pinhole camera.
+
+    Returns
+    -------
+    (2 n, n_params) array
+        Row ``2 i`` the change of detection ``i``'s x per parameter, ``2 i + 1`` of its y.
+    """
+    n = points3d.shape[0]
+    scale = float(np.sqrt(np.mean(np.sum((points3d - points3d.mean(0)) ** 2, axis=1)))) or 1.0
+    homogeneous = np.c_[(points3d - points3d.mean(0)) / scale, np.ones(n)]
+    columns = 12 if projective else 8
+    out = np.zeros((2 * n, columns))
+    out[0::2, 0:4] = homogeneous
+    out[1::2, 4:8] = homogeneous
+    if projective:
+        centred = pixels - pixels.mean(0)
+        size = float(np.sqrt(np.mean(np.sum(centred**2, axis=1)))) or 1.0
+        out[0::2, 8:12] = -(centred[:, :1] / size) * homogeneous
+        out[1::2, 8:12] = -(centred[:, 1:] / size) * homogeneous
+    return out
+
+
+def profiled_derivative(
+    derivative: FloatArray, weights: FloatArray, directions: FloatArray | None
+) -> FloatArray:
+    """Return the part of the image's time derivative no change of the camera explains.
+
+    ``derivative`` (n, 2), ``weights`` (n,), ``directions`` (2 n, n_params) from
+    :func:`camera_directions` (None: the camera is known, nothing is taken out).
+    Weighted least squares residual of the derivative on the directions.
+    """
+    if directions is None:
+        return derivative
+    root = np.sqrt(np.repeat(weights, 2))
+    flat = derivative.reshape(-1)
+    theta, *_ = np.linalg.lstsq(directions * root[:, None], flat * root, rcond=None)
+    return np.asarray((flat - directions @ theta).reshape(-1, 2), dtype=np.float64)
+
+
+def bootstrap_step(
+    frames: NDArray[np.int64],
+    numerator: FloatArray,
+    curvature: FloatArray,
+    n_frames: int,
+    *,
+    seed: int = 0,
+) -> float:
+    """Root mean square, in frames, of the delay step over moving-block bootstrap replicates.
+
+    ``frames`` (n,) each detection's frame row, ``numerator`` (n,) its ``w g.r``,
+    ``curvature`` (n,) its ``w g.g``; ``inf`` when a replicate has no curvature.
+    """
+    num = np.bincount(frames, weights=numerator, minlength=n_frames)
+    den = np.bincount(frames, weights=curvature, minlength=n_frames)
+    block = max(5, n_frames // 10)
+    if n_frames < block + 1:
+        return float("inf")
+    n_blocks = int(np.ceil(n_frames / block))
+    rng = np.random.default_rng(seed)
+    starts = rng.integers(0, n_frames - block + 1, size=(N_BOOT, n_blocks))
+    rows = (starts[:, :, None] + np.arange(block)).reshape(N_BOOT, -1)[:, :n_frames]
+    total = den[rows].sum(axis=1)
+    if not np.all(total > 0):
+        return float("inf")
+    steps = num[rows].sum(axis=1) / total
+    return float(np.sqrt(np.mean(steps**2)))
 
 
 def _huber_weights(residual: FloatArray, scale: float) -> FloatArray:
@@ -71,7 +163,8 @@ def refine_delays(
     offsets : dict of view name to float
         The refined offsets in frames (every view).
     uncertainty : dict of view name to float
-        One standard deviation in frames (0 for the views not estimated).
+        One standard deviation in frames from the block bootstrap of the last step
+        (0 for the views not estimated; ``inf`` where the motion gives no curvature).
     iterations : int
         The alternations made.
     """
@@ -100,22 +193,41 @@ def refine_delays(
             2.0 * SPAN
         )
         steps: dict[str, float] = {}
+        projective = options.get("camera") == "perspective"
+        known = "calibration" in options
+        points = result.points3d
         for v, view in enumerate(tracks.views):
             if view not in estimate and v > 0:
                 continue
             r = (xy[v] - predicted[v]).reshape(-1, 2)
             g = derivative[v].reshape(-1, 2)
-            ok = np.isfinite(r).all(axis=1) & np.isfinite(g).all(axis=1)
-            if ok.sum() < 10:
+            rows = np.repeat(np.arange(xy.shape[1]), xy.shape[2])
+            where = points.reshape(-1, 3)
+            ok = (
+                np.isfinite(r).all(axis=1)
+                & np.isfinite(g).all(axis=1)
+                & np.isfinite(where).all(axis=1)
+            )
+            if ok.sum() < 20:
+                sigma[view] = float("inf")
                 continue
-            r, g = r[ok], g[ok]
+            r, g, rows, where = r[ok], g[ok], rows[ok], where[ok]
             scale = max(1.4826 * float(np.median(np.abs(r - np.median(r, axis=0)))), 1e-6)
             w = _huber_weights(np.linalg.norm(r, axis=1), scale)
-            curvature = float(np.sum(w * np.sum(g * g, axis=1)))
+            directions = (
+                None
+                if known
+                else camera_directions(where, predicted[v].reshape(-1, 2)[ok], projective)
+            )
+            g = profiled_derivative(g, w, directions)
+            each = w * np.sum(g * g, axis=1)
+            curvature = float(np.sum(each))
             if curvature <= 0:
+                sigma[view] = float("inf")
                 continue
-            steps[view] = float(np.sum(w * np.sum(g * r, axis=1))) / curvature
-            sigma[view] = scale / np.sqrt(curvature)
+            numerator = w * np.sum(g * r, axis=1)
+            steps[view] = float(np.sum(numerator)) / curvature
+            sigma[view] = bootstrap_step(rows, numerator, each, xy.shape[1])
         # The first camera's clock is the reference: its own step (the 3-D drifting
         # from it) is taken off the others', so the delays do not all drift together.
         gauge = steps.pop(tracks.views[0], 0.0) if tracks.views[0] not in estimate else 0.0
