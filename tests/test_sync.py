@@ -296,3 +296,25 @@ def test_cli_refuses_undetermined_offsets_with_exit_3_unless_accepted(shared_dat
         "known cameras" in summary["sync"]["method"]
         or summary["sync"]["status"]["cam02"] == "not determined"
     )
+
+
+def test_a_camera_whose_clock_drifts_is_refused_and_its_drift_named():
+    """A camera at 59.94 Hz among 60 Hz ones, 1500 frames: its offset moves by 1.5 frames
+    over the recording. It is refused (not a whole frame averaged over the drift), and
+    the line says that its clock runs about 0.1 % slow; at 60 Hz it is not."""
+    _, drifting = unsynchronised_lab(
+        [0, 3, 0], n_frames=1500, fps=60.0, seed=2, start_time=1.0, rates=[60.0, 60.0, 59.94]
+    )
+    with pytest.warns(InputWarning, match="cam3"):
+        estimate = estimate_offsets(drifting.tracks, subframe=False, max_lag=8)
+    assert estimate.status["cam3"] == "not determined"
+    assert estimate.evidence["cam3"].drifting
+    assert 0.0005 < estimate.evidence["cam3"].drift < 0.002  # truth 60 / 59.94 - 1 = 0.001
+    line = estimate.refusal()
+    assert "cam3" in line and "slower" in line and "--fps" in line
+    _, steady = unsynchronised_lab([0, 3, 0], n_frames=1500, fps=60.0, seed=2, start_time=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        estimate = estimate_offsets(steady.tracks, subframe=False, max_lag=8)
+    assert [estimate.offsets_frames[v] for v in ("cam2", "cam3")] == [3.0, 0.0]
+    assert estimate.status["cam3"] == "whole frames only"

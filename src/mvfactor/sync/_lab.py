@@ -18,13 +18,16 @@ def unsynchronised_lab(
     seed: int = 0,
     start_time: float = 0.0,
     n_points: int = 47,
+    rates: Sequence[float] | None = None,
     **options: object,
 ) -> tuple[LabSimulation, LabSimulation]:
     """Simulate the same lab recorded by synchronised cameras and by cameras started late.
 
     Camera ``v``'s frame ``k`` is taken at ``(k + delays_frames[v]) / fps`` seconds (its
     ``--frame-offset`` is ``delays_frames[v]``); noise, gaps and outliers are the same in
-    both recordings.
+    both recordings. With ``rates`` (Hz, one per camera), camera ``v``'s frame ``k`` is
+    taken at ``start_time + delays_frames[v] / fps + k / rates[v]`` instead: a clock
+    that drifts against the others (``fps`` stays the nominal rate of all).
 
     Returns
     -------
@@ -46,14 +49,16 @@ def unsynchronised_lab(
     clean = lab.clean_xy.copy()
     damage = lab.tracks.xy - lab.clean_xy
     for v, delay in enumerate(delays_frames):
-        if delay == 0:
+        rate = fps if rates is None else float(rates[v])
+        if delay == 0 and rate == fps:
             continue
         start = start_time + float(delay) / fps
-        # _lab_motion puts its first pelvis above the origin: undo that, relative to the
-        # synchronised recording's first frame, with a two-sample call (times t0, start).
-        pair = _lab_motion(2, 1.0 / (start - start_time), n_points, height, start_time)
-        points = _lab_motion(n_frames, fps, n_points, height, start)
-        points[..., :2] += pair[1, _INDEX["pelvis"], :2]
+        points = _lab_motion(n_frames, rate, n_points, height, start)
+        if delay != 0:
+            # _lab_motion puts its first pelvis above the origin: undo that, relative to
+            # the synchronised recording's first frame, with a two-sample call (t0, start).
+            pair = _lab_motion(2, 1.0 / (start - start_time), n_points, height, start_time)
+            points[..., :2] += pair[1, _INDEX["pelvis"], :2]
         clean[v] = lab.cameras[v].project(points)
         xy[v] = clean[v] + damage[v]
     delayed = replace(lab, tracks=replace(lab.tracks, xy=xy), clean_xy=clean)

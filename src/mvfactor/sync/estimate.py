@@ -56,9 +56,10 @@ class SyncEstimate:
         those given by hand). "determined": the sub-frame step's, from a block bootstrap
         over time of its Gauss-Newton step with the cameras' own parameters profiled
         out (:func:`mvfactor.sync.subframe.refine_delays`); "whole frames only": at least
-        0.5 (the rounding), or the whole-frame evidence's (:class:`WholeFrameEvidence`)
-        when larger; "not determined": the whole range searched (``max_lag``): the
-        search's minimum says nothing about where the offset is.
+        0.5 (the rounding) plus the distance of the cost's fractional minimum from the
+        whole frame (``centre - offset``), or the whole-frame evidence's
+        (:class:`WholeFrameEvidence`) when larger; "not determined": the whole range
+        searched (``max_lag``): the search's minimum says nothing about where it is.
     status : dict of view name to str
         "reference" (the first camera), "given" (by hand), "determined" (to a fraction
         of a frame), "whole frames only" (the whole frame is determined, its fraction
@@ -106,7 +107,16 @@ class SyncEstimate:
                 parts.append(f"{view}: no frame seen by every camera")
                 continue
             need = MIN_RISE / max(evidence.rise, 1e-3)
-            if evidence.rise < MIN_RISE:
+            if evidence.drifting:
+                first, last = evidence.thirds[0], evidence.thirds[-1]
+                parts.append(
+                    f"{view}: its offset moves steadily from {first:+.1f} to {last:+.1f} "
+                    "frames from the first to the last third of the recording: its clock "
+                    f"may run {100 * abs(evidence.drift):.2f} % "
+                    f"{'slower' if evidence.drift > 0 else 'faster'} than the first "
+                    "camera's (59.94 Hz among 60 Hz is 0.10 %; give the rates: --fps VIEW=HZ)"
+                )
+            elif evidence.rise < MIN_RISE:
                 parts.append(
                     f"{view}: 2 frames of motion raise the cameras' misfit by "
                     f"{100 * evidence.rise:.1f} %, {100 * MIN_RISE:.0f} % needed (about "
@@ -267,6 +277,14 @@ class WholeFrameEvidence:
     rise : float
         Relative rise of the mean cost from its lowest lag to 2 frames either side (the
         smaller side): how much the motion over 2 frames stands out of the misfit.
+    drift : float
+        The change of the thirds' lags per frame (first to last third, frames per
+        frame): a clock running slower than the reference's by ``drift`` (relative).
+    centre : float
+        The whole recording's lowest-cost lag to a fraction of a frame
+        (:func:`parabola_minimum`), the other cameras at their whole frames: it is pulled
+        towards their mean delay, so it is not a sub-frame estimate; ``centre - offset``
+        says how far the whole frame may be from the truth beyond the rounding.
     """
 
     offset: int
@@ -274,6 +292,8 @@ class WholeFrameEvidence:
     thirds: FloatArray
     thirds_rms: float
     rise: float
+    centre: float
+    drift: float = 0.0
 
     @property
     def sigma(self) -> float:
@@ -281,10 +301,21 @@ class WholeFrameEvidence:
         return max(self.bootstrap_rms, self.thirds_rms)
 
     @property
+    def drifting(self) -> bool:
+        """Whether the thirds' lags move steadily, by a frame or more (a clock drift)."""
+        steps = np.diff(self.thirds)
+        return bool(
+            self.thirds.size >= 3
+            and (np.all(steps > 0.2) or np.all(steps < -0.2))
+            and abs(self.thirds[-1] - self.thirds[0]) >= 1.0
+        )
+
+    @property
     def determined(self) -> bool:
         """Whether the whole frame is known (see :data:`MIN_RISE` and the RMS limits)."""
         return (
-            self.rise >= MIN_RISE
+            not self.drifting
+            and self.rise >= MIN_RISE
             and self.bootstrap_rms <= MAX_BOOTSTRAP_RMS
             and self.thirds_rms <= MAX_THIRDS_RMS
         )
@@ -318,7 +349,9 @@ def whole_frame_evidence(
     thirds = block_lags(xy, offsets, view)
     thirds_rms = float(np.sqrt(np.mean((thirds - offsets[view]) ** 2.0)))
     if n < 10 or not np.isfinite(costs).all():
-        return WholeFrameEvidence(int(offsets[view]), float("inf"), thirds, thirds_rms, 0.0)
+        return WholeFrameEvidence(
+            int(offsets[view]), float("inf"), thirds, thirds_rms, 0.0, float(offsets[view])
+        )
     mean = costs.mean(axis=1)
     centre = trials[0] + parabola_minimum(mean)  # the whole recording's, to a fraction
     thirds_rms = float(np.sqrt(np.mean((thirds - centre) ** 2.0)))
@@ -334,7 +367,10 @@ def whole_frame_evidence(
     low = int(np.argmin(mean))
     sides = [mean[j] for j in (low - 2, low + 2) if 0 <= j < mean.size]
     rise = (float(min(sides)) - at) / max(at, 1e-12) if sides else 0.0
-    return WholeFrameEvidence(int(offsets[view]), bootstrap_rms, thirds, thirds_rms, rise)
+    drift = float(thirds[-1] - thirds[0]) / max(2.0 * n / 3.0, 1.0)
+    return WholeFrameEvidence(
+        int(offsets[view]), bootstrap_rms, thirds, thirds_rms, rise, float(centre), drift
+    )
 
 
 def _descend(
@@ -465,7 +501,9 @@ def estimate_offsets(
     for view in estimated:
         if evidence[view].determined:
             status[view] = "whole frames only"
-            uncertainty[view] = max(0.5, evidence[view].sigma)
+            # the rounding, and how far the fraction the cost points to lies from it
+            leaning = abs(evidence[view].centre - evidence[view].offset)
+            uncertainty[view] = max(0.5 + leaning, evidence[view].sigma)
         else:
             status[view] = "not determined"
             uncertainty[view] = max(float(max_lag), evidence[view].sigma)
@@ -535,7 +573,7 @@ def _subframe(
     )
     for view in refine:
         moved = abs(found[view] - offsets[view])
-        if sigma[view] <= MAX_SUBFRAME_SIGMA and moved < 1.0:
+        if sigma[view] <= MAX_SUBFRAME_SIGMA and moved < 1.5:
             offsets[view] = float(found[view])
             uncertainty[view] = float(sigma[view])
             status[view] = "determined"

@@ -231,7 +231,12 @@ def refine_delays(
         # The first camera's clock is the reference: its own step (the 3-D drifting
         # from it) is taken off the others', so the delays do not all drift together.
         gauge = steps.pop(tracks.views[0], 0.0) if tracks.views[0] not in estimate else 0.0
+        # ... and so is its step's uncertainty, which every relative delay carries
+        reference = sigma[tracks.views[0]] if tracks.views[0] not in estimate else 0.0
         sigma[tracks.views[0]] = 0.0
+        for view in estimate:
+            if view != tracks.views[0]:
+                sigma[view] = float(np.hypot(sigma[view], reference))
         largest = 0.0
         for view, step in steps.items():
             if view not in estimate:
