@@ -107,7 +107,9 @@ def joint_residual(xy: FloatArray, offsets: NDArray[np.int64]) -> float:
     return float(np.median(distance))
 
 
-def frame_costs(xy: FloatArray, trial_offsets: NDArray[np.int64]) -> FloatArray:
+def frame_costs(
+    xy: FloatArray, trial_offsets: NDArray[np.int64], window: int | None = None
+) -> FloatArray:
     """Per-frame misfit of the rank-3 model at each of several trial offsets.
 
     Parameters
@@ -128,6 +130,11 @@ def frame_costs(xy: FloatArray, trial_offsets: NDArray[np.int64]) -> FloatArray:
         The same frames for every trial, so that the rows compare: a cost over the frames
         each trial happens to cover would favour the trials whose overlap holds less
         motion (measured on the sleap-anipose mouse: 8-15 frames off).
+
+    With ``window`` (frames), the model is fitted to each stretch of ``window``
+    consecutive frames alone (the last one takes the remainder): the affine model holds
+    over a short stretch of a subject crossing a room, where its misfit over the whole
+    walk would hide the time offset.
     """
     n_views, n_frames, n_points = xy.shape[:3]
     trial_offsets = np.asarray(trial_offsets, dtype=np.int64).reshape(-1, n_views)
@@ -139,27 +146,43 @@ def frame_costs(xy: FloatArray, trial_offsets: NDArray[np.int64]) -> FloatArray:
     n_common = high - low + 1
     out = np.full((n_trials, n_common), np.nan)
     frame_of_row = np.repeat(np.arange(n_common), n_points)
+    size = n_common if window is None else max(int(window), 1)
+    starts = list(range(0, n_common, size))
+    if len(starts) > 1 and n_common - starts[-1] < size // 2:
+        starts.pop()  # a short remainder joins the stretch before it
+    bounds = [*starts, n_common]
     for i, trial in enumerate(trial_offsets):
         stacked = np.concatenate(
             [xy[u, low - trial[u] : high - trial[u] + 1] for u in range(n_views)], axis=-1
         ).reshape(-1, 2 * n_views)
-        seen = np.isfinite(stacked).all(axis=1)
-        if seen.sum() < MIN_CORRESPONDENCES:
-            continue
-        rows, frames = stacked[seen], frame_of_row[seen]
-        keep = np.ones(rows.shape[0], dtype=bool)
-        distance = np.zeros(rows.shape[0])
-        for _ in range(3):
-            centre = rows[keep].mean(axis=0)
-            centred = rows - centre
-            _, vectors = np.linalg.eigh(centred[keep].T @ centred[keep])
-            distance = np.linalg.norm(centred @ vectors[:, :-3], axis=1)
-            keep = distance <= 3.0 * np.median(distance[keep])
-            if keep.sum() < MIN_CORRESPONDENCES:
-                break
-        clipped = np.minimum(distance, 3.0 * np.median(distance))
-        total = np.bincount(frames, weights=clipped, minlength=n_common)
-        count = np.bincount(frames, minlength=n_common)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out[i] = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+        for first, last in zip(bounds[:-1], bounds[1:], strict=True):
+            part = slice(first * n_points, last * n_points)
+            out[i, first:last] = _stretch_costs(
+                stacked[part], frame_of_row[part] - first, last - first
+            )
+    return out
+
+
+def _stretch_costs(stacked: FloatArray, frame_of_row: NDArray[np.int64], n: int) -> FloatArray:
+    """Per-frame clipped distances from the rank-3 subspace fitted to these rows alone."""
+    out = np.full(n, np.nan)
+    seen = np.isfinite(stacked).all(axis=1)
+    if seen.sum() < MIN_CORRESPONDENCES:
+        return out
+    rows, frames = stacked[seen], frame_of_row[seen]
+    keep = np.ones(rows.shape[0], dtype=bool)
+    distance = np.zeros(rows.shape[0])
+    for _ in range(3):
+        centre = rows[keep].mean(axis=0)
+        centred = rows - centre
+        _, vectors = np.linalg.eigh(centred[keep].T @ centred[keep])
+        distance = np.linalg.norm(centred @ vectors[:, :-3], axis=1)
+        keep = distance <= 3.0 * np.median(distance[keep])
+        if keep.sum() < MIN_CORRESPONDENCES:
+            break
+    clipped = np.minimum(distance, 3.0 * np.median(distance))
+    total = np.bincount(frames, weights=clipped, minlength=n)
+    count = np.bincount(frames, minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[:] = np.where(count > 0, total / np.maximum(count, 1), np.nan)
     return out

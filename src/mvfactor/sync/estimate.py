@@ -35,6 +35,13 @@ FloatArray = NDArray[np.float64]
 # balancing 2.4-3.5 %, bootstrap 0.21-0.27, thirds 0.83-1.54 (1 frame off); the
 # sleap-anipose mouse (nearly still) below 0.6 % (5-28 frames off, bootstrap from 0.0).
 MIN_RISE = 0.02
+# The whole-frame cost fits the rank-3 model to stretches of WINDOW frames alone
+# (:func:`mvfactor.sync.consistency.frame_costs`): over a walk across a room the affine
+# model's misfit hides the offset (real walking mocap through 6 perspective cameras: the
+# cost's rise 1-4 %, one camera a frame off, fitted over all 84 frames; 3-13 % and every
+# camera within a frame, fitted over 40). Shorter stretches absorb the offset into the
+# fit (20 frames: the simulated lab a frame off).
+WINDOW = 40
 MAX_BOOTSTRAP_RMS = 0.35
 MAX_THIRDS_RMS = 0.7
 # Sub-frame delays of a larger standard deviation are not applied.
@@ -246,7 +253,7 @@ def mean_costs(xy: FloatArray, trial_offsets: NDArray[np.int64]) -> FloatArray:
     :func:`mvfactor.sync.consistency.frame_costs` averaged over the frames; ``inf`` where a
     trial has no frame with a correspondence seen by every camera.
     """
-    costs = frame_costs(xy, trial_offsets)
+    costs = frame_costs(xy, trial_offsets, WINDOW)
     out = np.full(costs.shape[0], np.inf)
     if costs.shape[1] == 0:
         return out
@@ -343,7 +350,7 @@ def whole_frame_evidence(
     trials = offsets[view] + np.arange(-reach, reach + 1)
     matrix = np.repeat(offsets[None], trials.size, axis=0)
     matrix[:, view] = trials
-    costs = frame_costs(xy, matrix)
+    costs = frame_costs(xy, matrix, WINDOW)
     costs = costs[:, np.isfinite(costs).all(axis=0)]
     n = costs.shape[1]
     thirds = block_lags(xy, offsets, view)
