@@ -318,3 +318,34 @@ def test_a_camera_whose_clock_drifts_is_refused_and_its_drift_named():
         estimate = estimate_offsets(steady.tracks, subframe=False, max_lag=8)
     assert [estimate.offsets_frames[v] for v in ("cam2", "cam3")] == [3.0, 0.0]
     assert estimate.status["cam3"] == "whole frames only"
+
+
+def test_the_subframe_step_uses_the_known_cameras():
+    """With the true cameras given, the sub-frame step reprojects through them (the method
+    says so; it said "weak-perspective reprojection" whatever was given) and finds the
+    simulator's delays; every error lies within 2 sigma (or 0.02 frame)."""
+    delays = [0.0, 0.35, 0.8, 0.15]
+    lab, late = unsynchronised_lab(delays, n_frames=150, fps=50.0, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        estimate = estimate_offsets(late.tracks, max_lag=3, calibration=lab.cameras)
+    assert "known cameras" in estimate.method and "weak-perspective" not in estimate.method
+    for view, truth in zip(late.tracks.views[1:], delays[1:], strict=True):
+        error = abs(estimate.offsets_frames[view] - truth)
+        assert estimate.status[view] == "determined"
+        assert error < 0.05, (view, error)
+        assert error <= max(2 * estimate.uncertainty_frames[view], 0.02), view
+
+
+def test_the_fly_whose_points_no_camera_set_sees_whole_is_refused(shared_data):
+    """DeepFly3D's fly: every point is seen by 4 of the 7 cameras, none by all, and 15
+    frames: nothing to compare; every offset is "not determined" and the line says why."""
+    from mvfactor.io import read_tracks
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        fly = read_tracks(shared_data / "deepfly3d-fly/df3d_result.pkl")
+        estimate = estimate_offsets(_started_late(fly, [0, 2, 0, 0, 1, 0, 3]), max_lag=4)
+    _assert_honest(estimate, [0, 2, 0, 0, 1, 0, 3])
+    assert estimate.undetermined() == list(fly.views[1:])
+    assert "seen by every camera" in estimate.refusal()

@@ -114,7 +114,12 @@ class SyncEstimate:
                 parts.append(f"{view}: no frame seen by every camera")
                 continue
             need = MIN_RISE / max(evidence.rise, 1e-3)
-            if evidence.drifting:
+            if not np.isfinite(evidence.bootstrap_rms):
+                parts.append(
+                    f"{view}: fewer than 10 frames with a point seen by every camera (the "
+                    "rank-3 consistency needs them; measured on the DeepFly3D fly: none)"
+                )
+            elif evidence.drifting:
                 first, last = evidence.thirds[0], evidence.thirds[-1]
                 parts.append(
                     f"{view}: its offset moves steadily from {first:+.1f} to {last:+.1f} "
