@@ -226,6 +226,18 @@ def whole_frame_section(trials: int) -> list[str]:
         f"Confident-wrong offsets: {len(wrong)}." + ("" if not wrong else " " + "; ".join(wrong)),
     ]
     lines += ["", dannce_note()]
+    lines += [
+        "",
+        "Every offset of these recordings is refused (exit 3 on the command line): the "
+        "demo's subject balances (its whole-frame search is 1 frame off, and each third of "
+        "the recording finds another offset: 0.8-2.1 frames RMS), the sleap mouse is "
+        "nearly still (0.04-0.9 px per frame against a rank-3 misfit of 8 px: the search's "
+        "minimum lies up to 20 frames off, its thirds sometimes agreeing there), the fly "
+        "has no point seen by every camera, and the two-person trial as read follows the "
+        "other person in cam04. Person 1 of the two-person trial, read per camera, is the "
+        "demo's detections again (0.0 px apart). None of them is a subject that moves "
+        "enough for the issue's 80 %-exact target; the walking C3D below is.",
+    ]
     return lines
 
 
@@ -346,6 +358,10 @@ def main() -> None:
             "the mean distance after a similarity, perspective self-calibration.",
             "",
             *subframe_section(args.cases),
+            "",
+            "The 3-D with the estimated sync applies every offset, the undetermined ones "
+            "too (as --accept-poor-sync; the command line refuses them). The Vicon "
+            "subject barely moves: most of its cameras are refused.",
             "",
         ]
     text = "\n".join(sections)
