@@ -21,9 +21,13 @@ translation explains it, and the delay is then (rightly) not determined.
 The uncertainty of a delay is from a moving-block bootstrap over time (blocks of
 ``max(5, n / 10)`` frames, so that the detector's noise and the model's misfit, both
 correlated in time, stay together) of the last Gauss-Newton step: the root mean square of
-the replicates' steps. The curvature's ``s / sqrt(sum(w g.g))`` of independent noise
-was measured 100x too small on real walking motion (0.002-0.004 frame for errors up to
-0.49).
+the replicates' steps, or of the steps of each third of the recording alone when larger
+(a misfit that changes over the recording), combined with 1.5 times the last move when
+the alternation stopped before converging. The curvature's ``s / sqrt(sum(w g.g))`` of
+independent noise was measured 100x too small on real walking motion (0.002-0.004 frame
+for errors up to 0.49). What it cannot see: a misfit of the camera model the same over the
+whole recording (measured, the simulated lab through the weak-perspective model: the
+delays 0.08-0.16 frame low, at sigma 0.09-0.14).
 """
 
 from __future__ import annotations
@@ -105,10 +109,13 @@ def bootstrap_step(
     *,
     seed: int = 0,
 ) -> float:
-    """Root mean square, in frames, of the delay step over moving-block bootstrap replicates.
+    """Return the delay step's spread in frames: block bootstrap, or the thirds if larger.
 
-    ``frames`` (n,) each detection's frame row, ``numerator`` (n,) its ``w g.r``,
-    ``curvature`` (n,) its ``w g.g``; ``inf`` when a replicate has no curvature.
+    The root mean square of the step over moving-block bootstrap replicates, or of the
+    steps of the first, middle and last third of the recording alone, whichever is
+    larger. ``frames`` (n,) each detection's frame row, ``numerator`` (n,) its
+    ``w g.r``, ``curvature`` (n,) its ``w g.g``; ``inf`` when a replicate or a third has
+    no curvature.
     """
     num = np.bincount(frames, weights=numerator, minlength=n_frames)
     den = np.bincount(frames, weights=curvature, minlength=n_frames)
@@ -123,7 +130,16 @@ def bootstrap_step(
     if not np.all(total > 0):
         return float("inf")
     steps = num[rows].sum(axis=1) / total
-    return float(np.sqrt(np.mean(steps**2)))
+    boot = float(np.sqrt(np.mean(steps**2)))
+    # each third of the recording alone: a misfit that changes over the recording (the
+    # subject moving elsewhere, in another way) moves these more than the blocks show
+    thirds = [
+        (num[part].sum(), den[part].sum()) for part in np.array_split(np.arange(n_frames), 3)
+    ]
+    if not all(d > 0 for _, d in thirds):
+        return float("inf")
+    spread = float(np.sqrt(np.mean([(n_ / d) ** 2 for n_, d in thirds])))
+    return max(boot, spread)
 
 
 def _huber_weights(residual: FloatArray, scale: float) -> FloatArray:
@@ -176,6 +192,7 @@ def refine_delays(
     offsets = {view: float(offsets_frames.get(view, 0.0)) for view in tracks.views}
     sigma = {view: 0.0 for view in tracks.views}
     done = 0
+    last: dict[str, float] = {}  # each delay's last move, frames
     for iteration in range(1, iterations + 1):
         done = iteration
         with warnings.catch_warnings():
@@ -238,12 +255,20 @@ def refine_delays(
             if view != tracks.views[0]:
                 sigma[view] = float(np.hypot(sigma[view], reference))
         largest = 0.0
+        last = {}
         for view, step in steps.items():
             if view not in estimate:
                 continue
             move = float(np.clip(step - gauge, -MAX_STEP, MAX_STEP))
             offsets[view] += move
+            last[view] = abs(move)
             largest = max(largest, abs(move))
         if largest <= tolerance:
             break
+    else:
+        # stopped before converging: what the steps would still move (they shrink by
+        # about a half each, measured on the simulated lab) counts as error too
+        for view in estimate:
+            if view != tracks.views[0]:
+                sigma[view] = float(np.hypot(sigma[view], 1.5 * last.get(view, 0.0)))
     return offsets, sigma, done
