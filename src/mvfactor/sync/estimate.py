@@ -44,6 +44,8 @@ MIN_RISE = 0.02
 WINDOW = 40
 MAX_BOOTSTRAP_RMS = 0.35
 MAX_THIRDS_RMS = 0.7
+# Clock drifts beyond this (relative) are not taken for one (59.94 Hz among 60 Hz: 0.001).
+MAX_DRIFT = 0.01
 # Sub-frame delays of a larger standard deviation are not applied.
 MAX_SUBFRAME_SIGMA = 0.5
 
@@ -314,12 +316,23 @@ class WholeFrameEvidence:
 
     @property
     def drifting(self) -> bool:
-        """Whether the thirds' lags move steadily, by a frame or more (a clock drift)."""
+        """Whether the thirds' lags move steadily, by a frame or more (a clock drift).
+
+        Steadily: each third further than the one before by over 0.2 frame, the middle
+        within a quarter of the change from the line between the others, and a rate
+        within :data:`MAX_DRIFT` (a clock off by more is another frame rate, not a drift;
+        the Pose2Sim demo's thirds, 6.1 to 8.7 frames over 100, are a disagreement).
+        """
+        if self.thirds.size != 3:
+            return False
+        first, middle, last = (float(x) for x in self.thirds)
+        change = last - first
         steps = np.diff(self.thirds)
         return bool(
-            self.thirds.size >= 3
-            and (np.all(steps > 0.2) or np.all(steps < -0.2))
-            and abs(self.thirds[-1] - self.thirds[0]) >= 1.0
+            (np.all(steps > 0.2) or np.all(steps < -0.2))
+            and abs(change) >= 1.0
+            and abs(middle - 0.5 * (first + last)) <= 0.25 * abs(change)
+            and abs(self.drift) <= MAX_DRIFT
         )
 
     @property
