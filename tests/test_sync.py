@@ -349,3 +349,29 @@ def test_the_fly_whose_points_no_camera_set_sees_whole_is_refused(shared_data):
     _assert_honest(estimate, [0, 2, 0, 0, 1, 0, 3])
     assert estimate.undetermined() == list(fly.views[1:])
     assert "seen by every camera" in estimate.refusal()
+
+
+def test_real_walking_mocap_started_late_is_exact_where_determined(shared_data):
+    """The Qualisys C3D sample's walk (200 Hz, every 4th sample: 50 Hz) through 6
+    simulated perspective cameras, cameras started late by known whole frames: every
+    offset not refused is exact, and at least 3 of the 5 are determined (measured 4)."""
+    pytest.importorskip("ezc3d")
+    from mvfactor.io import read_points3d
+    from mvfactor.simulate_lab import ring_cameras
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        walk = read_points3d(shared_data / "c3d-samples/Qualisys.c3d").xyz[::4] / 1000.0
+    cameras = ring_cameras(6, walk, "perspective", image_size=(1920, 1080), seed=0)
+    rng = np.random.default_rng(5)
+    xy = np.stack([c.project(walk) + rng.normal(0, 1, (*walk.shape[:2], 2)) for c in cameras])
+    tracks = Tracks(xy, views=tuple(f"cam{v + 1}" for v in range(6)), fps=50.0)
+    late = [0, 5, 0, 6, 3, 4]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        estimate = estimate_offsets(_started_late(tracks, late), max_lag=10, subframe=False)
+    _assert_honest(estimate, late)
+    kept = [view for view in tracks.views[1:] if estimate.status[view] != "not determined"]
+    assert len(kept) >= 3, estimate.status
+    for view in kept:
+        assert estimate.offsets_frames[view] == late[tracks.views.index(view)]
