@@ -11,9 +11,11 @@ the numerics ran into:
   upgrade with no solution). The message says why and what would help.
 - :class:`PoorCalibrationError`: a self-calibration came out, but the data say
   it cannot be trusted (:mod:`mvfactor.calibration.quality`); it carries the verdict.
+- :class:`PoorSyncError`: ``--sync auto`` could not determine a camera's time offset
+  from the motion (:mod:`mvfactor.sync`).
 
 The command line turns every :class:`MvfactorError` into one line on stderr and
-exit code 2 (3 for a :class:`PoorCalibrationError`).
+exit code 2 (3 for a :class:`PoorCalibrationError` or :class:`PoorSyncError`).
 
 A message that names an option says it the way the caller gives it: ``person=N`` to a
 Python caller, ``--person N`` on the command line (:func:`option_text`, which the
@@ -35,6 +37,7 @@ __all__ = [
     "MvfactorError",
     "NoStartError",
     "PoorCalibrationError",
+    "PoorSyncError",
     "command_line_spelling",
     "option_text",
 ]
@@ -106,6 +109,10 @@ class NoStartError(PoorCalibrationError, FactorizationError):
     The data's poverty (too few observations shared by cameras), not a user's mistake, so
     the command line exits 3 as for a poor calibration; it is a FactorizationError too.
     """
+
+
+class PoorSyncError(MvfactorError):
+    """The motion does not determine some camera's time offset (``--sync auto``)."""
 
 
 class MetricUpgradeWarning(UserWarning):
