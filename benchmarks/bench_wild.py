@@ -24,6 +24,8 @@ recording's reference calibration:
   points), beside the **claimed sigma %** (``summary.json`` ->
   ``points3d.uncertainty.median_percent_of_size``): a sigma is honest within a factor 3.
   An accepted ("good") result more than 3% off is the bug the gate exists to prevent.
+  Where the truth is known (the simulated lab) the ratio is against it: the reference's
+  triangulation shares the detections' own noise, which the sigma includes.
 
 The recordings (``../shared/data``, read in place; see its README):
 
@@ -88,6 +90,9 @@ class Recording:
     reference: tuple[CalibratedCamera, ...]
     unit: str  # the reference's length unit
     min_confidence: float = 0.0
+    #: The true 3-D where there is one (simulations): the sigma is judged against it too,
+    #: as the reference's triangulation shares the detections' own noise.
+    truth: np.ndarray | None = None
     read_options: dict[str, object] = field(default_factory=dict)
 
 
@@ -103,6 +108,7 @@ class Row:
     sigma_focal: float | None
     sigma_orientation: float | None
     sigma_centre: float | None
+    status: str = ""
 
 
 def recordings(tmp: Path, only: set[str]) -> list[Recording]:
@@ -205,6 +211,7 @@ def recordings(tmp: Path, only: set[str]) -> list[Recording]:
                 ["--image-size", "1088", "1920", "--distortion", "k1"],
                 lab.cameras,
                 "m",
+                truth=lab.points3d,
             )
         )
     return out
@@ -254,6 +261,9 @@ def run(recording: Recording, out: Path) -> tuple[float, dict[str, object], list
     reference_px = reprojection_errors(recording.reference, reference_points, tracks)
     calibration = summary.get("calibration", {})
     sigmas = {u["name"]: u for u in calibration.get("uncertainty", [])}
+    camera_status = {
+        c["name"]: c["status"] for c in calibration.get("quality", {}).get("cameras", [])
+    }
     rows = []
     for f, (camera, reference) in enumerate(
         zip(comparison.cameras, recording.reference, strict=True)
@@ -271,6 +281,7 @@ def run(recording: Recording, out: Path) -> tuple[float, dict[str, object], list
                 sigma_focal=sigma.get("focal_percent"),
                 sigma_orientation=sigma.get("orientation_deg"),
                 sigma_centre=sigma.get("centre"),
+                status=str(camera_status.get(ours[f].name, "")),
             )
         )
     distance = np.linalg.norm(by_points(our_points) - reference_points, axis=-1)
@@ -287,6 +298,10 @@ def run(recording: Recording, out: Path) -> tuple[float, dict[str, object], list
     if reasons:
         note += f"; gate: {reasons[0]}"
     info = {"status": status, "error_percent": error_percent, "sigma_percent": sigma_percent}
+    if recording.truth is not None:
+        to_truth = align_similarity(our_points, recording.truth)
+        true_distance = np.linalg.norm(to_truth(our_points) - recording.truth, axis=-1)
+        info["truth_percent"] = 100.0 * float(np.nanmedian(true_distance)) / size
     return seconds, info, rows, note
 
 
@@ -308,24 +323,33 @@ def table(results: list[tuple[Recording, float, dict[str, object], list[Row], st
     notes = []
     verdicts = [
         "",
-        "| recording | 3-D error, % of size | claimed sigma, % of size | ratio | verdict |",
-        "|---|---:|---:|---:|---|",
+        "| recording | 3-D error, % of size | against the truth | claimed sigma, % of size "
+        "| ratio | verdict |",
+        "|---|---:|---:|---:|---:|---|",
     ]
     for recording, seconds, info, rows, note in results:
         status = str(info.get("status", "failed"))
         if not rows:
             lines.append(f"| {recording.name} | - | | | | | | | {note} | {seconds:.1f} |")
             continue
+        # a camera the gate names "not determined" is said to be loose, not claimed right
         wrong = any(
-            abs(r.focal_error) > WRONG_FOCAL_PERCENT or r.orientation_error > WRONG_ORIENTATION_DEG
+            (
+                abs(r.focal_error) > WRONG_FOCAL_PERCENT
+                or r.orientation_error > WRONG_ORIENTATION_DEG
+            )
+            and r.status != "not determined"
             for r in rows
         )
         wrong_good += int(wrong and status == "good")
         error, sigma = info.get("error_percent"), info.get("sigma_percent")
+        truth = info.get("truth_percent")
         off_accepted += int(status == "good" and isinstance(error, float) and error > 3.0)
-        ratio = sigma / error if isinstance(error, float) and sigma and error else None
+        judged = truth if isinstance(truth, float) else error
+        ratio = sigma / judged if isinstance(judged, float) and sigma and judged else None
         verdicts.append(
             f"| {recording.name} | {_fmt(error if isinstance(error, float) else None)} | "
+            f"{_fmt(truth if isinstance(truth, float) else None)} | "
             f"{_fmt(sigma if isinstance(sigma, float) else None)} | {_fmt(ratio)} | {status} |"
         )
         for k, r in enumerate(rows):

@@ -240,16 +240,30 @@ def test_cli_trial_of_one_file_per_camera(shared_data, tmp_path):
         "calibrate", "--trial", os.pathsep.join(map(str, files)),
         "--intrinsics", mouse / "calibration.toml", "-o", out,
     )  # fmt: skip
-    # this rig's poses are not determined by the mouse (10-26 deg off even with the
-    # ChArUco intrinsics): the gate refuses it, in one line, and writes nothing
-    refused = run(tmp_path, *arguments)
-    assert refused.returncode == 3, refused.stderr
-    assert len(refused.stderr.strip().splitlines()) == 1
-    assert not out.exists()
-    process = run(tmp_path, *arguments, "--accept-poor-calibration")
+    # this rig's poses are not determined by the mouse (orientation sigmas 3.6-6.2 deg; 10-26
+    # deg off the board's after a similarity on the cameras), but its 3-D is: the gate
+    # names the loose cameras and keeps the result
+    process = run(tmp_path, *arguments)
     assert process.returncode == 0, process.stderr
+    assert "do not determine every camera parameter" in process.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["calibration"]["quality"]["status"] == "poor"
+    quality = summary["calibration"]["quality"]
+    assert quality["status"] == "good"
+    assert all(c["status"] == "not determined" for c in quality["cameras"])
+    # the 3-D against the same detections triangulated with the ChArUco board's cameras:
+    # 0.69% of the mouse's size measured, 1.3% claimed
+    from mvfactor import align_similarity, triangulate
+    from mvfactor.io import read_tracks
+    from mvfactor.point_uncertainty import subject_size
+
+    tracks = read_tracks(files)
+    board = triangulate(tracks, read_calibration(mouse / "calibration.toml"))
+    ours = triangulate(tracks, read_calibration(out / "calibration.toml"))
+    error = np.linalg.norm(align_similarity(ours, board)(ours) - board, axis=-1)
+    percent = 100 * np.nanmedian(error) / subject_size(board)
+    assert percent < 2.0
+    claimed = summary["points3d"]["uncertainty"]["median_percent_of_size"]
+    assert percent / 3 < claimed < 3 * percent
     assert [t["n_frames"] for t in summary["trials"]] == [120]
     assert summary["views"] == [f"minimal_{n}_proofread" for n in ("back", "mid", "side", "top")]
     reference = read_calibration(mouse / "calibration.toml")

@@ -229,8 +229,10 @@ def test_perspective_on_the_sample_is_refused_in_one_line_not_a_traceback(tmp_pa
     assert "Traceback" not in process.stderr and "cv2.error" not in process.stderr
     # 7 cameras over 15 frames do not determine the pinhole cameras: the gate refuses
     assert process.returncode == 3, process.stderr
-    assert len(process.stderr.splitlines()) == 1, process.stderr
-    assert process.stderr.startswith("mvfactor: error: ") and "poor self-calibration" in (
-        process.stderr
-    )
+    lines = process.stderr.splitlines()
+    assert lines[0].startswith("mvfactor: error: ") and "poor self-calibration" in lines[0]
+    # the remedy that fits comes first, every further reason on a line of its own
+    assert "use the weak-perspective camera model" in lines[0]
+    assert all(line.startswith("  also: ") for line in lines[1:-1]), lines
+    assert "--accept-poor-calibration" in lines[-1]
     assert not (tmp_path / "f1").exists()

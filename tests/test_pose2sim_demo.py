@@ -158,19 +158,27 @@ def _self_calibrate(shared_data, out, *options):
 
 
 @pytest.fixture(scope="module")
-def refused(shared_data, tmp_path_factory):
-    """The issue's run with its default per-camera focal lengths: the gate refuses it."""
+def per_camera(shared_data, tmp_path_factory):
+    """A focal length per camera (--no-shared-intrinsics): loose focal lengths, a 3-D not."""
     out = tmp_path_factory.mktemp("perspective") / "out"
-    return out, _self_calibrate(shared_data, out)
+    return out, _self_calibrate(shared_data, out, "--no-shared-intrinsics")
 
 
 @pytest.fixture(scope="module")
-def self_calibrated(shared_data, tmp_path_factory):
-    """The same run kept with --accept-poor-calibration, for its numbers."""
-    out = tmp_path_factory.mktemp("perspective") / "out"
-    process = _self_calibrate(shared_data, out, "--accept-poor-calibration")
+def self_calibrated(per_camera):
+    """The same run, evaluated against the wand calibration, for its numbers."""
+    out, process = per_camera
     assert process.returncode == 0, process.stderr
     return out
+
+
+@pytest.fixture(scope="module")
+def default_run(shared_data, tmp_path_factory):
+    """The README's lab recipe as a user first types it: no sharing option."""
+    out = tmp_path_factory.mktemp("perspective") / "out"
+    process = _self_calibrate(shared_data, out)
+    assert process.returncode == 0, process.stderr
+    return out, process
 
 
 @pytest.fixture(scope="module")
@@ -182,19 +190,41 @@ def shared_focal(shared_data, tmp_path_factory):
     return out
 
 
-def test_per_camera_focal_lengths_are_refused_as_undetermined(refused):
+def test_per_camera_focal_lengths_are_reported_not_determined_not_refused(per_camera):
     """A subject balancing in place: one focal comes out 12% off while fitting well.
 
-    The gate cannot see the error, but it sees the focal lengths' uncertainty (2.3-4.4%
-    one sigma): exit 3, one line naming the camera and what to try, nothing written.
+    The focal lengths' uncertainty (2.3-4.4% one sigma) says so, but the 3-D is determined:
+    exit 0, the loose cameras named on the console and in calibration.toml, the 3-D within
+    25 mm of the same detections triangulated with the wand cameras.
     """
-    out, process = refused
-    assert process.returncode == 3, process.stderr
-    lines = process.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mvfactor: error:"), lines
-    assert "do not determine cam0" in lines[0] and "focal length" in lines[0]
-    assert "--shared-intrinsics" in lines[0]
-    assert not out.exists()
+    out, process = per_camera
+    assert process.returncode == 0, process.stderr
+    assert "do not determine every camera parameter" in process.stderr
+    assert "focal length" in process.stderr and "mvfactor calibrate" in process.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    quality = summary["calibration"]["quality"]
+    assert quality["status"] == "good"
+    loose = [c["name"] for c in quality["cameras"] if c["status"] == "not determined"]
+    assert loose and all(c["not_determined"] for c in quality["cameras"] if c["name"] in loose)
+    header = (out / "calibration.toml").read_text().splitlines()
+    assert any(line.startswith(f"# mvfactor: not determined: {loose[0]}:") for line in header)
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    assert evaluation["points_after_own_similarity"]["mean"] < 0.025  # metres (20.9 measured)
+
+
+def test_the_readme_command_is_good_within_its_targets(default_run):
+    """Issue 21's target: exit 0, 3-D within 25 mm, every focal within 6%, sigma given."""
+    out, _ = default_run
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    assert evaluation["points_after_own_similarity"]["mean"] < 0.025  # 20.6 mm measured
+    # one shared focal length, 1759 px against the wand's 1674-1682 (+4.6 to +5.1%)
+    assert evaluation["cameras"]["summary"]["max_abs_focal_error_percent"] < 6.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["calibration"]["model"]["shared_intrinsics"] is True
+    uncertainty = summary["points3d"]["uncertainty"]
+    # claimed 16 mm against 17 mm measured (median): within the factor 3 the issue allows
+    assert 0.006 < uncertainty["median"] < 0.05
+    assert 0.3 < uncertainty["median_percent_of_size"] < 2.0
 
 
 def test_shared_focal_is_good_and_not_wrong(shared_focal):
@@ -229,7 +259,8 @@ def test_self_calibration_against_the_qualisys_wand_calibration(self_calibrated)
     focal = [item["focal_px"] for item in run_summary["calibration"]["intrinsics"]]
     assert all(1400 < f < 2100 for f in focal)  # the wand gives 1674-1682 px
     quality = run_summary["calibration"]["quality"]
-    assert quality["status"] == "poor"
+    assert quality["status"] == "good"  # the 3-D is determined; the cameras are loose
+    assert any(c["status"] == "not determined" for c in quality["cameras"])
 
 
 def test_the_uncertainty_is_of_the_size_of_the_errors_against_the_wand(self_calibrated):

@@ -520,9 +520,22 @@ def self_calibrate(
             max_iterations=iterations or max_iterations,
         )
 
+    # one focal length or one each, decided before the distortion: a shared focal length
+    # that misfits cameras of different lenses would be taken up by distortion terms
+    sharing: list[ModelStep] = []
+    if share_auto and model.shared:
+        bundle, model, step = choose_sharing(
+            lambda result, candidate: readjust(result, candidate, TRIAL_ITERATIONS),
+            lambda result, candidate: readjust(result, candidate),
+            bundle, model, sub_xy, sub_weights,
+        )  # fmt: skip
+        sharing.append(step)
+    elif share_auto:
+        sharing.append(unshared_step(bundle, "the image sizes differ or are not given"))
     bundle, model, chosen = choose_model(
         readjust, bundle, model, steps, sub_xy, sub_weights, sizes, huber_px
     )
+    chosen = [*sharing, *chosen]
     # the principal points' prior weakens as the data fit better: again while they do
     scale = _residual_scale(bundle, sub_xy, sub_weights)
     for _ in range(PRIOR_ROUNDS if model.principal_point else 0):
@@ -532,15 +545,6 @@ def self_calibrate(
         scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
         if not scale < 0.5 * previous:
             break
-    if share_auto and model.shared:
-        bundle, model, sharing = choose_sharing(
-            lambda result, candidate: readjust(result, candidate, TRIAL_ITERATIONS),
-            lambda result, candidate: readjust(result, candidate),
-            bundle, model, sub_xy, sub_weights,
-        )  # fmt: skip
-        chosen = [*chosen, sharing]
-    elif share_auto:
-        chosen = [*chosen, unshared_step(bundle, "the image sizes differ or are not given")]
     advice: tuple[str, ...] = ()
     if np.any(bundle.cameras.focal > limit):
         advice = (affine_limit_advice(),)
