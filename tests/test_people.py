@@ -145,8 +145,19 @@ def test_one_person_is_the_single_subject_path() -> None:
     association = _associate(sim)
     assert association.people == (1,)
     alone = sim.person_tracks(0)
-    np.testing.assert_array_equal(association.tracks.xy, alone.xy)
+    kept = association.tracks.observed
+    # every detection kept is that person's own, at the same place
+    np.testing.assert_array_equal(association.tracks.xy[kept], alone.xy[kept])
     assert association.tracks.points == tuple(f"1:{name}" for name in alone.points)
+    # the ones left out are the gross outliers (the simulator moves 1 % by 40-200 px)
+    left_out = alone.observed & ~kept
+    assert int(left_out.sum()) == association.outlier_views_dropped
+    truth = np.stack([camera.project(sim.points3d[0]) for camera in sim.cameras])
+    error = np.linalg.norm(alone.xy - truth, axis=-1)
+    outliers = error > 20.0
+    assert (outliers & kept).sum() <= 0.05 * outliers.sum()  # nearly all left out
+    # and few others: a keypoint seen by two views that disagree goes with its outlier
+    assert (left_out & ~outliers).sum() <= outliers.sum()
 
 
 def test_no_person_consistent_across_cameras() -> None:

@@ -113,12 +113,22 @@ def test_the_raw_pose2sim_folders_give_pose2sims_association(shared_data, tmp_pa
     assert all(label.startswith("1:") for label in people.points)
     assert [label[2:] for label in people.points] == list(associated.points)
     distance = np.linalg.norm(people.xyz - associated.xyz, axis=-1)
-    # cam01 frame 37: OpenPose split the subject in two (upper body, legs); Pose2Sim's
-    # association kept one part, ours merges both, so that frame has more points and the
-    # cameras move by a hair: elsewhere the same points to about a millimetre
-    others = np.delete(distance, 37, axis=0)
-    assert np.nanmedian(others) < 0.002
-    assert np.nanpercentile(others, 99) < 0.02
+    # the same person: the gross outlier views --people all leaves out (and cam01 frame
+    # 37, where OpenPose split the subject in two and ours keeps both parts) move the
+    # points by a few millimetres (3.6 mm median measured), never by a person's width
+    assert np.nanmedian(distance) < 0.006
+    assert np.nanpercentile(distance, 99) < 0.1
+    # and the people path is as close to Pose2Sim's own triangulation (44.9 against
+    # 45.0 mm measured, the default affine model)
+    reference = read_points3d(trial / "pose-3d" / "S00_P00_T01_BalancingTrial_0-100.trc")
+    index = [associated.points.index(name) for name in reference.points]
+    ours = point_error(people.xyz[:, index], reference.xyz, allow_reflection=True).mean
+    theirs = point_error(associated.xyz[:, index], reference.xyz, allow_reflection=True).mean
+    assert ours <= 1.02 * theirs
+    assert (
+        np.isfinite(people.xyz[:, index, 0]).sum()
+        >= 0.99 * np.isfinite(associated.xyz[:, index, 0]).sum()
+    )
 
 
 def test_evaluate_compares_the_cameras_of_several_people(two_people, tmp_path):

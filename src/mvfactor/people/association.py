@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -98,6 +98,16 @@ NEW_PERSON_VIEWS = 3
 #: People (after joining) followed for fewer frames are dropped as spurious.
 MIN_FRAMES = 5
 
+#: A view of a keypoint reprojecting beyond this many times the person's median
+#: reprojection error is a gross outlier, left out (when 2 others remain), in up to
+#: :data:`OUTLIER_PASSES` passes.
+OUTLIER_FACTOR = 4.0
+OUTLIER_PASSES = 2
+
+#: A keypoint triangulated farther than this many times its person's usual reach from
+#: the person's median keypoint is left out (:func:`_drop_off_body`).
+OFF_BODY = 1.5
+
 #: Followed people not seen for more than this many frames are no longer predicted.
 MAX_GAP = 10
 
@@ -121,6 +131,9 @@ class Association:
         The person the cameras were calibrated on first (None when cameras were given).
     seed_reconstruction : Reconstruction or None
         That calibration.
+    beyond_image : dict
+        Camera label -> keypoints dropped as lying beyond that camera's image (the image
+        size given, or the given cameras'); empty when no size is known.
     """
 
     tracks: Tracks
@@ -129,6 +142,8 @@ class Association:
     present: NDArray[np.bool_]
     seed: Seed | None
     seed_reconstruction: Any
+    beyond_image: dict[str, int] = field(default_factory=dict)
+    outlier_views_dropped: int = 0
 
     def summary(self) -> dict[str, Any]:
         """Return what ``summary.json`` -> ``people`` holds, JSON-ready."""
@@ -160,6 +175,8 @@ class Association:
             "people": listed,
             "seed": None if self.seed is None else self.seed.to_dict(self.tracks.views),
             "new_person_views": NEW_PERSON_VIEWS,
+            "keypoints_beyond_image_dropped": self.beyond_image,
+            "outlier_views_dropped": self.outlier_views_dropped,
             "returning_people": "re-identified by body proportions when clear, "
             "otherwise given a new number",
         }
@@ -201,6 +218,27 @@ class _Geometry:
             warnings.simplefilter("ignore", RuntimeWarning)
             out = triangulate(xy[:, None], calibrated, np.clip(weights, 0, 1)[:, None])
         return np.asarray(out[0], dtype=np.float64)
+
+
+def _sizes(image_size: Any, cameras: Sequence[Any] | None, n_views: int) -> FloatArray | None:
+    """(n_views, 2) width and height of each image, pixels; None when not known."""
+    if image_size is not None:
+        array = np.asarray(image_size, dtype=np.float64)
+        if array.shape == (2,):
+            array = np.tile(array, (n_views, 1))
+        if array.shape != (n_views, 2):
+            raise InputError(
+                f"Expected `image_size` (width, height) once or once per camera ({n_views}), "
+                f"got {image_size!r}."
+            )
+        return array
+    if (
+        cameras is not None
+        and len(cameras) == n_views
+        and all(isinstance(c, CalibratedCamera) for c in cameras)
+    ):
+        return np.array([c.size for c in cameras], dtype=np.float64)
+    return None
 
 
 def _weighted_median(distance: FloatArray, weight: FloatArray) -> FloatArray:
@@ -261,7 +299,10 @@ def associate_people(
         The camera model the cameras are calibrated with on the seed person
         (:func:`mvfactor.reconstruct.reconstruct`'s ``camera``).
     image_size : (width, height), optional
-        For ``camera="perspective"``, as :func:`~mvfactor.reconstruct.reconstruct`.
+        For ``camera="perspective"``, as :func:`~mvfactor.reconstruct.reconstruct`
+        (one for all cameras or one per camera). With it (or with calibrated
+        ``cameras``, their sizes), keypoints beyond the image are dropped as not seen,
+        and counted (``Association.beyond_image``).
     min_confidence : float
         Detections below it count as not seen, everywhere.
     epipolar_tolerance : float
@@ -320,6 +361,17 @@ def associate_people(
         low = confidence < min_confidence
         xy = xy.copy()
         xy[low] = np.nan
+    sizes = _sizes(image_size, cameras, detections.n_views)
+    beyond = np.zeros(detections.n_views, dtype=np.int64)
+    if sizes is not None:
+        # a keypoint beyond the image was not seen by that camera (a composed or
+        # extrapolated one, as cam01's of the Pose2Sim two-person trial): dropped, counted
+        limit = sizes[:, None, None, None, :]
+        outside = ((xy < 0) | (xy > limit)).any(axis=-1) & ~np.isnan(xy[..., 0])
+        beyond = outside.reshape(detections.n_views, -1).sum(axis=1)
+        if outside.any():
+            xy = xy.copy()
+            xy[outside] = np.nan
     weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
 
@@ -373,6 +425,7 @@ def associate_people(
     if out_conf is not None and confidence is not None:
         out_conf[v, t, p] = confidence[v, t, s]
         out_conf[np.isnan(out[..., 0])] = np.nan
+    dropped = _drop_outlier_views(geometry, out, out_conf) if n_people else 0
     people = tuple(range(1, n_people + 1))
     tracks = Tracks(
         out.reshape(n_views, n_frames, n_people * n_points, 2),
@@ -390,7 +443,104 @@ def associate_people(
         present=present,
         seed=seed,
         seed_reconstruction=seed_fit,
+        beyond_image=dict(zip(detections.views, (int(n) for n in beyond), strict=True)),
+        outlier_views_dropped=dropped,
     )
+
+
+def _drop_outlier_views(geometry: _Geometry, xy: FloatArray, confidence: FloatArray | None) -> int:
+    """Leave out, in place, the views of a keypoint that are gross outliers.
+
+    ``xy`` (n_views, n_frames, n_people, n_points, 2) pixels, ``confidence`` the same
+    without the last axis (NaN set where a view is left out). Each person's keypoints
+    are triangulated with ``geometry``'s cameras. A keypoint is suspect when a view
+    reprojects beyond :data:`OUTLIER_FACTOR` times the median reprojection error of that
+    person (all views, frames and keypoints). Seen by three or more views, it is
+    triangulated again without each view in turn, and the view whose absence leaves the
+    others fitting best is left out (as Pose2Sim does; the view reprojecting worst in
+    the fit of all is often a good one that the outlier pulled away), while the others
+    still disagree, :data:`OUTLIER_PASSES` times. Seen by two views that disagree that
+    much, both are left out: which one is wrong cannot be told (measured on the Pose2Sim
+    two-person trial: a nose seen by two cameras 30-120 px apart triangulated 2 m from
+    the head). Returns the number of detections left out.
+    """
+    n_views = xy.shape[0]
+    shape = xy.shape[1:4]
+    flat = xy.reshape(n_views, -1, 2)  # a view of xy: edits reach the caller's array
+    conf = None if confidence is None else confidence.reshape(n_views, -1)
+    person = np.broadcast_to(np.arange(shape[1])[None, :, None], shape).reshape(-1)
+
+    def fit(keep: NDArray[np.bool_], columns: Any = slice(None)) -> FloatArray:
+        """(V, n) reprojection errors of the views ``keep`` (V, n) of ``columns``."""
+        mine = flat[:, columns]
+        weights = np.ones(keep.shape) if conf is None else np.nan_to_num(conf[:, columns], nan=1.0)
+        weights = np.where(keep, np.clip(weights, 1e-6, None), 0.0)
+        points = geometry.triangulate(np.where(keep[..., None], mine, np.nan), weights)
+        error = np.linalg.norm(geometry.project(points) - mine, axis=-1)
+        return np.asarray(np.where(keep, error, np.nan), dtype=np.float64)
+
+    seen = ~np.isnan(flat[..., 0])
+    error = fit(seen)
+    scale = np.full(shape[1], np.inf)
+    for p in range(shape[1]):
+        if np.isfinite(error[:, person == p]).any():
+            scale[p] = float(np.nanmedian(error[:, person == p]))
+    limit = OUTLIER_FACTOR * scale[person]  # (N,)
+    dropped = 0
+    for _ in range(OUTLIER_PASSES):
+        seen = ~np.isnan(flat[..., 0])
+        suspect = np.max(np.where(seen, error, -1.0), axis=0) > limit
+        pair = suspect & (seen.sum(axis=0) == 2)
+        many = np.flatnonzero(suspect & (seen.sum(axis=0) >= 3))
+        flat[:, pair] = np.nan
+        if conf is not None:
+            conf[:, pair] = np.nan
+        dropped += 2 * int(pair.sum())
+        if many.size == 0:
+            break
+        # each view left out in turn: how well the others then fit
+        rest = np.full((n_views, many.size), np.inf)
+        for v in range(n_views):
+            keep = seen[:, many].copy()
+            keep[v] = False
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                others = np.nanmax(fit(keep, many), axis=0)
+            rest[v] = np.where(seen[v, many], np.nan_to_num(others, nan=np.inf), np.inf)
+        leave = np.argmin(rest, axis=0)
+        flat[leave, many] = np.nan
+        if conf is not None:
+            conf[leave, many] = np.nan
+        dropped += int(many.size)
+        error = fit(~np.isnan(flat[..., 0]))
+    return dropped + _drop_off_body(geometry, flat, conf, shape)
+
+
+def _drop_off_body(
+    geometry: _Geometry, flat: FloatArray, conf: FloatArray | None, shape: tuple[int, ...]
+) -> int:
+    """Leave out (in place) the keypoints that triangulate far from their body.
+
+    ``flat`` (V, n_frames * n_people * n_points, 2). A keypoint farther from the median
+    of its person's keypoints in that frame than :data:`OFF_BODY` times the person's
+    usual reach (the median over frames of the farthest keypoint's distance) is left out
+    in every view: two views can agree on a wrong point along their epipolar line.
+    """
+    seen = ~np.isnan(flat[..., 0])
+    weights = np.ones(seen.shape) if conf is None else np.nan_to_num(conf, nan=1.0)
+    points = geometry.triangulate(flat, np.where(seen, np.clip(weights, 1e-6, None), 0.0))
+    points = points.reshape(*shape, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        centre = np.nanmedian(points, axis=2, keepdims=True)
+        distance = np.linalg.norm(points - centre, axis=-1)  # (T, P, K)
+        reach = np.nanmedian(np.nanmax(distance, axis=2), axis=0)  # (P,)
+    far = np.nan_to_num(distance, nan=0.0) > OFF_BODY * np.nan_to_num(reach, nan=np.inf)[:, None]
+    far = far.reshape(-1) & seen.any(axis=0)
+    flat[:, far] = np.nan
+    if conf is not None:
+        conf[:, far] = np.nan
+    return int(seen[:, far].sum())
 
 
 def _follow(

@@ -16,9 +16,10 @@ cameras depart from the affine model by as much as two different people do.
 that together form the most consistent person: it starts from each of the best
 matching pairs of tracklets, on the frames they share, and adds, camera by camera, the
 tracklet that matches both of the pair best on those frames, within
-:data:`RELATIVE_LIMIT` times the best pair's residual (and at most the absolute
-tolerance), and keeps the choice that covers the most cameras, then the most frames
-every one of them sees (what the factorization starts from), then the most frames.
+:data:`RELATIVE_LIMIT` times the best pair's residual (at least :data:`INLIER`,
+RANSAC's own inlier distance, and at most the absolute tolerance), and keeps the
+choice that covers the most cameras, then the most frames every one of them sees (what
+the factorization starts from), then the most frames.
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ FloatArray = NDArray[np.float64]
 EPIPOLAR_TOLERANCE = 0.05
 
 #: Tracklets join the seed when their residual is within this many times the best
-#: pair's (and within the tolerance).
+#: pair's (and within the tolerance), and never less than :data:`INLIER`: a pair that
+#: fits to a hundredth of a pixel (the Pose2Sim two-person trial's composed person 1)
+#: must not make the limit zero.
 RELATIVE_LIMIT = 3.0
 
 #: Two tracklets are compared over at least this many shared frames and keypoints.
@@ -141,8 +144,8 @@ class Seed:
             "tracklets": dict(zip(views, self.tracklets, strict=True)),
             "epipolar_residual_relative": self.residuals,
             "frames_seen_by_2_views": self.n_frames,
-            "method": "per camera the 2-D track that, with the others, best fits affine "
-            "epipolar geometries (total least squares, robust)",
+            "method": "per camera the 2-D track that, with the others, best fits "
+            "fundamental matrices (RANSAC)",
         }
 
 
@@ -222,7 +225,7 @@ def choose_seed(
             f"expected at most {100 * tolerance:.1f} % (different people in every camera "
             "pair, or unsynchronised cameras?)."
         )
-    limit = min(tolerance, RELATIVE_LIMIT * best)
+    limit = min(tolerance, max(RELATIVE_LIMIT * best, INLIER))
     residual, (a, i, b, j) = pairs[0]
     empty = np.zeros(xy.shape[1], dtype=bool)
     chosen_best = ((0, 0, 0), {a: i, b: j}, {f"{views[a]}-{views[b]}": residual}, empty)
@@ -262,11 +265,15 @@ def choose_seed(
     (_, _, frames), chosen, residuals, window = chosen_best
     missing = [views[v] for v in range(n_views) if v not in chosen]
     if missing:
+        verb = "has" if len(missing) == 1 else "have"
         raise InputError(
-            f"No person is consistent across all cameras: {', '.join(missing)} has no 2-D "
-            f"track that fits the epipolar geometry of the others within {100 * limit:.1f} "
-            "% of its size, so it cannot be calibrated (leave it out, or check that it "
-            "films the same scene at the same time)."
+            f"No person seen by {', '.join(missing)} is consistent with the cameras that "
+            f"see the seed person: {', '.join(missing)} {verb} no 2-D track that fits their "
+            f"epipolar geometry within {100 * limit:.1f} % of its size, so "
+            f"{'it' if len(missing) == 1 else 'they'} cannot be calibrated (leave "
+            f"{'it' if len(missing) == 1 else 'them'} out, or check that "
+            f"{'it films' if len(missing) == 1 else 'they film'} the same scene at the "
+            "same time)."
         )
     slots = np.full(xy.shape[:2], -1, dtype=np.int64)
     for v, k in chosen.items():
