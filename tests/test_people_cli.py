@@ -12,6 +12,7 @@ import json
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 from helpers import assert_user_error, run
 from mvfactor import reconstruct
@@ -55,27 +56,42 @@ def test_every_person_comes_out_with_a_person_column(two_people):
 
 
 def test_each_person_is_one_true_person_as_the_true_association_gives(two_people):
-    """Against the same reconstruction of the simulator's own association: what the
-    association costs. (Against each person alone, the default affine model fits two
-    people metres apart less well than one: 25 mm against 15-17 mm measured here with the
-    true association too; bench_people measures the perspective model, 1.02-1.14x.)"""
+    """Each output person is a different true person (an assignment), and one similarity
+    (the affine model's mirror allowed, one for both) places both. Against the same
+    reconstruction of the simulator's own association: what the association costs.
+    (Against each person alone, the default affine model fits two people metres apart
+    less well than one: 25 mm against 15-17 mm measured here with the true association
+    too; bench_people measures the perspective model.)"""
     sim, out, _ = two_people
     points = read_points3d(out / "points3d.csv")
-    n_keypoints = sim.points3d.shape[2]
-    ours = points.xyz.reshape(points.n_frames, 2, n_keypoints, 3)
+    n_frames, n_keypoints = sim.points3d.shape[1], sim.points3d.shape[2]
+    ours = points.xyz.reshape(n_frames, 2, n_keypoints, 3)
+    cost = np.array(
+        [
+            [point_error(ours[:, i], sim.points3d[p], allow_reflection=True).mean for p in (0, 1)]
+            for i in (0, 1)
+        ]
+    )
+    rows, cols = linear_sum_assignment(cost)
+    assert sorted(cols.tolist()) == [0, 1]  # two different true people
+
+    def together_error(estimate, order):  # one similarity for both people
+        truth = np.stack([sim.points3d[p] for p in order], axis=1)
+        error = point_error(
+            estimate.reshape(n_frames, -1, 3), truth.reshape(n_frames, -1, 3),
+            allow_reflection=True,
+        )  # fmt: skip
+        return np.nanmean(error.per_point.reshape(n_frames, 2, n_keypoints), axis=(0, 2))
+
+    mine = together_error(ours[:, rows], cols)
+    # the other pairing is metres off: no doubt who is who
+    assert together_error(ours[:, rows], cols[::-1]).min() > 5 * mine.max()
     true_association = np.concatenate([sim.person_tracks(p).xy for p in range(2)], axis=2)
     together = reconstruct(true_association).points3d.reshape(ours.shape)
-    for index in range(2):
-        errors = [
-            point_error(ours[:, index], sim.points3d[p], allow_reflection=True).mean
-            for p in range(2)
-        ]
-        match = int(np.argmin(errors))
-        # the other true person is metres away: no doubt who this is
-        assert errors[1 - match] > 5 * errors[match]
-        reference = point_error(together[:, match], sim.points3d[match], allow_reflection=True)
-        # 1.0x measured; 5% for the detections a gate leaves out
-        assert errors[match] <= 1.05 * reference.mean
+    reference = together_error(together, (0, 1))
+    # 1.0x measured; 5% for the detections a gate leaves out
+    for k, who in enumerate(cols):
+        assert mine[k] <= 1.05 * reference[who]
 
 
 def test_the_exports_have_a_person_axis(two_people):
@@ -133,7 +149,9 @@ def test_the_raw_pose2sim_folders_give_pose2sims_association(shared_data, tmp_pa
 
 def test_evaluate_compares_the_cameras_of_several_people(two_people, tmp_path):
     """With the true cameras given, --people all associates with them, and evaluate
-    compares cameras only: whose detection is whose is not in the folder."""
+    compares cameras only: whose detection is whose is not in the folder. A round trip
+    (the cameras are the reference's own); the accuracy of self-calibrated cameras of
+    several people against a wand calibration is test_people_pose2sim's."""
     from mvfactor.io.calibration import write_calibration
 
     sim, out, _ = two_people
@@ -153,3 +171,18 @@ def test_evaluate_compares_the_cameras_of_several_people(two_people, tmp_path):
     assert report["reference_points"] is None
     # the cameras are the reference's own: nothing off but rounding
     assert report["cameras"]["summary"]["max_orientation_error_deg"] < 1e-6
+
+
+@pytest.mark.parametrize("option", [("--sync", "auto"), ("--fps", "cam1=30")])
+def test_sync_auto_is_refused_with_people_all(two_people, tmp_path, option):
+    """--sync auto (and per-camera frame rates) with --people all: refused, one line, exit
+    2, no output folder."""
+    _, out, _ = two_people
+    nc = out.parent / "two.nc"
+    done = run(tmp_path, "reconstruct", str(nc), "-o", "x", "--people", "all", *option)
+    assert_user_error(
+        done,
+        "--sync auto and --fps VIEW=HZ: not with --people all yet",
+        "give the offsets by hand (--frame-offset VIEW=N)",
+    )
+    assert not (tmp_path / "x").exists()
