@@ -62,7 +62,12 @@ from mvfactor.people.detections import Detections
 from mvfactor.people.epipolar import EPIPOLAR_TOLERANCE, Seed, choose_seed
 from mvfactor.people.identities import Piece, join_pieces
 from mvfactor.people.layout import person_points
-from mvfactor.people.tracklets import detection_sizes, tracklets
+from mvfactor.people.tracklets import (
+    detection_sizes,
+    left_right_flips,
+    mirror_index,
+    tracklets,
+)
 from mvfactor.tracks import Tracks
 
 __all__ = [
@@ -134,6 +139,11 @@ class Association:
     beyond_image : dict
         Camera label -> keypoints dropped as lying beyond that camera's image (the image
         size given, or the given cameras'); empty when no size is known.
+    outlier_views_dropped : int
+        Detected keypoints left out as gross outliers of their person's triangulation.
+    left_right_swaps : int
+        Detections whose left and right were exchanged back
+        (:func:`~mvfactor.people.tracklets.left_right_flips`).
     """
 
     tracks: Tracks
@@ -144,6 +154,7 @@ class Association:
     seed_reconstruction: Any
     beyond_image: dict[str, int] = field(default_factory=dict)
     outlier_views_dropped: int = 0
+    left_right_swaps: int = 0
 
     def summary(self) -> dict[str, Any]:
         """Return what ``summary.json`` -> ``people`` holds, JSON-ready."""
@@ -177,6 +188,7 @@ class Association:
             "new_person_views": NEW_PERSON_VIEWS,
             "keypoints_beyond_image_dropped": self.beyond_image,
             "outlier_views_dropped": self.outlier_views_dropped,
+            "left_right_swaps_undone": self.left_right_swaps,
             "returning_people": "re-identified by body proportions when clear, "
             "otherwise given a new number",
         }
@@ -372,16 +384,27 @@ def associate_people(
         if outside.any():
             xy = xy.copy()
             xy[outside] = np.nan
+    identity = detections.identity
+    if identity is None:  # Detections always sets it; for the type checker
+        identity = np.full(xy.shape[:3], -1, dtype=np.int64)
+    mirror = mirror_index(detections.points)
+    labels = tracklets(xy, identity, mirror)
+    flips = np.zeros(labels.shape, dtype=bool)
+    if mirror is not None:
+        # a detector's left/right swap, undone where the camera's own track says so
+        flips = left_right_flips(xy, labels, mirror)
+        if flips.any():
+            xy = xy.copy()
+            xy[flips] = xy[flips][:, mirror]
+            if confidence is not None:
+                confidence = confidence.copy()
+                confidence[flips] = confidence[flips][:, mirror]
     weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
 
     seed: Seed | None = None
     seed_fit = None
     if cameras is None:
-        identity = detections.identity
-        if identity is None:  # Detections always sets it; for the type checker
-            identity = np.full(xy.shape[:3], -1, dtype=np.int64)
-        labels = tracklets(xy, identity)
         seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
         masked = Detections(xy, confidence, views=detections.views, points=detections.points)
         seed_tracks = masked.slot_tracks(seed.slots)
@@ -445,6 +468,7 @@ def associate_people(
         seed_reconstruction=seed_fit,
         beyond_image=dict(zip(detections.views, (int(n) for n in beyond), strict=True)),
         outlier_views_dropped=dropped,
+        left_right_swaps=int(flips.sum()),
     )
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["LINK_GATE", "detection_sizes", "tracklets"]
+__all__ = ["LINK_GATE", "detection_sizes", "left_right_flips", "mirror_index", "tracklets"]
 
 FloatArray = NDArray[np.float64]
 
@@ -47,15 +47,46 @@ def detection_sizes(xy: FloatArray) -> FloatArray:
     return np.asarray(np.hypot(extent[..., 0], extent[..., 1]), dtype=np.float64)
 
 
-def _median_distance(a: FloatArray, b: FloatArray) -> FloatArray:
-    """(n, 2-D...) median over keypoints of |a - b| where both are seen: (na, nb)."""
+def mirror_index(points: tuple[str, ...]) -> NDArray[np.intp] | None:
+    """Index of each keypoint's left/right counterpart, itself when it has none.
+
+    Left and right are told by the names: ``left_*`` / ``right_*`` (any case) or ``L*`` /
+    ``R*`` followed by a capital (BODY_25B's ``LShoulder``). None when no keypoint has a
+    counterpart.
+    """
+    out = np.arange(len(points))
+    lowered = [name.lower() for name in points]
+    for i, name in enumerate(points):
+        low = lowered[i]
+        for a, b in (("left", "right"), ("right", "left")):
+            if low.startswith(a) and b + low[len(a) :] in lowered:
+                out[i] = lowered.index(b + low[len(a) :])
+        for a, b in (("L", "R"), ("R", "L")):
+            if name.startswith(a) and name[1:2].isupper() and b + name[1:] in points:
+                out[i] = points.index(b + name[1:])
+    return out if (out != np.arange(len(points))).any() else None
+
+
+def _median_distance(
+    a: FloatArray, b: FloatArray, mirror: NDArray[np.intp] | None = None
+) -> FloatArray:
+    """(n, 2-D...) median over keypoints of |a - b| where both are seen: (na, nb).
+
+    With ``mirror``, the smaller of that and the distance to ``b`` with left and right
+    exchanged: a detector's left/right swap is no jump.
+    """
     d = np.hypot(*(a[:, None] - b[None]).transpose(3, 0, 1, 2))  # (na, nb, K)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return np.asarray(np.nanmedian(d, axis=-1), dtype=np.float64)
+        out = np.asarray(np.nanmedian(d, axis=-1), dtype=np.float64)
+        if mirror is not None:
+            out = np.fmin(out, _median_distance(a, b[:, mirror]))
+        return out
 
 
-def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
+def tracklets(
+    xy: FloatArray, identity: NDArray[np.int64], mirror: NDArray[np.intp] | None = None
+) -> NDArray[np.int64]:
     """Return each camera's tracklet of every detection.
 
     Parameters
@@ -64,6 +95,9 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
         Detections, pixels, NaN where not detected (after any confidence threshold).
     identity : (n_views, n_frames, n_slots) int array
         The camera's own track of each detection, -1 when unknown.
+    mirror : (n_points,) int array, optional
+        :func:`mirror_index`: a detection with left and right swapped then continues
+        its tracklet (without it, a swap is a jump that splits the tracklet).
 
     Returns
     -------
@@ -81,7 +115,7 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
         _, numbered = np.unique(identity[v][known], return_inverse=True)
         out[v][known] = numbered
         counter = int(numbered.max()) + 1 if numbered.size else 0
-        counter = _split_jumps(xy[v], out[v], sizes[v], counter)
+        counter = _split_jumps(xy[v], out[v], sizes[v], counter, mirror)
         unknown = present[v] & ~known
         if not unknown.any():
             continue
@@ -94,7 +128,9 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
             alive = [i for i, f in enumerate(when) if t - f <= LINK_FRAMES]
             matched: dict[int, int] = {}
             if alive:
-                cost = _median_distance(np.stack([last[i] for i in alive]), xy[v, t, slots])
+                cost = _median_distance(
+                    np.stack([last[i] for i in alive]), xy[v, t, slots], mirror
+                )
                 gate = LINK_GATE * sizes[v, t, slots]
                 big = np.where(np.isfinite(cost) & (cost <= gate[None]), cost, 1e12)
                 rows, cols = linear_sum_assignment(big)
@@ -118,7 +154,11 @@ def tracklets(xy: FloatArray, identity: NDArray[np.int64]) -> NDArray[np.int64]:
 
 
 def _split_jumps(
-    xy: FloatArray, labels: NDArray[np.int64], sizes: FloatArray, counter: int
+    xy: FloatArray,
+    labels: NDArray[np.int64],
+    sizes: FloatArray,
+    counter: int,
+    mirror: NDArray[np.intp] | None = None,
 ) -> int:
     """Split a camera's known tracks where they jump (an identity switch); in place.
 
@@ -137,6 +177,9 @@ def _split_jumps(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             step = np.nanmedian(np.hypot(*(points[1:] - points[:-1]).transpose(2, 0, 1)), axis=1)
+            if mirror is not None:
+                swapped = points[1:][:, mirror] - points[:-1]
+                step = np.fmin(step, np.nanmedian(np.hypot(*swapped.transpose(2, 0, 1)), axis=1))
         gap = frames[1:] - frames[:-1]
         jump = step > LINK_GATE * sizes[frames[1:], slots[1:]] * np.maximum(gap, 1)
         for k in np.flatnonzero(jump):
@@ -144,3 +187,77 @@ def _split_jumps(
             labels[frames[rest], slots[rest]] = counter
             counter += 1
     return counter
+
+
+#: A neighbour says a detection is left/right swapped when, exchanged, it continues
+#: the neighbour within this fraction of :data:`LINK_GATE` ...
+FLIP_MARGIN = 0.25
+
+#: ... and when the unexchanged keypoints are this many times farther, with at least
+#: :data:`FLIP_KEYPOINTS` keypoints of a side seen in both.
+FLIP_RATIO = 3.0
+FLIP_KEYPOINTS = 6
+
+#: Neighbours either side in the tracklet a detection is compared with.
+FLIP_NEIGHBOURS = 2
+
+
+def left_right_flips(
+    xy: FloatArray, labels: NDArray[np.int64], mirror: NDArray[np.intp]
+) -> NDArray[np.bool_]:
+    """Find the detections whose left and right a detector swapped, by their tracklets.
+
+    Parameters
+    ----------
+    xy : (n_views, n_frames, n_slots, n_points, 2) array
+        Detections, pixels, NaN where not detected.
+    labels : (n_views, n_frames, n_slots) int array
+        :func:`tracklets` (linked with ``mirror``).
+    mirror : (n_points,) int array
+        :func:`mirror_index`.
+
+    Returns
+    -------
+    (n_views, n_frames, n_slots) bool array
+        True where most of the detection's neighbours in its tracklet (up to
+        :data:`FLIP_NEIGHBOURS` detections either side, within as many frames) say it is
+        exchanged. A neighbour says so when, exchanged, the median keypoint distance
+        between the two is at most :data:`FLIP_MARGIN` of :data:`LINK_GATE` of the
+        detection's size per frame between them and :data:`FLIP_RATIO` times smaller
+        than unexchanged, with :data:`FLIP_KEYPOINTS` keypoints of a side seen in both;
+        it says not when the same holds the other way round; otherwise it abstains (a
+        person seen from the side, or turning round, has left and right near each
+        other). Each detection is judged against its neighbours as detected, so one
+        wrong judgement does not carry on along the tracklet.
+    """
+    flips = np.zeros(labels.shape, dtype=bool)
+    sided = np.flatnonzero(mirror != np.arange(mirror.size))
+    for v in range(labels.shape[0]):
+        for number in np.unique(labels[v][labels[v] >= 0]):
+            frames, slots = np.nonzero(labels[v] == number)
+            order = np.argsort(frames, kind="stable")
+            frames, slots = frames[order], slots[order]
+            points = xy[v, frames, slots]  # (n, K, 2)
+            size = detection_sizes(points)
+            votes = np.zeros(frames.size)
+            for offset in range(1, FLIP_NEIGHBOURS + 1):
+                if frames.size <= offset:
+                    break
+                a, b = points[:-offset], points[offset:]
+                gap = frames[offset:] - frames[:-offset]
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    direct = np.nanmedian(np.linalg.norm(a - b, axis=-1), axis=-1)
+                    other = np.nanmedian(np.linalg.norm(a - b[:, mirror], axis=-1), axis=-1)
+                lateral = (~np.isnan(a[:, sided, 0]) & ~np.isnan(b[:, sided, 0])).sum(axis=1)
+                gate = FLIP_MARGIN * LINK_GATE * size[offset:] * gap
+                usable = (lateral >= FLIP_KEYPOINTS) & (gap <= FLIP_NEIGHBOURS)
+                swapped = usable & (other <= gate) & (direct >= FLIP_RATIO * other)
+                kept = usable & (direct <= gate) & (other >= FLIP_RATIO * direct)
+                vote = swapped.astype(float) - kept.astype(float)
+                votes[:-offset] += vote
+                votes[offset:] += vote
+            # a swapped detection disagrees with its neighbours; the neighbours of a
+            # swapped one disagree with it alone: only the clear majority is exchanged
+            flips[v, frames, slots] = votes >= 2
+    return flips

@@ -1,0 +1,298 @@
+"""Every person, scored as multi-person benchmarks are: PCP and MPJPE per person.
+
+PCP (percentage of correct parts): a limb (a bone of the skeleton) is correct in a frame
+when the mean of its two endpoints' 3-D errors is below half the limb's true length; a
+limb we do not return counts as wrong. MPJPE: the mean 3-D error of the keypoints
+returned, millimetres. Both calibration-free (perspective self-calibration on everyone;
+one similarity for all people, fitted to the truth) and with the known cameras (no
+alignment: the cameras fix the world) side by side. Output people are assigned to true
+people (Hungarian, on each pair's own error); an output person assigned to nobody, or
+further than a person's half size from its match, is a ghost. An identity switch is a
+change, between consecutive frames where it is seen, of the true person an output
+person is nearest to.
+
+Data:
+
+- the Pose2Sim two-person trial (``../shared/data/pose2sim-demo/S00_P01_MultiParticipants/
+  S00_P01_T02_Participants1-2``, raw OpenPose, confidence >= 0.3), against Pose2Sim's own
+  triangulation of each person (not ground truth: it reprojects 8-18 px from the
+  detections); its known cameras: the wand calibration ``S00_Calibration/Calib_qualisys.toml``;
+- simulated scenes of 2-5 people (:func:`mvfactor.simulate_lab.simulate_people`, 4
+  cameras, 8 m, 1 % outliers, 5 % missing, one 2-D track switch per camera) with the
+  detector faults of :func:`mvfactor.people.faults.detector_faults` (2 % split, 2 %
+  left/right swapped, 2 % merged limbs, each person missed by one camera for 60 frames);
+- speed: 5 cameras, 4 people, 3,000 frames end to end (association and reconstruction),
+  wall time and peak memory (the process's maximum resident set).
+
+    python benchmarks/bench_people.py [--part all|trial|simulated|speed] [--quick]
+        [--write BENCHMARKS.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _report import machine_description, replace_section  # noqa: E402
+from mvfactor.alignment import align_similarity  # noqa: E402
+from mvfactor.people import associate_people  # noqa: E402
+from mvfactor.people.faults import detector_faults  # noqa: E402
+from mvfactor.reconstruct import reconstruct  # noqa: E402
+from mvfactor.simulate_lab import simulate_people  # noqa: E402
+from mvfactor.skeletons import skeleton_for  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "data" / "pose2sim-demo"
+TRIAL = SHARED / "S00_P01_MultiParticipants" / "S00_P01_T02_Participants1-2"
+WAND = SHARED / "S00_Calibration" / "Calib_qualisys.toml"
+OPTIONS = {"accept_poor_calibration": True}
+
+
+def score(
+    estimate: np.ndarray, truth: np.ndarray, bones: np.ndarray, align: bool
+) -> dict[str, Any]:
+    """PCP, MPJPE, switches and ghosts of ``estimate`` (T, n, K, 3) against ``truth``
+    (T, P, K, 3), both in metres (NaN: not returned / not known)."""
+    n_frames, n_out = estimate.shape[:2]
+    n_true = truth.shape[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        cost = np.full((n_out, n_true), 1e9)
+        for i in range(n_out):
+            for j in range(n_true):
+                if np.isfinite(estimate[:, i, :, 0]).sum() < 10:
+                    continue
+                mine = estimate[:, i]
+                if align:
+                    mine = align_similarity(mine, truth[:, j])(mine)
+                cost[i, j] = np.nanmean(np.linalg.norm(mine - truth[:, j], axis=-1))
+        rows, cols = linear_sum_assignment(cost)
+        placed = estimate
+        if align:  # one similarity for all people
+            transform = align_similarity(
+                estimate[:, rows].reshape(n_frames, -1, 3), truth[:, cols].reshape(n_frames, -1, 3)
+            )
+            placed = transform(estimate.reshape(n_frames, -1, 3)).reshape(estimate.shape)
+        centres = np.nanmean(truth, axis=2)
+        people = {}
+        ghosts = n_out - len(rows)
+        for i, j in zip(rows, cols, strict=True):
+            error = np.linalg.norm(placed[:, i] - truth[:, j], axis=-1)  # (T, K)
+            length = np.linalg.norm(truth[:, j, bones[:, 0]] - truth[:, j, bones[:, 1]], axis=-1)
+            limb = 0.5 * (error[:, bones[:, 0]] + error[:, bones[:, 1]])
+            known = np.isfinite(length)
+            correct = np.nan_to_num(limb, nan=np.inf) < 0.5 * np.nan_to_num(length)
+            size = np.nanmedian(np.nanmax(np.linalg.norm(truth[:, j] - centres[:, j, None],
+                                                          axis=-1), axis=1))  # fmt: skip
+            if np.nanmean(error) > size:
+                ghosts += 1
+            centre = np.nanmean(placed[:, i], axis=1)
+            nearest = np.argmin(np.linalg.norm(centre[:, None] - centres, axis=-1), axis=1)
+            nearest = nearest[np.isfinite(centre[:, 0])]
+            have = np.isfinite(truth[:, j, :, 0])
+            people[int(j)] = {
+                "pcp": 100 * float(correct[known].mean()),
+                "mpjpe": 1000 * float(np.nanmean(error)),
+                "returned": 100 * float((np.isfinite(error) & have).sum() / have.sum()),
+                "switches": int(np.count_nonzero(np.diff(nearest))),
+            }
+    missing = n_true - len(cols)
+    return {"people": people, "ghosts": ghosts, "missed_people": missing}
+
+
+def _bones(names: tuple[str, ...]) -> np.ndarray:
+    _, bones = skeleton_for(names)
+    return np.array(bones, dtype=np.intp).reshape(-1, 2)
+
+
+def _per_person(points3d: np.ndarray, n_people: int) -> np.ndarray:
+    """(T, n_people * K, 3) person-major -> (T, n_people, K, 3)."""
+    return points3d.reshape(points3d.shape[0], n_people, -1, 3)
+
+
+def trial() -> list[dict[str, Any]]:
+    """The two-person Pose2Sim trial, calibration-free and with the wand cameras."""
+    from mvfactor.io import read_detections, read_points3d
+    from mvfactor.io.calibration import read_calibration
+
+    folders = sorted((TRIAL / "pose").glob("cam*"))
+    detections = read_detections(folders, "openpose", keypoints="BODY_25B")
+    references = [
+        read_points3d(next((TRIAL / "pose-3d").glob(f"*_P{p}_0-100.trc"))) for p in (1, 2)
+    ]
+    names = references[0].points
+    index = [detections.points.index(name) for name in names]
+    truth = np.stack([r.xyz for r in references], axis=1)  # TRC: Y up
+    bones = _bones(detections.points)
+    keep = [(a, b) for a, b in bones if a in index and b in index]
+    bones = np.array([(index.index(a), index.index(b)) for a, b in keep], dtype=np.intp)
+    wand = read_calibration(WAND)
+    rows = []
+    for label in ("calibration-free", "known cameras"):
+        start = time.perf_counter()
+        if label == "calibration-free":
+            association = associate_people(
+                detections, camera="perspective", image_size=(1088, 1920), min_confidence=0.3,
+                reconstruct_options=OPTIONS,
+            )  # fmt: skip
+            result = reconstruct(
+                association.tracks, camera="perspective", image_size=(1088, 1920), **OPTIONS
+            )
+            estimate = _per_person(result.points3d, len(association.people))[:, :, index]
+            align = True
+        else:
+            association = associate_people(detections, cameras=wand, min_confidence=0.3)
+            result = reconstruct(association.tracks, calibration=wand)
+            estimate = _per_person(result.points3d, len(association.people))[:, :, index]
+            estimate = estimate[..., [1, 2, 0]]  # the calibration's Z up -> the TRC's Y up
+            align = False
+        seconds = time.perf_counter() - start
+        scored = score(estimate, truth, bones, align)
+        rows.append({"data": "Pose2Sim two-person trial", "cameras": label,
+                     "seconds": seconds, "found": len(association.people), **scored,
+                     "dropped": association.outlier_views_dropped})  # fmt: skip
+        print(rows[-1], flush=True)
+    return rows
+
+
+def simulated(
+    n_people: int, n_frames: int, seed: int, faults: bool = True
+) -> list[dict[str, Any]]:
+    """One simulated scene with detector faults, calibration-free and known cameras."""
+    sim = simulate_people(n_people, n_frames=n_frames, seed=seed)
+    detections = sim.detections
+    if faults:
+        faulty = detector_faults(
+            sim.detections, sim.slot_person, split=0.02, swap=0.02, merge=0.02,
+            miss_frames=60, seed=seed,
+        )  # fmt: skip
+        detections = faulty.detections
+    truth = np.moveaxis(sim.points3d, 0, 1)  # (T, P, K, 3)
+    bones = _bones(detections.points)
+    size = (1920, 1088)
+    rows = []
+    for label in ("calibration-free", "known cameras"):
+        start = time.perf_counter()
+        if label == "calibration-free":
+            association = associate_people(
+                detections, camera="perspective", image_size=size, reconstruct_options=OPTIONS
+            )
+            result = reconstruct(association.tracks, camera="perspective", image_size=size,
+                                 **OPTIONS)  # fmt: skip
+        else:
+            association = associate_people(detections, cameras=sim.cameras)
+            result = reconstruct(association.tracks, calibration=sim.cameras)
+        seconds = time.perf_counter() - start
+        estimate = _per_person(result.points3d, len(association.people))
+        scored = score(estimate, truth, bones, label == "calibration-free")
+        rows.append({"data": f"simulated, {n_people} people", "cameras": label,
+                     "seconds": seconds, "found": len(association.people), **scored,
+                     "dropped": association.outlier_views_dropped})  # fmt: skip
+        print(rows[-1], flush=True)
+    return rows
+
+
+def speed(n_views: int = 5, n_people: int = 4, n_frames: int = 3000) -> dict[str, float]:
+    """End to end (association, perspective self-calibration of everyone, triangulation)."""
+    sim = simulate_people(n_people, n_views=n_views, n_frames=n_frames, seed=11)
+    size = (1920, 1088)
+    start = time.perf_counter()
+    association = associate_people(
+        sim.detections, camera="perspective", image_size=size, reconstruct_options=OPTIONS
+    )
+    associated = time.perf_counter() - start
+    result = reconstruct(association.tracks, camera="perspective", image_size=size, **OPTIONS)
+    total = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB -> GiB
+    truth = np.moveaxis(sim.points3d, 0, 1)
+    scored = score(_per_person(result.points3d, len(association.people)), truth,
+                   _bones(sim.detections.points), True)  # fmt: skip
+    out = {"association_s": associated, "total_s": total, "peak_gib": peak,
+           "found": len(association.people),
+           "pcp": float(np.mean([p["pcp"] for p in scored["people"].values()]))}  # fmt: skip
+    print(out, flush=True)
+    return out
+
+
+def _table(rows: list[dict[str, Any]]) -> list[str]:
+    lines = [
+        "| data | cameras | found | ghosts | PCP per person | mean PCP | MPJPE per person (mm) "
+        "| returned (%) | switches | views left out | time (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        people = [row["people"][j] for j in sorted(row["people"])]
+        pcp = " / ".join(f"{p['pcp']:.1f}" for p in people)
+        mpjpe = " / ".join(f"{p['mpjpe']:.1f}" for p in people)
+        returned = " / ".join(f"{p['returned']:.1f}" for p in people)
+        switches = sum(p["switches"] for p in people)
+        mean = np.mean([p["pcp"] for p in people]) if people else float("nan")
+        lines.append(
+            f"| {row['data']} | {row['cameras']} | {row['found']} | {row['ghosts']} | {pcp} | "
+            f"{mean:.1f} | {mpjpe} | {returned} | {switches} | {row['dropped']} | "
+            f"{row['seconds']:.1f} |"
+        )
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=["all", "trial", "simulated", "speed"], default="all")
+    parser.add_argument("--quick", action="store_true", help="fewer frames and scenes")
+    parser.add_argument("--write", type=Path, help="replace the section in this file")
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    rows: list[dict[str, Any]] = []
+    if args.part in ("all", "trial") and TRIAL.is_dir():
+        rows += trial()
+    if args.part in ("all", "simulated"):
+        frames = 150 if args.quick else 300
+        for n_people in (2, 3) if args.quick else (2, 3, 4, 5):
+            rows += simulated(n_people, frames, seed=n_people)
+    lines = [
+        "## Every person, scored by PCP and MPJPE (`benchmarks/bench_people.py`)",
+        "",
+        f"Machine: {machine_description()}.",
+        "",
+        "Command: `python benchmarks/bench_people.py --write BENCHMARKS.md`.",
+        "",
+        "PCP: a limb is correct when the mean of its two endpoints' errors is below half "
+        "its length. Calibration-free: perspective self-calibration on everyone, one "
+        "similarity for all people; known cameras: no alignment. People assigned to the "
+        "truth by the Hungarian method; per person in the truth's order. The two-person "
+        "trial's truth is Pose2Sim's own triangulation (wand calibration), not ground truth. "
+        "Simulated: 4 cameras at 8 m, with 2 % split detections, 2 % left/right swaps, "
+        "2 % merged limbs and each person missed by one camera for 60 frames "
+        "(`mvfactor.people.faults.detector_faults`).",
+        "",
+        *_table(rows),
+    ]
+    if args.part in ("all", "speed"):
+        frames = 600 if args.quick else 3000
+        result = speed(n_frames=frames)
+        lines += [
+            "",
+            f"Speed, 5 cameras, 4 people, {frames} frames, end to end (association, "
+            "perspective self-calibration of everyone, triangulation): "
+            f"{result['total_s']:.0f} s ({result['association_s']:.0f} s association), "
+            f"peak memory {result['peak_gib']:.2f} GiB (the whole process, simulation "
+            f"included); {result['found']} people found, mean PCP {result['pcp']:.1f}.",
+        ]
+    text = "\n".join(lines)
+    print(text)
+    if args.write:
+        replace_section(args.write, "bench_people", text)
+
+
+if __name__ == "__main__":
+    main()
