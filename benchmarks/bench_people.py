@@ -180,6 +180,13 @@ def simulated(
     truth = np.moveaxis(sim.points3d, 0, 1)  # (T, P, K, 3)
     bones = _bones(detections.points)
     size = (1920, 1088)
+    owner = faulty.slot_person if faults else sim.slot_person
+    seen2 = {}  # what the input allows: (frame, keypoint) pairs seen by 2+ cameras
+    for person in range(n_people):
+        seen = np.zeros((detections.n_views, detections.n_frames, detections.n_points), bool)
+        for v, t, slot in zip(*np.nonzero(owner == person), strict=True):
+            seen[v, t] |= ~np.isnan(detections.xy[v, t, slot, :, 0])
+        seen2[person] = 100 * float((seen.sum(axis=0) >= 2).mean())
     rows = []
     for label in ("calibration-free", "known cameras"):
         start = time.perf_counter()
@@ -195,6 +202,8 @@ def simulated(
         seconds = time.perf_counter() - start
         estimate = _per_person(result.points3d, len(association.people))
         scored = score(estimate, truth, bones, label == "calibration-free")
+        for person, figures in scored["people"].items():
+            figures["seen2"] = seen2[person]
         rows.append({"data": f"simulated, {n_people} people", "cameras": label,
                      "seconds": seconds, "found": len(association.people), **scored,
                      "dropped": association.outlier_views_dropped})  # fmt: skip
@@ -227,14 +236,17 @@ def speed(n_views: int = 5, n_people: int = 4, n_frames: int = 3000) -> dict[str
 def _table(rows: list[dict[str, Any]]) -> list[str]:
     lines = [
         "| data | cameras | found | ghosts | PCP per person | mean PCP | MPJPE per person (mm) "
-        "| returned (%) | switches | views left out | time (s) |",
+        "| returned (%) (seen by 2+ cameras) | switches | views left out | time (s) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         people = [row["people"][j] for j in sorted(row["people"])]
         pcp = " / ".join(f"{p['pcp']:.1f}" for p in people)
         mpjpe = " / ".join(f"{p['mpjpe']:.1f}" for p in people)
-        returned = " / ".join(f"{p['returned']:.1f}" for p in people)
+        returned = " / ".join(
+            f"{p['returned']:.1f}" + (f" ({p['seen2']:.1f})" if "seen2" in p else "")
+            for p in people
+        )
         switches = sum(p["switches"] for p in people)
         mean = np.mean([p["pcp"] for p in people]) if people else float("nan")
         lines.append(

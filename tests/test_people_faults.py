@@ -1,0 +1,114 @@
+"""Every person under real detectors' faults: split detections, left/right swaps, merged
+limbs, a person missed by one camera for many frames (mvfactor.people.faults).
+
+Expectations: the simulator's truth (who is in each slot, which detections were swapped,
+the true cameras and 3-D), and the names of the keypoints for the left/right pairs.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from mvfactor.alignment import align_similarity
+from mvfactor.people import associate_people
+from mvfactor.people.faults import detector_faults
+from mvfactor.people.tracklets import left_right_flips, mirror_index, tracklets
+from mvfactor.reconstruct import reconstruct
+from mvfactor.simulate import POINT_NAMES
+from mvfactor.simulate_lab import simulate_people
+
+SIZE = (1920, 1088)
+OPTIONS = {"accept_poor_calibration": True}
+
+
+def test_mirror_index_pairs_left_and_right_by_name() -> None:
+    body_25b = ("Nose", "LEye", "REye", "LShoulder", "RShoulder", "Neck", "LBigToe", "RBigToe")
+    assert mirror_index(body_25b).tolist() == [0, 2, 1, 4, 3, 5, 7, 6]
+    mirror = mirror_index(POINT_NAMES)
+    assert mirror is not None
+    for i, name in enumerate(POINT_NAMES):
+        expected = name.replace("left", "@").replace("right", "left").replace("@", "right")
+        assert POINT_NAMES[mirror[i]] == expected
+    assert mirror_index(("a", "b", "Lever")) is None  # "Lever" has no "Rever"
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_swaps_are_undone_and_nothing_else(seed: int) -> None:
+    sim = simulate_people(3, n_frames=200, seed=seed)
+    mirror = mirror_index(sim.detections.points)
+    assert mirror is not None
+    clean = tracklets(sim.detections.xy, sim.detections.identity, mirror)
+    # people turning round, crossing, hidden: no swap made, none found
+    assert not left_right_flips(sim.detections.xy, clean, mirror).any()
+    faulty = detector_faults(sim.detections, sim.slot_person, swap=0.02, seed=seed)
+    xy = faulty.detections.xy
+    flips = left_right_flips(xy, tracklets(xy, faulty.detections.identity, mirror), mirror)
+    assert not (flips & ~faulty.swapped).any()  # measured: 0 wrong
+    # measured 73-78 %: the rest are seen from the side (left and right near each other)
+    assert flips.sum() >= 0.6 * faulty.swapped.sum()
+
+
+def test_tracklets_are_not_split_by_a_swap() -> None:
+    sim = simulate_people(2, n_frames=150, seed=2)
+    faulty = detector_faults(sim.detections, sim.slot_person, swap=0.05, split=0, merge=0, seed=2)
+    mirror = mirror_index(sim.detections.points)
+    detections = faulty.detections
+
+    def counts(xy, identity, mirror):  # type: ignore[no-untyped-def]
+        labels = tracklets(xy, identity, mirror)
+        return [len(np.unique(labels[v][labels[v] >= 0])) for v in range(labels.shape[0])]
+
+    plain = counts(sim.detections.xy, sim.detections.identity, mirror)
+    # as many tracklets as without the swaps
+    assert counts(detections.xy, detections.identity, mirror) == plain
+    # without the mirror a swap is a jump: measured 4, 15, 9, 9 against 4, 8, 9, 4
+    assert sum(counts(detections.xy, detections.identity, None)) >= sum(plain) + 5
+
+
+def _person_errors(sim, slot_person, association, result):  # type: ignore[no-untyped-def]
+    """Each true person's mean 3-D error, one similarity for all people (an assignment by
+    the detections each output person holds)."""
+    n_frames = sim.points3d.shape[1]
+    estimate = result.points3d.reshape(n_frames, len(association.people), -1, 3)
+    owners = []
+    for person in association.people:
+        truth = slot_person[association.assignment == person]
+        values, counts = np.unique(truth, return_counts=True)
+        owners.append(int(values[np.argmax(counts)]))
+    assert sorted(owners) == list(range(sim.points3d.shape[0]))  # one each, none twice
+    truth = np.moveaxis(sim.points3d[owners], 0, 1)
+    placed = align_similarity(estimate.reshape(n_frames, -1, 3), truth.reshape(n_frames, -1, 3))
+    placed_points = placed(estimate.reshape(n_frames, -1, 3)).reshape(estimate.shape)
+    return np.nanmean(np.linalg.norm(placed_points - truth, axis=-1), axis=(0, 2))
+
+
+def test_calibration_free_through_every_fault() -> None:
+    """Two people, all four faults: the seed survives them (before, swaps split its
+    tracklets, the seed kept 57 of 150 frames and the calibration on everyone went to
+    the affine limit: a focal length of 1.4 million px)."""
+    sim = simulate_people(2, n_frames=150, seed=2)
+    faulty = detector_faults(
+        sim.detections, sim.slot_person, split=0.02, swap=0.02, merge=0.02, miss_frames=60, seed=2
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        association = associate_people(
+            faulty.detections, camera="perspective", image_size=SIZE, reconstruct_options=OPTIONS
+        )
+        result = reconstruct(association.tracks, camera="perspective", image_size=SIZE, **OPTIONS)
+    assert len(association.people) == 2  # no ghost from the split-off legs
+    assert association.seed is not None and association.seed.n_frames >= 60  # 72 measured
+    wrong = 0
+    for person in association.people:
+        truth = faulty.slot_person[association.assignment == person]
+        values, counts = np.unique(truth, return_counts=True)
+        wrong += int(truth.size - counts.max())
+    # 1 of about 1,200 measured (a split-off part or a merged limb given to the other)
+    assert wrong <= 0.005 * np.count_nonzero(association.assignment)
+    for camera, true in zip(result.cameras, sim.cameras, strict=True):
+        assert abs(camera.matrix[0, 0] / true.matrix[0, 0] - 1) < 0.05
+    errors = _person_errors(sim, faulty.slot_person, association, result)
+    assert (errors < 0.012).all(), errors  # measured 8.4 and 7.0 mm
