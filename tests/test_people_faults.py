@@ -112,3 +112,23 @@ def test_calibration_free_through_every_fault() -> None:
         assert abs(camera.matrix[0, 0] / true.matrix[0, 0] - 1) < 0.05
     errors = _person_errors(sim, faulty.slot_person, association, result)
     assert (errors < 0.012).all(), errors  # measured 8.4 and 7.0 mm
+
+
+def test_the_affine_model_leaves_out_what_it_cannot_separate() -> None:
+    """Three people walking +-1.5 m at 8 m: the weak-perspective model misfits them by
+    as much as they differ. Detections that fit two people almost equally, or disagree
+    with their camera's own 2-D track, are given to nobody and counted (measured: 412
+    left out; 63 given to the wrong person, 158 before)."""
+    sim = simulate_people(3, n_frames=300, seed=3, distance=8.0, focal=1400.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        association = associate_people(sim.detections, camera="weak-perspective")
+    assert len(association.people) == 3
+    wrong = 0
+    for person in association.people:
+        truth = sim.slot_person[association.assignment == person]
+        values, counts = np.unique(truth, return_counts=True)
+        wrong += int(truth.size - counts.max())
+    assert wrong <= 80
+    assert 200 <= association.ambiguous <= 800
+    assert association.summary()["ambiguous_detections_left_out"] == association.ambiguous

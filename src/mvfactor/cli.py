@@ -867,6 +867,12 @@ def _associate(
         for item in association.summary()["people"]
     )
     click.echo(f"People: {len(association.people)} found ({people}).")
+    if association.ambiguous:
+        click.echo(
+            f"Ambiguous: {association.ambiguous} detections fit two people under the "
+            f"{camera} model and were given to nobody (not mixed); --camera perspective "
+            "separates people the affine models cannot."
+        )
     return association, association.tracks
 
 

@@ -113,6 +113,12 @@ OUTLIER_PASSES = 2
 #: the person's median keypoint is left out (:func:`_drop_off_body`).
 OFF_BODY = 1.5
 
+#: With affine cameras, a detection whose cost for another person (or a person whose
+#: cost for another detection) is within this factor of the chosen pair's is left to
+#: nobody: the affine model's misfit (5-10 % of a person's size) is then as large as
+#: the difference, and which person it is cannot be told.
+AMBIGUOUS_RATIO = 1.5
+
 #: Followed people not seen for more than this many frames are no longer predicted.
 MAX_GAP = 10
 
@@ -144,6 +150,10 @@ class Association:
     left_right_swaps : int
         Detections whose left and right were exchanged back
         (:func:`~mvfactor.people.tracklets.left_right_flips`).
+    ambiguous : int
+        Detections given to nobody because, with affine cameras, they fit two people
+        almost equally (:data:`AMBIGUOUS_RATIO`): the affine model cannot separate
+        those people there; ``camera="perspective"`` can.
     """
 
     tracks: Tracks
@@ -155,6 +165,7 @@ class Association:
     beyond_image: dict[str, int] = field(default_factory=dict)
     outlier_views_dropped: int = 0
     left_right_swaps: int = 0
+    ambiguous: int = 0
 
     def summary(self) -> dict[str, Any]:
         """Return what ``summary.json`` -> ``people`` holds, JSON-ready."""
@@ -189,6 +200,7 @@ class Association:
             "keypoints_beyond_image_dropped": self.beyond_image,
             "outlier_views_dropped": self.outlier_views_dropped,
             "left_right_swaps_undone": self.left_right_swaps,
+            "ambiguous_detections_left_out": self.ambiguous,
             "returning_people": "re-identified by body proportions when clear, "
             "otherwise given a new number",
         }
@@ -422,7 +434,7 @@ def associate_people(
         )
     geometry = _Geometry(tuple(cameras))
 
-    assignment, pieces, piece_present = _follow(
+    assignment, pieces, piece_present, ambiguous = _follow(
         xy, weight, geometry, detections.points, min(new_person_views, detections.n_views)
     )
     owner = join_pieces(pieces)
@@ -437,6 +449,8 @@ def associate_people(
     number = {who: n for n, who in enumerate(kept, start=1)}
     piece_number = np.array([number.get(owner[i], 0) for i in range(len(pieces))] + [0])
     final = np.where(assignment >= 0, piece_number[assignment], 0)
+    if geometry.affine:
+        ambiguous += _against_tracklets(final, labels)
 
     n_views, n_frames, n_slots, n_points = xy.shape[:4]
     n_people = len(kept)
@@ -469,6 +483,7 @@ def associate_people(
         beyond_image=dict(zip(detections.views, (int(n) for n in beyond), strict=True)),
         outlier_views_dropped=dropped,
         left_right_swaps=int(flips.sum()),
+        ambiguous=ambiguous,
     )
 
 
@@ -573,13 +588,18 @@ def _follow(
     geometry: _Geometry,
     names: tuple[str, ...],
     new_views: int,
-) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]]]:
-    """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none."""
+) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]], int]:
+    """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none.
+
+    Also returns the detections left out as ambiguous (affine cameras only: within
+    :data:`AMBIGUOUS_RATIO` of fitting two people, or a person fitting two of them).
+    """
     from mvfactor.skeletons import skeleton_for
 
     n_views, n_frames, n_slots, n_points = xy.shape[:4]
     _, bones = skeleton_for(names)
     assignment = np.full((n_views, n_frames, n_slots), -1, dtype=np.int64)
+    ambiguous = 0
     pieces: list[Piece] = []
     present: list[NDArray[np.bool_]] = []
     followed: list[_Followed] = []
@@ -604,9 +624,13 @@ def _follow(
                 big = np.where(cost <= gate[v][:, None], cost, 1e12)
                 rows, cols = linear_sum_assignment(big)
                 for r, c in zip(rows, cols, strict=True):
-                    if big[r, c] < 1e12:
-                        chosen[r, v] = slots[c]
-                        taken[v, slots[c]] = True
+                    if big[r, c] >= 1e12:
+                        continue
+                    if geometry.affine and _ambiguous(big, r, c):
+                        ambiguous += 1  # left to nobody rather than perhaps the wrong one
+                        continue
+                    chosen[r, v] = slots[c]
+                    taken[v, slots[c]] = True
             points3d = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
             # drop a camera that disagrees with the others, when 3+ see the person
             reprojected = geometry.project(points3d)
@@ -648,7 +672,42 @@ def _follow(
             followed.append(f)
             for v, slot in group:
                 assignment[v, t, slot] = f.piece
-    return assignment, pieces, present
+    return assignment, pieces, present, ambiguous
+
+
+def _against_tracklets(final: NDArray[np.int64], labels: NDArray[np.int64]) -> int:
+    """Give to nobody (in place) the detections of another person than their tracklet's.
+
+    ``final`` (V, T, S) person numbers, 0 for none; ``labels`` the cameras' tracklets.
+    A camera's tracklet (split where it jumps) is one person; where most of its
+    detections went to one person and some to another, the affine model has mixed
+    them there (measured: a person followed onto another's detection in one camera for
+    60 frames, at 8 m), and those are left out. Returns how many.
+    """
+    dropped = 0
+    for v in range(final.shape[0]):
+        for number in np.unique(labels[v][labels[v] >= 0]):
+            mine = labels[v] == number
+            given = final[v][mine]
+            given = given[given > 0]
+            if given.size < MIN_FRAMES:
+                continue
+            values, counts = np.unique(given, return_counts=True)
+            other = mine & (final[v] > 0) & (final[v] != values[np.argmax(counts)])
+            dropped += int(other.sum())
+            final[v][other] = 0
+    return dropped
+
+
+def _ambiguous(cost: FloatArray, row: int, column: int) -> bool:
+    """Whether detection ``column`` fits another person, or person ``row`` another detection.
+
+    Within :data:`AMBIGUOUS_RATIO` of the chosen pair's cost (``cost`` gated: 1e12
+    beyond the gate).
+    """
+    best = cost[row, column]
+    others = np.concatenate([np.delete(cost[:, column], row), np.delete(cost[row], column)])
+    return bool((others < 1e12).any() and others.min() < AMBIGUOUS_RATIO * max(best, 1e-9))
 
 
 def _update(
