@@ -5,6 +5,11 @@ people per camera, in any order) into one :class:`~mvfactor.Tracks` holding ever
 person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
 :func:`mvfactor.reconstruct.reconstruct`: the calibration then uses all people at once.
 
+0. **Cleaning**: keypoints beyond the image (when its size is known) are dropped and
+   counted; each camera's detections are linked into tracklets
+   (:mod:`mvfactor.people.tracklets`), and a detection whose left and right the
+   detector swapped is exchanged back where its neighbours in the tracklet say so
+   (:func:`~mvfactor.people.tracklets.left_right_flips`).
 1. **Seed** (:mod:`mvfactor.people.epipolar`): per camera the 2-D track
    (:mod:`mvfactor.people.tracklets`) that together form the person most consistent
    across cameras, by epipolar geometry; the cameras are calibrated on that person alone
@@ -23,12 +28,22 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    cameras alone cannot tell a person from a "ghost" where the epipolar lines of two
    people cross. Measured: with 2, the Pose2Sim demo's bystander (seen by two of its
    four cameras) comes out; with 3, only the subject.
+   With affine cameras, a detection that fits two people almost equally
+   (:data:`AMBIGUOUS_RATIO`), or that goes against its camera's own tracklet, is given
+   to nobody and counted (``Association.ambiguous``): the affine model cannot separate
+   those people there, and says so rather than mixing them.
 3. **Identities over time** (:mod:`mvfactor.people.identities`): pieces of one person
    are joined by 3-D continuity, or, after a longer absence, by body proportions; a
    returning person not clearly recognised gets a new number. People are numbered
    from 1 in order of first appearance; pieces of fewer than :data:`MIN_FRAMES` frames
    are dropped as spurious.
 
+   Then each person's gross outlier views are left out
+   (:func:`_drop_outlier_views`: a view that, left out, lets the others fit; two views
+   that disagree; a keypoint triangulated off the body), counted in
+   ``Association.outlier_views_dropped`` (on the Pose2Sim two-person trial: 272 of
+   about 17,000 detected keypoints, person 2's error against Pose2Sim's 36 -> 28 mm,
+   the reprojection RMS 7-13 -> 6-8 px).
 4. **Re-calibration on everyone** is the caller's: reconstruct ``Association.tracks``.
    A second association pass with those cameras (``cameras=``) raised the worst
    person's coverage from 99.4 to 99.8 % (5 simulated people, perspective) and from 88
@@ -302,6 +317,69 @@ def _size3d(points: FloatArray) -> float:
     return float(np.linalg.norm(np.nan_to_num(extent)))
 
 
+def _check_arguments(detections: Any, new_person_views: Any, min_confidence: float) -> None:
+    """Raise InputError on a bad argument of :func:`associate_people`."""
+    if not isinstance(detections, Detections):
+        raise InputError(f"Expected `detections` to be Detections, got {type(detections)}.")
+    if detections.n_views < 2:
+        raise InputError(
+            f"Expected at least 2 views, got {detections.n_views}: one camera cannot see depth."
+        )
+    if isinstance(new_person_views, bool) or not isinstance(new_person_views, int):
+        raise InputError(f"Expected `new_person_views` an integer, got {new_person_views!r}.")
+    if new_person_views < 2:
+        raise InputError(f"Expected `new_person_views` of at least 2, got {new_person_views}.")
+    if not 0.0 <= min_confidence <= 1.0:
+        raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
+
+
+_Cleaned = tuple[
+    FloatArray, FloatArray | None, NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]
+]
+
+
+def _clean(
+    detections: Detections,
+    xy: FloatArray,
+    confidence: FloatArray | None,
+    sizes: FloatArray | None,
+) -> _Cleaned:
+    """Clean the detections the association starts from, and link their tracklets.
+
+    Keypoints beyond the image (``sizes`` (V, 2), when known) dropped; each camera's
+    tracklets (:func:`~mvfactor.people.tracklets.tracklets`); left/right swaps undone
+    (:func:`~mvfactor.people.tracklets.left_right_flips`). Returns ``xy``,
+    ``confidence``, the tracklets, the swaps undone (V, T, S) and the keypoints dropped
+    per camera.
+    """
+    beyond = np.zeros(detections.n_views, dtype=np.int64)
+    if sizes is not None:
+        # a keypoint beyond the image was not seen by that camera (a composed or
+        # extrapolated one, as cam01's of the Pose2Sim two-person trial): dropped, counted
+        limit = sizes[:, None, None, None, :]
+        outside = ((xy < 0) | (xy > limit)).any(axis=-1) & ~np.isnan(xy[..., 0])
+        beyond = outside.reshape(detections.n_views, -1).sum(axis=1)
+        if outside.any():
+            xy = xy.copy()
+            xy[outside] = np.nan
+    identity = detections.identity
+    if identity is None:  # Detections always sets it; for the type checker
+        identity = np.full(xy.shape[:3], -1, dtype=np.int64)
+    mirror = mirror_index(detections.points)
+    labels = tracklets(xy, identity, mirror)
+    flips = np.zeros(labels.shape, dtype=bool)
+    if mirror is not None:
+        # a detector's left/right swap, undone where the camera's own track says so
+        flips = left_right_flips(xy, labels, mirror)
+        if flips.any():
+            xy = xy.copy()
+            xy[flips] = xy[flips][:, mirror]
+            if confidence is not None:
+                confidence = confidence.copy()
+                confidence[flips] = confidence[flips][:, mirror]
+    return xy, confidence, labels, flips, beyond
+
+
 def associate_people(
     detections: Detections,
     *,
@@ -360,18 +438,7 @@ def associate_people(
     """
     from mvfactor.reconstruct import reconstruct
 
-    if not isinstance(detections, Detections):
-        raise InputError(f"Expected `detections` to be Detections, got {type(detections)}.")
-    if detections.n_views < 2:
-        raise InputError(
-            f"Expected at least 2 views, got {detections.n_views}: one camera cannot see depth."
-        )
-    if isinstance(new_person_views, bool) or not isinstance(new_person_views, int):
-        raise InputError(f"Expected `new_person_views` an integer, got {new_person_views!r}.")
-    if new_person_views < 2:
-        raise InputError(f"Expected `new_person_views` of at least 2, got {new_person_views}.")
-    if not 0.0 <= min_confidence <= 1.0:
-        raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
+    _check_arguments(detections, new_person_views, min_confidence)
     xy = detections.xy
     confidence = detections.confidence
     if confidence is None and min_confidence > 0.0:
@@ -385,32 +452,9 @@ def associate_people(
         low = confidence < min_confidence
         xy = xy.copy()
         xy[low] = np.nan
-    sizes = _sizes(image_size, cameras, detections.n_views)
-    beyond = np.zeros(detections.n_views, dtype=np.int64)
-    if sizes is not None:
-        # a keypoint beyond the image was not seen by that camera (a composed or
-        # extrapolated one, as cam01's of the Pose2Sim two-person trial): dropped, counted
-        limit = sizes[:, None, None, None, :]
-        outside = ((xy < 0) | (xy > limit)).any(axis=-1) & ~np.isnan(xy[..., 0])
-        beyond = outside.reshape(detections.n_views, -1).sum(axis=1)
-        if outside.any():
-            xy = xy.copy()
-            xy[outside] = np.nan
-    identity = detections.identity
-    if identity is None:  # Detections always sets it; for the type checker
-        identity = np.full(xy.shape[:3], -1, dtype=np.int64)
-    mirror = mirror_index(detections.points)
-    labels = tracklets(xy, identity, mirror)
-    flips = np.zeros(labels.shape, dtype=bool)
-    if mirror is not None:
-        # a detector's left/right swap, undone where the camera's own track says so
-        flips = left_right_flips(xy, labels, mirror)
-        if flips.any():
-            xy = xy.copy()
-            xy[flips] = xy[flips][:, mirror]
-            if confidence is not None:
-                confidence = confidence.copy()
-                confidence[flips] = confidence[flips][:, mirror]
+    xy, confidence, labels, flips, beyond = _clean(
+        detections, xy, confidence, _sizes(image_size, cameras, detections.n_views)
+    )
     weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
 
@@ -452,20 +496,13 @@ def associate_people(
     if geometry.affine:
         ambiguous += _against_tracklets(final, labels)
 
-    n_views, n_frames, n_slots, n_points = xy.shape[:4]
     n_people = len(kept)
-    out = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
-    out_conf = None if confidence is None else np.full(out.shape[:4], np.nan)
-    v, t, s = np.nonzero(final > 0)
-    p = final[v, t, s] - 1
-    out[v, t, p] = xy[v, t, s]
-    if out_conf is not None and confidence is not None:
-        out_conf[v, t, p] = confidence[v, t, s]
-        out_conf[np.isnan(out[..., 0])] = np.nan
+    out, out_conf = _gather(xy, confidence, final, n_people)
     dropped = _drop_outlier_views(geometry, out, out_conf) if n_people else 0
     people = tuple(range(1, n_people + 1))
+    n_views, n_frames = xy.shape[:2]
     tracks = Tracks(
-        out.reshape(n_views, n_frames, n_people * n_points, 2),
+        out.reshape(n_views, n_frames, -1, 2),
         None if out_conf is None else out_conf.reshape(n_views, n_frames, -1),
         views=detections.views,
         points=person_points(people, detections.points),
@@ -485,6 +522,22 @@ def associate_people(
         left_right_swaps=int(flips.sum()),
         ambiguous=ambiguous,
     )
+
+
+def _gather(
+    xy: FloatArray, confidence: FloatArray | None, final: NDArray[np.int64], n_people: int
+) -> tuple[FloatArray, FloatArray | None]:
+    """Each person's detections: (V, T, n_people, K, 2) pixels and (V, T, n_people, K)."""
+    n_views, n_frames, _, n_points = xy.shape[:4]
+    out = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
+    out_conf = None if confidence is None else np.full(out.shape[:4], np.nan)
+    v, t, s = np.nonzero(final > 0)
+    p = final[v, t, s] - 1
+    out[v, t, p] = xy[v, t, s]
+    if out_conf is not None and confidence is not None:
+        out_conf[v, t, p] = confidence[v, t, s]
+        out_conf[np.isnan(out[..., 0])] = np.nan
+    return out, out_conf
 
 
 def _drop_outlier_views(geometry: _Geometry, xy: FloatArray, confidence: FloatArray | None) -> int:
