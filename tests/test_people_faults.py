@@ -116,9 +116,10 @@ def test_calibration_free_through_every_fault() -> None:
 
 def test_the_affine_model_leaves_out_what_it_cannot_separate() -> None:
     """Three people walking +-1.5 m at 8 m: the weak-perspective model misfits them by
-    as much as they differ. Detections that fit two people almost equally, or disagree
-    with their camera's own 2-D track, are given to nobody and counted (measured: 412
-    left out; 63 given to the wrong person, 158 before)."""
+    as much as they differ. Detections that fit two people almost equally are given to
+    nobody and counted (measured: 110 left out; 138 given to the wrong person, 158
+    before: the rest, stretches where the misfit makes another's detection the nearer
+    one, is the model's limit; --camera perspective gives none)."""
     sim = simulate_people(3, n_frames=300, seed=3, distance=8.0, focal=1400.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -129,6 +130,42 @@ def test_the_affine_model_leaves_out_what_it_cannot_separate() -> None:
         truth = sim.slot_person[association.assignment == person]
         values, counts = np.unique(truth, return_counts=True)
         wrong += int(truth.size - counts.max())
-    assert wrong <= 80
-    assert 200 <= association.ambiguous <= 800
+    assert wrong <= 145
+    assert 50 <= association.ambiguous <= 300
     assert association.summary()["ambiguous_detections_left_out"] == association.ambiguous
+
+
+def test_a_seed_person_seen_by_three_of_four_cameras_is_enough() -> None:
+    """cam4 never sees person 0 and cam3 never sees person 1: no person is in all four
+    cameras. The seed is the person that fits best, and a second person links the
+    camera it does not reach (before: refused, "No person is consistent across all
+    cameras")."""
+    from mvfactor.people import Detections
+
+    sim = simulate_people(2, n_frames=150, seed=4)
+    xy = sim.detections.xy.copy()
+    xy[3][sim.slot_person[3] == 0] = np.nan
+    xy[2][sim.slot_person[2] == 1] = np.nan
+    detections = Detections(
+        xy,
+        sim.detections.confidence,
+        identity=sim.detections.identity,
+        views=sim.detections.views,
+        points=sim.detections.points,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        association = associate_people(
+            detections, camera="perspective", image_size=SIZE, reconstruct_options=OPTIONS
+        )
+        result = reconstruct(association.tracks, camera="perspective", image_size=SIZE, **OPTIONS)
+    assert association.seed is not None and len(association.seed.extra) == 1
+    assert association.seed.to_dict(detections.views)["further_people"] == 1
+    assert len(association.people) == 2
+    for person in association.people:
+        truth = sim.slot_person[association.assignment == person]
+        assert np.unique(truth).size == 1  # measured: no detection to the wrong person
+    for camera, true in zip(result.cameras, sim.cameras, strict=True):
+        assert abs(camera.matrix[0, 0] / true.matrix[0, 0] - 1) < 0.05  # measured <= 1.7 %
+    errors = _person_errors(sim, sim.slot_person, association, result)
+    assert (errors < 0.015).all(), errors  # measured 9.4 and 10.9 mm

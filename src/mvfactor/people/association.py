@@ -29,16 +29,19 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    people cross. Measured: with 2, the Pose2Sim demo's bystander (seen by two of its
    four cameras) comes out; with 3, only the subject.
    With affine cameras, a detection that fits two people almost equally
-   (:data:`AMBIGUOUS_RATIO`), or that goes against its camera's own tracklet, is given
-   to nobody and counted (``Association.ambiguous``): the affine model cannot separate
-   those people there, and says so rather than mixing them.
+   (:data:`AMBIGUOUS_RATIO`) is given to nobody and counted (``Association.ambiguous``):
+   the affine model cannot separate those people there, and says so rather than
+   mixing them (3 people at 8 m: 158 -> 138 detections given to the wrong person; the
+   rest are stretches where the misfit makes another's detection the nearer one, which
+   no per-frame rule sees; a rule against each camera's own tracklets removed 95 more
+   but, tracklets switching at crossings, cost 30 % coverage at 16 m).
 3. **Identities over time** (:mod:`mvfactor.people.identities`): pieces of one person
    are joined by 3-D continuity, or, after a longer absence, by body proportions; a
    returning person not clearly recognised gets a new number. People are numbered
    from 1 in order of first appearance; pieces of fewer than :data:`MIN_FRAMES` frames
    are dropped as spurious.
 
-   Then each person's gross outlier views are left out
+   Then (pinhole cameras) each person's gross outlier views are left out
    (:func:`_drop_outlier_views`: a view that, left out, lets the others fit; two views
    that disagree; a keypoint triangulated off the body), counted in
    ``Association.outlier_views_dropped`` (on the Pose2Sim two-person trial: 272 of
@@ -464,6 +467,19 @@ def associate_people(
         seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
         masked = Detections(xy, confidence, views=detections.views, points=detections.points)
         seed_tracks = masked.slot_tracks(seed.slots)
+        if seed.extra:  # people linking the cameras the first does not reach
+            parts = [seed_tracks, *(masked.slot_tracks(slots) for slots in seed.extra)]
+            confidences = [part.confidence for part in parts]
+            seed_tracks = Tracks(
+                np.concatenate([part.xy for part in parts], axis=2),
+                None
+                if any(c is None for c in confidences)
+                else np.concatenate([c for c in confidences if c is not None], axis=2),
+                views=detections.views,
+                points=person_points(range(1, len(parts) + 1), detections.points),
+                frames=detections.frames,
+                fps=detections.fps,
+            )
         options = dict(reconstruct_options or {})
         if image_size is not None:
             options["image_size"] = image_size
@@ -493,12 +509,15 @@ def associate_people(
     number = {who: n for n, who in enumerate(kept, start=1)}
     piece_number = np.array([number.get(owner[i], 0) for i in range(len(pieces))] + [0])
     final = np.where(assignment >= 0, piece_number[assignment], 0)
-    if geometry.affine:
-        ambiguous += _against_tracklets(final, labels)
 
     n_people = len(kept)
     out, out_conf = _gather(xy, confidence, final, n_people)
-    dropped = _drop_outlier_views(geometry, out, out_conf) if n_people else 0
+    # pinhole cameras only: the affine models misfit people by 5-10 % of their size,
+    # structured (most far from the image centre), and good views would go (measured:
+    # 3 people at 16 m, weak perspective, 3-D error 31 -> 41 mm with it)
+    dropped = (
+        _drop_outlier_views(geometry, out, out_conf) if n_people and not geometry.affine else 0
+    )
     people = tuple(range(1, n_people + 1))
     n_views, n_frames = xy.shape[:2]
     tracks = Tracks(
@@ -726,30 +745,6 @@ def _follow(
             for v, slot in group:
                 assignment[v, t, slot] = f.piece
     return assignment, pieces, present, ambiguous
-
-
-def _against_tracklets(final: NDArray[np.int64], labels: NDArray[np.int64]) -> int:
-    """Give to nobody (in place) the detections of another person than their tracklet's.
-
-    ``final`` (V, T, S) person numbers, 0 for none; ``labels`` the cameras' tracklets.
-    A camera's tracklet (split where it jumps) is one person; where most of its
-    detections went to one person and some to another, the affine model has mixed
-    them there (measured: a person followed onto another's detection in one camera for
-    60 frames, at 8 m), and those are left out. Returns how many.
-    """
-    dropped = 0
-    for v in range(final.shape[0]):
-        for number in np.unique(labels[v][labels[v] >= 0]):
-            mine = labels[v] == number
-            given = final[v][mine]
-            given = given[given > 0]
-            if given.size < MIN_FRAMES:
-                continue
-            values, counts = np.unique(given, return_counts=True)
-            other = mine & (final[v] > 0) & (final[v] != values[np.argmax(counts)])
-            dropped += int(other.sum())
-            final[v][other] = 0
-    return dropped
 
 
 def _ambiguous(cost: FloatArray, row: int, column: int) -> bool:

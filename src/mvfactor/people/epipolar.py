@@ -19,7 +19,10 @@ tracklet that matches both of the pair best on those frames, within
 :data:`RELATIVE_LIMIT` times the best pair's residual (at least :data:`INLIER`,
 RANSAC's own inlier distance, and at most the absolute tolerance), and keeps the
 choice that covers the most cameras, then the most frames every one of them sees (what
-the factorization starts from), then the most frames.
+the factorization starts from), then the most frames. A camera that person is not seen
+by does not stop the calibration: the best fitting pair of tracklets that links it to a
+camera already covered starts a further seed person (``Seed.extra``), grown the same
+way, until every camera is covered; only a camera no person links is refused.
 """
 
 from __future__ import annotations
@@ -131,12 +134,16 @@ class Seed:
         ``"viewA-viewB"`` -> the relative median epipolar residual of the chosen pair.
     n_frames : int
         Frames where two or more cameras see the seed.
+    extra : tuple of (n_views, n_frames) int arrays
+        Further people the calibration uses, each as ``slots``, when the first is not
+        seen by every camera: each links the cameras it alone sees to the others.
     """
 
     slots: NDArray[np.int64]
     tracklets: tuple[int, ...]
     residuals: dict[str, float]
     n_frames: int
+    extra: tuple[NDArray[np.int64], ...] = ()
 
     def to_dict(self, views: tuple[str, ...]) -> dict[str, Any]:
         """JSON-ready description (``summary.json`` -> ``people.seed``)."""
@@ -144,6 +151,7 @@ class Seed:
             "tracklets": dict(zip(views, self.tracklets, strict=True)),
             "epipolar_residual_relative": self.residuals,
             "frames_seen_by_2_views": self.n_frames,
+            "further_people": len(self.extra),
             "method": "per camera the 2-D track that, with the others, best fits "
             "fundamental matrices (RANSAC)",
         }
@@ -159,6 +167,53 @@ def _dense(
     dense = xy[view, t, np.maximum(slot, 0)].copy()
     dense[slot < 0] = np.nan
     return dense, slot.astype(np.int64)
+
+
+def _grow(
+    candidates: list[list[tuple[int, FloatArray, NDArray[np.int64], FloatArray]]],
+    views: tuple[str, ...],
+    start: tuple[float, int, int, int, int],
+    limit: float,
+) -> tuple[tuple[int, int, int], dict[int, int], dict[str, float], NDArray[np.bool_]]:
+    """Grow a person from tracklets i of camera a and j of camera b (``start``).
+
+    ``start`` is ``(residual, a, i, b, j)``; per other camera, the tracklet fitting both
+    within ``limit`` joins.
+
+    Returns the quality (cameras, frames every one sees, frames), the tracklet per
+    camera, the residuals and the frames the starting pair shares.
+    """
+    residual, a, i, b, j = start
+    n_views = len(candidates)
+    # the frames the starting pair shares: every other camera is judged on them, so
+    # that a track switching person elsewhere cannot chain two people together
+    window = (candidates[a][i][2] >= 0) & (candidates[b][j][2] >= 0)
+    chosen = {a: i, b: j}
+    residuals = {f"{views[a]}-{views[b]}": residual}
+    for c in sorted(set(range(n_views)) - {a, b}, key=lambda c: -len(candidates[c])):
+        options = []
+        for k, (_, dense, slot, sizes) in enumerate(candidates[c]):
+            inside = window & (slot >= 0)
+            if inside.sum() < MIN_SHARED_FRAMES:
+                continue
+            size = float(np.nanmedian(sizes[inside]))
+            worst = max(
+                epipolar_residual(
+                    dense[inside], candidates[v][chosen[v]][1][inside], INLIER * size
+                )
+                for v in (a, b)
+            ) / max(size, 1e-9)
+            if worst <= limit:
+                options.append((worst, k))
+        if options:
+            r, k = min(options)
+            chosen[c] = k
+            residuals[f"{views[c]}-seed"] = r
+    seen = np.stack([(candidates[v][k][2] >= 0) & window for v, k in chosen.items()])
+    # the most cameras, then the most frames every one of them sees (the complete
+    # columns the factorization starts from), then the most frames
+    quality = (len(chosen), int(seen.all(axis=0).sum()), int(window.sum()))
+    return quality, chosen, residuals, window
 
 
 def choose_seed(
@@ -226,61 +281,69 @@ def choose_seed(
             "pair, or unsynchronised cameras?)."
         )
     limit = min(tolerance, max(RELATIVE_LIMIT * best, INLIER))
+
     residual, (a, i, b, j) = pairs[0]
     empty = np.zeros(xy.shape[1], dtype=bool)
     chosen_best = ((0, 0, 0), {a: i, b: j}, {f"{views[a]}-{views[b]}": residual}, empty)
     for residual, (a, i, b, j) in pairs[:STARTS]:
         if residual > limit:
             break
-        # the frames the starting pair shares: every other camera is judged on them, so
-        # that a track switching person elsewhere cannot chain two people together
-        window = (candidates[a][i][2] >= 0) & (candidates[b][j][2] >= 0)
-        chosen = {a: i, b: j}
-        residuals = {f"{views[a]}-{views[b]}": residual}
-        for c in sorted(set(range(n_views)) - {a, b}, key=lambda c: -len(candidates[c])):
-            options = []
-            for k, (_, dense, slot, sizes) in enumerate(candidates[c]):
-                inside = window & (slot >= 0)
-                if inside.sum() < MIN_SHARED_FRAMES:
-                    continue
-                size = float(np.nanmedian(sizes[inside]))
-                worst = max(
-                    epipolar_residual(
-                        dense[inside], candidates[v][chosen[v]][1][inside], INLIER * size
-                    )
-                    for v in (a, b)
-                ) / max(size, 1e-9)
-                if worst <= limit:
-                    options.append((worst, k))
-            if options:
-                r, k = min(options)
-                chosen[c] = k
-                residuals[f"{views[c]}-seed"] = r
-        seen = np.stack([(candidates[v][k][2] >= 0) & window for v, k in chosen.items()])
-        # the most cameras, then the most frames every one of them sees (the complete
-        # columns the factorization starts from), then the most frames
-        quality = (len(chosen), int(seen.all(axis=0).sum()), int(window.sum()))
-        if quality > chosen_best[0]:
-            chosen_best = (quality, chosen, residuals, window)
+        grown = _grow(candidates, views, (residual, a, i, b, j), limit)
+        if grown[0] > chosen_best[0]:
+            chosen_best = grown
     (_, _, frames), chosen, residuals, window = chosen_best
-    missing = [views[v] for v in range(n_views) if v not in chosen]
+    # cameras that do not see that person: calibrated on another person who links them
+    # to the cameras already covered (a person seen by 3 of 4 cameras is fine)
+    further: list[tuple[dict[int, int], NDArray[np.bool_]]] = []
+    used = set(chosen.items())
+    while len(set(chosen).union(*(set(c) for c, _ in further))) < n_views:
+        covered = set(chosen).union(*(set(c) for c, _ in further))
+        links = [
+            (r, key)
+            for r, key in pairs
+            if r <= tolerance
+            and ((key[0] in covered) != (key[2] in covered))
+            and (key[0], key[1]) not in used
+            and (key[2], key[3]) not in used
+        ]
+        if not links:
+            break
+        r, (a, i, b, j) = links[0]
+        _, linked, more, linked_window = _grow(
+            candidates, views, (r, a, i, b, j), min(tolerance, max(RELATIVE_LIMIT * r, INLIER))
+        )
+        linked = {v: k for v, k in linked.items() if (v, k) not in used}
+        further.append((linked, linked_window))
+        used |= set(linked.items())
+        residuals.update({f"{name} (person {len(further) + 1})": x for name, x in more.items()})
+    covered = set(chosen).union(*(set(c) for c, _ in further))
+    missing = [views[v] for v in range(n_views) if v not in covered]
     if missing:
         verb = "has" if len(missing) == 1 else "have"
         raise InputError(
             f"No person seen by {', '.join(missing)} is consistent with the cameras that "
-            f"see the seed person: {', '.join(missing)} {verb} no 2-D track that fits their "
-            f"epipolar geometry within {100 * limit:.1f} % of its size, so "
+            f"see the seed people: {', '.join(missing)} {verb} no 2-D track that fits their "
+            f"epipolar geometry within {100 * tolerance:.1f} % of its size, so "
             f"{'it' if len(missing) == 1 else 'they'} cannot be calibrated (leave "
             f"{'it' if len(missing) == 1 else 'them'} out, or check that "
             f"{'it films' if len(missing) == 1 else 'they film'} the same scene at the "
             "same time)."
         )
+    extra = []
+    for linked, linked_window in further:
+        extra_slots = np.full(xy.shape[:2], -1, dtype=np.int64)
+        for v, k in linked.items():
+            extra_slots[v] = np.where(linked_window, candidates[v][k][2], -1)
+        extra.append(extra_slots)
     slots = np.full(xy.shape[:2], -1, dtype=np.int64)
     for v, k in chosen.items():
         slots[v] = np.where(window, candidates[v][k][2], -1)
     return Seed(
         slots=slots,
-        tracklets=tuple(candidates[v][chosen[v]][0] for v in range(n_views)),
+        tracklets=tuple(
+            candidates[v][chosen[v]][0] if v in chosen else -1 for v in range(n_views)
+        ),
         residuals=residuals,
         n_frames=frames,
+        extra=tuple(extra),
     )
