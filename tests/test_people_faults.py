@@ -169,3 +169,29 @@ def test_a_seed_person_seen_by_three_of_four_cameras_is_enough() -> None:
         assert abs(camera.matrix[0, 0] / true.matrix[0, 0] - 1) < 0.05  # measured <= 1.7 %
     errors = _person_errors(sim, sim.slot_person, association, result)
     assert (errors < 0.015).all(), errors  # measured 9.4 and 10.9 mm
+
+
+def test_a_camera_no_person_links_is_named_in_one_sentence() -> None:
+    """cam4's detections are keypoints wandering at random (smoothly: its own tracks
+    hold): no person links it. The message names it once, with the limit (it said
+    "cam01, cam02 has ... within 0.0 %")."""
+    from mvfactor.errors import InputError
+    from mvfactor.people import Detections
+
+    sim = simulate_people(2, n_frames=150, seed=5)
+    xy = sim.detections.xy.copy()
+    rng = np.random.default_rng(0)
+    start = rng.uniform(200, 800, size=(1, 2, xy.shape[3], 2))
+    xy[3] = start + np.cumsum(rng.normal(0, 2.0, size=xy[3].shape), axis=0)
+    identity = sim.detections.identity.copy()
+    identity[3] = np.arange(2)[None]
+    detections = Detections(
+        xy, identity=identity, views=sim.detections.views, points=sim.detections.points
+    )
+    with pytest.raises(InputError) as raised:
+        associate_people(detections, camera="perspective", image_size=SIZE)
+    message = str(raised.value)
+    assert "cam4 has no 2-D track that fits their epipolar geometry within" in message
+    within = float(message.split("within ")[1].split(" %")[0])
+    assert 1.0 <= within <= 5.0  # never below RANSAC's inlier distance, 1 % of the size
+    assert "cam1" not in message and "cam2" not in message and "cam3" not in message

@@ -22,7 +22,9 @@ choice that covers the most cameras, then the most frames every one of them sees
 the factorization starts from), then the most frames. A camera that person is not seen
 by does not stop the calibration: the best fitting pair of tracklets that links it to a
 camera already covered starts a further seed person (``Seed.extra``), grown the same
-way, until every camera is covered; only a camera no person links is refused.
+way and kept when it holds with two cameras already covered (a three-camera cycle: two
+cameras alone agree on a wrong match too), until every camera is covered; only a camera
+no person links is refused.
 """
 
 from __future__ import annotations
@@ -296,23 +298,28 @@ def choose_seed(
     # to the cameras already covered (a person seen by 3 of 4 cameras is fine)
     further: list[tuple[dict[int, int], NDArray[np.bool_]]] = []
     used = set(chosen.items())
+    tried: set[tuple[int, int, int, int]] = set()
     while len(set(chosen).union(*(set(c) for c, _ in further))) < n_views:
         covered = set(chosen).union(*(set(c) for c, _ in further))
         links = [
             (r, key)
             for r, key in pairs
-            if r <= tolerance
+            if r <= limit
+            and key not in tried
             and ((key[0] in covered) != (key[2] in covered))
             and (key[0], key[1]) not in used
             and (key[2], key[3]) not in used
         ]
         if not links:
             break
-        r, (a, i, b, j) = links[0]
-        _, linked, more, linked_window = _grow(
-            candidates, views, (r, a, i, b, j), min(tolerance, max(RELATIVE_LIMIT * r, INLIER))
-        )
+        r, key = links[0]
+        tried.add(key)
+        _, linked, more, linked_window = _grow(candidates, views, (r, *key), limit)
         linked = {v: k for v, k in linked.items() if (v, k) not in used}
+        # two cameras alone agree on a wrong match too (a camera filming another time
+        # fitted at 0.9 %): the link must hold with two cameras already covered
+        if len(set(linked) & covered) < 2 or set(linked) <= covered:
+            continue
         further.append((linked, linked_window))
         used |= set(linked.items())
         residuals.update({f"{name} (person {len(further) + 1})": x for name, x in more.items()})
@@ -323,7 +330,7 @@ def choose_seed(
         raise InputError(
             f"No person seen by {', '.join(missing)} is consistent with the cameras that "
             f"see the seed people: {', '.join(missing)} {verb} no 2-D track that fits their "
-            f"epipolar geometry within {100 * tolerance:.1f} % of its size, so "
+            f"epipolar geometry within {100 * limit:.1f} % of its size, so "
             f"{'it' if len(missing) == 1 else 'they'} cannot be calibrated (leave "
             f"{'it' if len(missing) == 1 else 'them'} out, or check that "
             f"{'it films' if len(missing) == 1 else 'they film'} the same scene at the "
