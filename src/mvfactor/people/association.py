@@ -5,6 +5,11 @@ people per camera, in any order) into one :class:`~mvfactor.Tracks` holding ever
 person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
 :func:`mvfactor.reconstruct.reconstruct`: the calibration then uses all people at once.
 
+0. **Cleaning**: keypoints beyond the image (when its size is known) are dropped and
+   counted; each camera's detections are linked into tracklets
+   (:mod:`mvfactor.people.tracklets`), and a detection whose left and right the
+   detector swapped is exchanged back where its neighbours in the tracklet say so
+   (:func:`~mvfactor.people.tracklets.left_right_flips`).
 1. **Seed** (:mod:`mvfactor.people.epipolar`): per camera the 2-D track
    (:mod:`mvfactor.people.tracklets`) that together form the person most consistent
    across cameras, by epipolar geometry; the cameras are calibrated on that person alone
@@ -23,12 +28,25 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    cameras alone cannot tell a person from a "ghost" where the epipolar lines of two
    people cross. Measured: with 2, the Pose2Sim demo's bystander (seen by two of its
    four cameras) comes out; with 3, only the subject.
+   With affine cameras, a detection that fits two people almost equally
+   (:data:`AMBIGUOUS_RATIO`) is given to nobody and counted (``Association.ambiguous``):
+   the affine model cannot separate those people there, and says so rather than
+   mixing them (3 people at 8 m: 158 -> 138 detections given to the wrong person; the
+   rest are stretches where the misfit makes another's detection the nearer one, which
+   no per-frame rule sees; a rule against each camera's own tracklets removed 95 more
+   but, tracklets switching at crossings, cost 30 % coverage at 16 m).
 3. **Identities over time** (:mod:`mvfactor.people.identities`): pieces of one person
    are joined by 3-D continuity, or, after a longer absence, by body proportions; a
    returning person not clearly recognised gets a new number. People are numbered
    from 1 in order of first appearance; pieces of fewer than :data:`MIN_FRAMES` frames
    are dropped as spurious.
 
+   Then (pinhole cameras) each person's gross outlier views are left out
+   (:func:`_drop_outlier_views`: a view that, left out, lets the others fit; two views
+   that disagree; a keypoint triangulated off the body), counted in
+   ``Association.outlier_views_dropped`` (on the Pose2Sim two-person trial: 272 of
+   about 17,000 detected keypoints, person 2's error against Pose2Sim's 36 -> 28 mm,
+   the reprojection RMS 7-13 -> 6-8 px).
 4. **Re-calibration on everyone** is the caller's: reconstruct ``Association.tracks``.
    A second association pass with those cameras (``cameras=``) raised the worst
    person's coverage from 99.4 to 99.8 % (5 simulated people, perspective) and from 88
@@ -48,7 +66,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -63,7 +81,12 @@ from mvfactor.people.detections import Detections
 from mvfactor.people.epipolar import EPIPOLAR_TOLERANCE, Seed, choose_seed
 from mvfactor.people.identities import Piece, join_pieces
 from mvfactor.people.layout import person_points
-from mvfactor.people.tracklets import detection_sizes, tracklets
+from mvfactor.people.tracklets import (
+    detection_sizes,
+    left_right_flips,
+    mirror_index,
+    tracklets,
+)
 from mvfactor.tracks import Tracks
 
 __all__ = [
@@ -99,6 +122,22 @@ NEW_PERSON_VIEWS = 3
 #: People (after joining) followed for fewer frames are dropped as spurious.
 MIN_FRAMES = 5
 
+#: A view of a keypoint reprojecting beyond this many times the person's median
+#: reprojection error is a gross outlier, left out (when 2 others remain), in up to
+#: :data:`OUTLIER_PASSES` passes.
+OUTLIER_FACTOR = 4.0
+OUTLIER_PASSES = 2
+
+#: A keypoint triangulated farther than this many times its person's usual reach from
+#: the person's median keypoint is left out (:func:`_drop_off_body`).
+OFF_BODY = 1.5
+
+#: With affine cameras, a detection whose cost for another person (or a person whose
+#: cost for another detection) is within this factor of the chosen pair's is left to
+#: nobody: the affine model's misfit (5-10 % of a person's size) is then as large as
+#: the difference, and which person it is cannot be told.
+AMBIGUOUS_RATIO = 1.5
+
 #: Followed people not seen for more than this many frames are no longer predicted.
 MAX_GAP = 10
 
@@ -122,6 +161,18 @@ class Association:
         The person the cameras were calibrated on first (None when cameras were given).
     seed_reconstruction : Reconstruction or None
         That calibration.
+    beyond_image : dict
+        Camera label -> keypoints dropped as lying beyond that camera's image (the image
+        size given, or the given cameras'); empty when no size is known.
+    outlier_views_dropped : int
+        Detected keypoints left out as gross outliers of their person's triangulation.
+    left_right_swaps : int
+        Detections whose left and right were exchanged back
+        (:func:`~mvfactor.people.tracklets.left_right_flips`).
+    ambiguous : int
+        Detections given to nobody because, with affine cameras, they fit two people
+        almost equally (:data:`AMBIGUOUS_RATIO`): the affine model cannot separate
+        those people there; ``camera="perspective"`` can.
     """
 
     tracks: Tracks
@@ -130,6 +181,10 @@ class Association:
     present: NDArray[np.bool_]
     seed: Seed | None
     seed_reconstruction: Any
+    beyond_image: dict[str, int] = field(default_factory=dict)
+    outlier_views_dropped: int = 0
+    left_right_swaps: int = 0
+    ambiguous: int = 0
 
     def summary(self) -> dict[str, Any]:
         """Return what ``summary.json`` -> ``people`` holds, JSON-ready."""
@@ -161,6 +216,10 @@ class Association:
             "people": listed,
             "seed": None if self.seed is None else self.seed.to_dict(self.tracks.views),
             "new_person_views": NEW_PERSON_VIEWS,
+            "keypoints_beyond_image_dropped": self.beyond_image,
+            "outlier_views_dropped": self.outlier_views_dropped,
+            "left_right_swaps_undone": self.left_right_swaps,
+            "ambiguous_detections_left_out": self.ambiguous,
             "returning_people": "re-identified by body proportions when clear, "
             "otherwise given a new number",
         }
@@ -204,6 +263,27 @@ class _Geometry:
         return np.asarray(out[0], dtype=np.float64)
 
 
+def _sizes(image_size: Any, cameras: Sequence[Any] | None, n_views: int) -> FloatArray | None:
+    """(n_views, 2) width and height of each image, pixels; None when not known."""
+    if image_size is not None:
+        array = np.asarray(image_size, dtype=np.float64)
+        if array.shape == (2,):
+            array = np.tile(array, (n_views, 1))
+        if array.shape != (n_views, 2):
+            raise InputError(
+                f"Expected `image_size` (width, height) once or once per camera ({n_views}), "
+                f"got {image_size!r}."
+            )
+        return array
+    if (
+        cameras is not None
+        and len(cameras) == n_views
+        and all(isinstance(c, CalibratedCamera) for c in cameras)
+    ):
+        return np.array([c.size for c in cameras], dtype=np.float64)
+    return None
+
+
 def _weighted_median(distance: FloatArray, weight: FloatArray) -> FloatArray:
     """Weighted median along the last axis (NaN distances and 0 weights left out)."""
     weight = np.where(np.isnan(distance), 0.0, weight)
@@ -241,6 +321,69 @@ def _size3d(points: FloatArray) -> float:
     return float(np.linalg.norm(np.nan_to_num(extent)))
 
 
+def _check_arguments(detections: Any, new_person_views: Any, min_confidence: float) -> None:
+    """Raise InputError on a bad argument of :func:`associate_people`."""
+    if not isinstance(detections, Detections):
+        raise InputError(f"Expected `detections` to be Detections, got {type(detections)}.")
+    if detections.n_views < 2:
+        raise InputError(
+            f"Expected at least 2 views, got {detections.n_views}: one camera cannot see depth."
+        )
+    if isinstance(new_person_views, bool) or not isinstance(new_person_views, int):
+        raise InputError(f"Expected `new_person_views` an integer, got {new_person_views!r}.")
+    if new_person_views < 2:
+        raise InputError(f"Expected `new_person_views` of at least 2, got {new_person_views}.")
+    if not 0.0 <= min_confidence <= 1.0:
+        raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
+
+
+_Cleaned = tuple[
+    FloatArray, FloatArray | None, NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]
+]
+
+
+def _clean(
+    detections: Detections,
+    xy: FloatArray,
+    confidence: FloatArray | None,
+    sizes: FloatArray | None,
+) -> _Cleaned:
+    """Clean the detections the association starts from, and link their tracklets.
+
+    Keypoints beyond the image (``sizes`` (V, 2), when known) dropped; each camera's
+    tracklets (:func:`~mvfactor.people.tracklets.tracklets`); left/right swaps undone
+    (:func:`~mvfactor.people.tracklets.left_right_flips`). Returns ``xy``,
+    ``confidence``, the tracklets, the swaps undone (V, T, S) and the keypoints dropped
+    per camera.
+    """
+    beyond = np.zeros(detections.n_views, dtype=np.int64)
+    if sizes is not None:
+        # a keypoint beyond the image was not seen by that camera (a composed or
+        # extrapolated one, as cam01's of the Pose2Sim two-person trial): dropped, counted
+        limit = sizes[:, None, None, None, :]
+        outside = ((xy < 0) | (xy > limit)).any(axis=-1) & ~np.isnan(xy[..., 0])
+        beyond = outside.reshape(detections.n_views, -1).sum(axis=1)
+        if outside.any():
+            xy = xy.copy()
+            xy[outside] = np.nan
+    identity = detections.identity
+    if identity is None:  # Detections always sets it; for the type checker
+        identity = np.full(xy.shape[:3], -1, dtype=np.int64)
+    mirror = mirror_index(detections.points)
+    labels = tracklets(xy, identity, mirror)
+    flips = np.zeros(labels.shape, dtype=bool)
+    if mirror is not None:
+        # a detector's left/right swap, undone where the camera's own track says so
+        flips = left_right_flips(xy, labels, mirror)
+        if flips.any():
+            xy = xy.copy()
+            xy[flips] = xy[flips][:, mirror]
+            if confidence is not None:
+                confidence = confidence.copy()
+                confidence[flips] = confidence[flips][:, mirror]
+    return xy, confidence, labels, flips, beyond
+
+
 def associate_people(
     detections: Detections,
     *,
@@ -262,7 +405,10 @@ def associate_people(
         The camera model the cameras are calibrated with on the seed person
         (:func:`mvfactor.reconstruct.reconstruct`'s ``camera``).
     image_size : (width, height), optional
-        For ``camera="perspective"``, as :func:`~mvfactor.reconstruct.reconstruct`.
+        For ``camera="perspective"``, as :func:`~mvfactor.reconstruct.reconstruct`
+        (one for all cameras or one per camera). With it (or with calibrated
+        ``cameras``, their sizes), keypoints beyond the image are dropped as not seen,
+        and counted (``Association.beyond_image``).
     min_confidence : float
         Detections below it count as not seen, everywhere.
     epipolar_tolerance : float
@@ -296,18 +442,7 @@ def associate_people(
     """
     from mvfactor.reconstruct import reconstruct
 
-    if not isinstance(detections, Detections):
-        raise InputError(f"Expected `detections` to be Detections, got {type(detections)}.")
-    if detections.n_views < 2:
-        raise InputError(
-            f"Expected at least 2 views, got {detections.n_views}: one camera cannot see depth."
-        )
-    if isinstance(new_person_views, bool) or not isinstance(new_person_views, int):
-        raise InputError(f"Expected `new_person_views` an integer, got {new_person_views!r}.")
-    if new_person_views < 2:
-        raise InputError(f"Expected `new_person_views` of at least 2, got {new_person_views}.")
-    if not 0.0 <= min_confidence <= 1.0:
-        raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
+    _check_arguments(detections, new_person_views, min_confidence)
     xy = detections.xy
     confidence = detections.confidence
     if confidence is None and min_confidence > 0.0:
@@ -321,19 +456,31 @@ def associate_people(
         low = confidence < min_confidence
         xy = xy.copy()
         xy[low] = np.nan
+    xy, confidence, labels, flips, beyond = _clean(
+        detections, xy, confidence, _sizes(image_size, cameras, detections.n_views)
+    )
     weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
 
     seed: Seed | None = None
     seed_fit = None
     if cameras is None:
-        identity = detections.identity
-        if identity is None:  # Detections always sets it; for the type checker
-            identity = np.full(xy.shape[:3], -1, dtype=np.int64)
-        labels = tracklets(xy, identity)
         seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
         masked = Detections(xy, confidence, views=detections.views, points=detections.points)
         seed_tracks = masked.slot_tracks(seed.slots)
+        if seed.extra:  # people linking the cameras the first does not reach
+            parts = [seed_tracks, *(masked.slot_tracks(slots) for slots in seed.extra)]
+            confidences = [part.confidence for part in parts]
+            seed_tracks = Tracks(
+                np.concatenate([part.xy for part in parts], axis=2),
+                None
+                if any(c is None for c in confidences)
+                else np.concatenate([c for c in confidences if c is not None], axis=2),
+                views=detections.views,
+                points=person_points(range(1, len(parts) + 1), detections.points),
+                frames=detections.frames,
+                fps=detections.fps,
+            )
         options = dict(reconstruct_options or {})
         if image_size is not None:
             options["image_size"] = image_size
@@ -350,7 +497,7 @@ def associate_people(
         )
     geometry = _Geometry(tuple(cameras))
 
-    assignment, pieces, piece_present = _follow(
+    assignment, pieces, piece_present, ambiguous = _follow(
         xy, weight, geometry, detections.points, min(new_person_views, detections.n_views)
     )
     owner = join_pieces(pieces)
@@ -366,19 +513,18 @@ def associate_people(
     piece_number = np.array([number.get(owner[i], 0) for i in range(len(pieces))] + [0])
     final = np.where(assignment >= 0, piece_number[assignment], 0)
 
-    n_views, n_frames, n_slots, n_points = xy.shape[:4]
     n_people = len(kept)
-    out = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
-    out_conf = None if confidence is None else np.full(out.shape[:4], np.nan)
-    v, t, s = np.nonzero(final > 0)
-    p = final[v, t, s] - 1
-    out[v, t, p] = xy[v, t, s]
-    if out_conf is not None and confidence is not None:
-        out_conf[v, t, p] = confidence[v, t, s]
-        out_conf[np.isnan(out[..., 0])] = np.nan
+    out, out_conf = _gather(xy, confidence, final, n_people)
+    # pinhole cameras only: the affine models misfit people by 5-10 % of their size,
+    # structured (most far from the image centre), and good views would go (measured:
+    # 3 people at 16 m, weak perspective, 3-D error 31 -> 41 mm with it)
+    dropped = (
+        _drop_outlier_views(geometry, out, out_conf) if n_people and not geometry.affine else 0
+    )
     people = tuple(range(1, n_people + 1))
+    n_views, n_frames = xy.shape[:2]
     tracks = Tracks(
-        out.reshape(n_views, n_frames, n_people * n_points, 2),
+        out.reshape(n_views, n_frames, -1, 2),
         None if out_conf is None else out_conf.reshape(n_views, n_frames, -1),
         views=detections.views,
         points=person_points(people, detections.points),
@@ -393,7 +539,122 @@ def associate_people(
         present=present,
         seed=seed,
         seed_reconstruction=seed_fit,
+        beyond_image=dict(zip(detections.views, (int(n) for n in beyond), strict=True)),
+        outlier_views_dropped=dropped,
+        left_right_swaps=int(flips.sum()),
+        ambiguous=ambiguous,
     )
+
+
+def _gather(
+    xy: FloatArray, confidence: FloatArray | None, final: NDArray[np.int64], n_people: int
+) -> tuple[FloatArray, FloatArray | None]:
+    """Each person's detections: (V, T, n_people, K, 2) pixels and (V, T, n_people, K)."""
+    n_views, n_frames, _, n_points = xy.shape[:4]
+    out = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
+    out_conf = None if confidence is None else np.full(out.shape[:4], np.nan)
+    v, t, s = np.nonzero(final > 0)
+    p = final[v, t, s] - 1
+    out[v, t, p] = xy[v, t, s]
+    if out_conf is not None and confidence is not None:
+        out_conf[v, t, p] = confidence[v, t, s]
+        out_conf[np.isnan(out[..., 0])] = np.nan
+    return out, out_conf
+
+
+def _drop_outlier_views(geometry: _Geometry, xy: FloatArray, confidence: FloatArray | None) -> int:
+    """Leave out, in place, the views of a keypoint that are gross outliers.
+
+    ``xy`` (n_views, n_frames, n_people, n_points, 2) pixels, ``confidence`` the same
+    without the last axis (NaN set where a view is left out). Each person's keypoints
+    are triangulated with ``geometry``'s cameras. A keypoint is suspect when a view
+    reprojects beyond :data:`OUTLIER_FACTOR` times the median reprojection error of that
+    person (all views, frames and keypoints). Seen by three or more views, it is
+    triangulated again without each view in turn, and the view whose absence leaves the
+    others fitting best is left out (as Pose2Sim does; the view reprojecting worst in
+    the fit of all is often a good one that the outlier pulled away), while the others
+    still disagree, :data:`OUTLIER_PASSES` times. Seen by two views that disagree that
+    much, both are left out: which one is wrong cannot be told (measured on the Pose2Sim
+    two-person trial: a nose seen by two cameras 30-120 px apart triangulated 2 m from
+    the head). Returns the number of detections left out.
+    """
+    n_views = xy.shape[0]
+    shape = xy.shape[1:4]
+    flat = xy.reshape(n_views, -1, 2)  # a view of xy: edits reach the caller's array
+    conf = None if confidence is None else confidence.reshape(n_views, -1)
+    person = np.broadcast_to(np.arange(shape[1])[None, :, None], shape).reshape(-1)
+
+    def fit(keep: NDArray[np.bool_], columns: Any = slice(None)) -> FloatArray:
+        """(V, n) reprojection errors of the views ``keep`` (V, n) of ``columns``."""
+        mine = flat[:, columns]
+        weights = np.ones(keep.shape) if conf is None else np.nan_to_num(conf[:, columns], nan=1.0)
+        weights = np.where(keep, np.clip(weights, 1e-6, None), 0.0)
+        points = geometry.triangulate(np.where(keep[..., None], mine, np.nan), weights)
+        error = np.linalg.norm(geometry.project(points) - mine, axis=-1)
+        return np.asarray(np.where(keep, error, np.nan), dtype=np.float64)
+
+    seen = ~np.isnan(flat[..., 0])
+    error = fit(seen)
+    scale = np.full(shape[1], np.inf)
+    for p in range(shape[1]):
+        if np.isfinite(error[:, person == p]).any():
+            scale[p] = float(np.nanmedian(error[:, person == p]))
+    limit = OUTLIER_FACTOR * scale[person]  # (N,)
+    dropped = 0
+    for _ in range(OUTLIER_PASSES):
+        seen = ~np.isnan(flat[..., 0])
+        suspect = np.max(np.where(seen, error, -1.0), axis=0) > limit
+        pair = suspect & (seen.sum(axis=0) == 2)
+        many = np.flatnonzero(suspect & (seen.sum(axis=0) >= 3))
+        flat[:, pair] = np.nan
+        if conf is not None:
+            conf[:, pair] = np.nan
+        dropped += 2 * int(pair.sum())
+        if many.size == 0:
+            break
+        # each view left out in turn: how well the others then fit
+        rest = np.full((n_views, many.size), np.inf)
+        for v in range(n_views):
+            keep = seen[:, many].copy()
+            keep[v] = False
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                others = np.nanmax(fit(keep, many), axis=0)
+            rest[v] = np.where(seen[v, many], np.nan_to_num(others, nan=np.inf), np.inf)
+        leave = np.argmin(rest, axis=0)
+        flat[leave, many] = np.nan
+        if conf is not None:
+            conf[leave, many] = np.nan
+        dropped += int(many.size)
+        error = fit(~np.isnan(flat[..., 0]))
+    return dropped + _drop_off_body(geometry, flat, conf, shape)
+
+
+def _drop_off_body(
+    geometry: _Geometry, flat: FloatArray, conf: FloatArray | None, shape: tuple[int, ...]
+) -> int:
+    """Leave out (in place) the keypoints that triangulate far from their body.
+
+    ``flat`` (V, n_frames * n_people * n_points, 2). A keypoint farther from the median
+    of its person's keypoints in that frame than :data:`OFF_BODY` times the person's
+    usual reach (the median over frames of the farthest keypoint's distance) is left out
+    in every view: two views can agree on a wrong point along their epipolar line.
+    """
+    seen = ~np.isnan(flat[..., 0])
+    weights = np.ones(seen.shape) if conf is None else np.nan_to_num(conf, nan=1.0)
+    points = geometry.triangulate(flat, np.where(seen, np.clip(weights, 1e-6, None), 0.0))
+    points = points.reshape(*shape, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        centre = np.nanmedian(points, axis=2, keepdims=True)
+        distance = np.linalg.norm(points - centre, axis=-1)  # (T, P, K)
+        reach = np.nanmedian(np.nanmax(distance, axis=2), axis=0)  # (P,)
+    far = np.nan_to_num(distance, nan=0.0) > OFF_BODY * np.nan_to_num(reach, nan=np.inf)[:, None]
+    far = far.reshape(-1) & seen.any(axis=0)
+    flat[:, far] = np.nan
+    if conf is not None:
+        conf[:, far] = np.nan
+    return int(seen[:, far].sum())
 
 
 def _follow(
@@ -402,13 +663,18 @@ def _follow(
     geometry: _Geometry,
     names: tuple[str, ...],
     new_views: int,
-) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]]]:
-    """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none."""
+) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]], int]:
+    """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none.
+
+    Also returns the detections left out as ambiguous (affine cameras only: within
+    :data:`AMBIGUOUS_RATIO` of fitting two people, or a person fitting two of them).
+    """
     from mvfactor.skeletons import skeleton_for
 
     n_views, n_frames, n_slots, n_points = xy.shape[:4]
     _, bones = skeleton_for(names)
     assignment = np.full((n_views, n_frames, n_slots), -1, dtype=np.int64)
+    ambiguous = 0
     pieces: list[Piece] = []
     present: list[NDArray[np.bool_]] = []
     followed: list[_Followed] = []
@@ -433,9 +699,13 @@ def _follow(
                 big = np.where(cost <= gate[v][:, None], cost, 1e12)
                 rows, cols = linear_sum_assignment(big)
                 for r, c in zip(rows, cols, strict=True):
-                    if big[r, c] < 1e12:
-                        chosen[r, v] = slots[c]
-                        taken[v, slots[c]] = True
+                    if big[r, c] >= 1e12:
+                        continue
+                    if geometry.affine and _ambiguous(big, r, c):
+                        ambiguous += 1  # left to nobody rather than perhaps the wrong one
+                        continue
+                    chosen[r, v] = slots[c]
+                    taken[v, slots[c]] = True
             points3d = _triangulate_chosen(geometry, frame_xy, frame_w, chosen)
             # drop a camera that disagrees with the others, when 3+ see the person
             reprojected = geometry.project(points3d)
@@ -477,7 +747,18 @@ def _follow(
             followed.append(f)
             for v, slot in group:
                 assignment[v, t, slot] = f.piece
-    return assignment, pieces, present
+    return assignment, pieces, present, ambiguous
+
+
+def _ambiguous(cost: FloatArray, row: int, column: int) -> bool:
+    """Whether detection ``column`` fits another person, or person ``row`` another detection.
+
+    Within :data:`AMBIGUOUS_RATIO` of the chosen pair's cost (``cost`` gated: 1e12
+    beyond the gate).
+    """
+    best = cost[row, column]
+    others = np.concatenate([np.delete(cost[:, column], row), np.delete(cost[row], column)])
+    return bool((others < 1e12).any() and others.min() < AMBIGUOUS_RATIO * max(best, 1e-9))
 
 
 def _update(
