@@ -90,10 +90,10 @@ class Recording:
     reference: tuple[CalibratedCamera, ...]
     unit: str  # the reference's length unit
     min_confidence: float = 0.0
+    read_options: dict[str, object] = field(default_factory=dict)
     #: The true 3-D where there is one (simulations): the sigma is judged against it too,
     #: as the reference's triangulation shares the detections' own noise.
     truth: np.ndarray | None = None
-    read_options: dict[str, object] = field(default_factory=dict)
 
 
 @dataclass
