@@ -203,3 +203,12 @@ def test_a_calibration_with_loose_cameras_says_so_and_warns_when_read(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         read_calibration(path)  # a determined one reads silently
+
+
+def test_the_size_of_several_people_is_each_persons_not_the_gap_between_them():
+    rng = np.random.default_rng(1)
+    one = rng.normal(scale=0.3, size=(20, 10, 3))
+    alone = subject_size(one)
+    two = np.concatenate([one, one + [5.0, 0.0, 0.0]], axis=1)  # 5 m apart
+    assert subject_size(two) > 4.0  # one scene: the gap counts
+    assert subject_size(two, [1] * 10 + [2] * 10) == pytest.approx(alone)

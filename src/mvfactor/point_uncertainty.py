@@ -143,11 +143,19 @@ def _number(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def subject_size(points3d: FloatArray) -> float:
+def subject_size(points3d: FloatArray, people: Sequence[int] | None = None) -> float:
     """Return the median over the frames of the largest distance between two points.
 
-    Frames with fewer than 3 points are left out; 0 when no frame has 3.
+    Frames with fewer than 3 points are left out; 0 when no frame has 3. ``people``
+    (n_points,): the person of each point, for a result of several people: each person's
+    size is measured on its own points, and the median over the people is returned (the
+    distance between two people is no one's size).
     """
+    if people is not None:
+        owner = np.asarray(people)
+        sizes = [subject_size(points3d[:, owner == person]) for person in np.unique(owner)]
+        found = [size for size in sizes if size > 0]
+        return float(np.median(found)) if found else 0.0
     sizes = []
     for frame in points3d:
         seen = frame[np.isfinite(frame[:, 0])]
@@ -310,11 +318,13 @@ def affine_uncertainty(
     points3d: FloatArray,
     xy: FloatArray,
     weights: FloatArray,
+    people: Sequence[int] | None = None,
 ) -> PointUncertainty | None:
     """Each point's sigma for affine cameras estimated from these observations.
 
     ``weights`` (F, n_frames, n_points): the weight of each observation the
     factorization used (its confidence), 0 where it was not used (not seen, rejected).
+    ``people``: each point's person, for a result of several (see :func:`subject_size`).
     The cameras' covariance comes from the same observations (the points eliminated,
     :func:`mvfactor.calibration.uncertainty.parameter_covariances`). None when too few
     observations determine the cameras.
@@ -343,7 +353,7 @@ def affine_uncertainty(
         (view, frame, point), (jc, jp, cols), confidence, points3d.shape[:2], points3d,
         sigma_px, (independent, clustered),
     )  # fmt: skip
-    return PointUncertainty(sigma, WITH_CAMERAS, subject_size(points3d), sigma_px)
+    return PointUncertainty(sigma, WITH_CAMERAS, subject_size(points3d, people), sigma_px)
 
 
 def given_camera_uncertainty(
@@ -352,6 +362,7 @@ def given_camera_uncertainty(
     xy: FloatArray,
     weights: FloatArray,
     huber_px: float,
+    people: Sequence[int] | None = None,
 ) -> PointUncertainty:
     """Each point's sigma for given cameras: the detection noise alone (no camera term).
 
@@ -389,4 +400,4 @@ def given_camera_uncertainty(
         (view, frame, point), (empty, jp, np.zeros((len(view), 0), dtype=np.intp)),
         confidence * huber, points3d.shape[:2], points3d, sigma_px,
     )  # fmt: skip
-    return PointUncertainty(sigma, DETECTION_NOISE_ONLY, subject_size(points3d), sigma_px)
+    return PointUncertainty(sigma, DETECTION_NOISE_ONLY, subject_size(points3d, people), sigma_px)

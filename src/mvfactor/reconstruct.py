@@ -590,6 +590,17 @@ def reconstruct(
     )
 
 
+def people_of_points(points: Sequence[str]) -> list[int] | None:
+    """Each point's person when the labels are several people's (``"N:keypoint"``), else None."""
+    from mvfactor.people.layout import split_person_point
+
+    try:
+        people = [split_person_point(label)[0] for label in points]
+    except InputError:
+        return None
+    return people if len(set(people)) > 1 else None
+
+
 def _observation_weights(tracks: Tracks) -> FloatArray:
     """Each detection's weight: its confidence (1 without one), 0 where not seen."""
     confidence = tracks.confidence
@@ -609,7 +620,9 @@ def _affine_uncertainty(
     weights = _observation_weights(tracks)
     if status is not None:
         weights = np.where((status == USED) | (status == DOWN_WEIGHTED), weights, 0.0)
-    return affine_uncertainty(cameras, fit.points3d, tracks.xy, weights)
+    return affine_uncertainty(
+        cameras, fit.points3d, tracks.xy, weights, people_of_points(tracks.points)
+    )
 
 
 def _perspective_effects(
@@ -870,8 +883,9 @@ def _with_calibration(tracks: Tracks, cameras: tuple[CalibratedCamera, ...]) -> 
     points3d = triangulate(tracks, cameras)
     info = {"source": "given", "cameras": [camera.name for camera in cameras]}
     uncertainty = given_camera_uncertainty(
-        cameras, points3d, tracks.xy, _observation_weights(tracks), HUBER_PX
-    )
+        cameras, points3d, tracks.xy, _observation_weights(tracks), HUBER_PX,
+        people_of_points(tracks.points),
+    )  # fmt: skip
     return _calibrated_result(
         tracks, cameras, points3d, "calibrated", None, info, uncertainty=uncertainty
     )
@@ -1008,7 +1022,8 @@ def _perspective(
     uncertainty = None
     if sigma is not None and calibration.uncertainty is not None:
         noise = calibration.uncertainty.sigma_px
-        uncertainty = PointUncertainty(sigma, WITH_CAMERAS, subject_size(points3d), noise)
+        size = subject_size(points3d, people_of_points(tracks.points))
+        uncertainty = PointUncertainty(sigma, WITH_CAMERAS, size, noise)
     try:
         quality = assess(
             calibration, cameras, distances, accept_poor=accept_poor, points=uncertainty
