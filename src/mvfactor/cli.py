@@ -951,8 +951,10 @@ def _echo_points_uncertainty(result: Any) -> None:
     finite = uncertainty.sigma[np.isfinite(uncertainty.sigma)]
     if not finite.size:
         return
-    metric = result.units == "m" or result.units.startswith("m ")
-    factor, unit = (1000.0, "mm") if metric else (1.0, "units")
+    from mvfactor.reconstruct import length_unit
+
+    unit = length_unit(result.units)
+    factor, unit = (1000.0, "mm") if unit == "m" else (1.0, unit)
     click.echo(
         f"3-D uncertainty (1 sigma): median {factor * uncertainty.median:.3g} {unit}, 90th "
         f"percentile {factor * float(np.percentile(finite, 90)):.3g} {unit} "

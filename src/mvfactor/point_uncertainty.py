@@ -244,6 +244,8 @@ def propagate(
         two per point is taken.
 
     """
+    from mvfactor.calibration.bundle import scatter
+
     view, frame, point = observations
     jc, jp, cols = jacobians
     n_frames, n_points = shape
@@ -255,8 +257,11 @@ def propagate(
     if n_blocks == 0:
         return sigma.reshape(shape)
     wjp = jp * weights[:, None, None]
-    v = np.zeros((n_blocks, 3, 3))
-    np.add.at(v, block, np.einsum("mki,mkj->mij", wjp, jp))
+    v = scatter(
+        (block[:, None] * 9 + np.arange(9)).ravel(),
+        (wjp.transpose(0, 2, 1) @ jp).ravel(),
+        n_blocks * 9,
+    ).reshape(n_blocks, 3, 3)
     v_inverse = np.linalg.pinv(v, hermitian=True)
     determined = np.linalg.matrix_rank(v, hermitian=True) == 3
     own = sigma_px**2 * np.trace(v_inverse, axis1=1, axis2=2)
@@ -275,11 +280,13 @@ def propagate(
         for start in range(0, n_blocks, _BLOCK):
             stop = min(start + _BLOCK, n_blocks)
             rows = order[bounds[start // _BLOCK] : bounds[start // _BLOCK + 1]]
-            w_b = np.zeros((stop - start, n_c, 3))
-            contribution = np.einsum(
-                "mki,mkj->mij", jc[rows] * weights[rows, None, None], jp[rows]
-            )
-            np.add.at(w_b, (block[rows][:, None] - start, cols[rows]), contribution)
+            weighted = jc[rows] * weights[rows, None, None]
+            index = ((block[rows][:, None] - start) * n_c + cols[rows])[:, :, None] * 3
+            w_b = scatter(
+                (index + np.arange(3)).ravel(),
+                (weighted.transpose(0, 2, 1) @ jp[rows]).ravel(),
+                (stop - start) * n_c * 3,
+            ).reshape(stop - start, n_c, 3)
             d = -v_inverse[start:stop] @ w_b.transpose(0, 2, 1)  # (b, 3, n_c)
             d[~determined[start:stop]] = 0.0
             displacements.append(d)
@@ -370,6 +377,9 @@ def given_camera_uncertainty(
     Jacobian is taken by central differences of each camera's own projection (any lens
     model the camera has).
     """
+    from mvfactor.calibration.bundle import huber_weights
+    from mvfactor.calibration.uncertainty import noise_scale
+
     used = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points3d[None, ..., 0])
     view, frame, point = np.nonzero(used)
     x = points3d[frame, point]
@@ -387,17 +397,12 @@ def given_camera_uncertainty(
             jp[rows, :, k] = (
                 camera.project(x[rows] + delta) - camera.project(x[rows] - delta)
             ) / (2 * step)
-    distance = np.sqrt(np.sum(error**2, axis=1))
-    with np.errstate(divide="ignore"):
-        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
     confidence = weights[view, frame, point]
-    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
     n_blocks = len(np.unique(frame * points3d.shape[1] + point))
-    dof = max(scaled.size - 3 * n_blocks, 1)
-    sigma_px = 1.482602218505602 * float(np.median(np.abs(scaled))) * np.sqrt(scaled.size / dof)
+    sigma_px = noise_scale(error, confidence, 3 * n_blocks)
     empty = np.zeros((len(view), 2, 0))
     sigma = propagate(
         (view, frame, point), (empty, jp, np.zeros((len(view), 0), dtype=np.intp)),
-        confidence * huber, points3d.shape[:2], points3d, sigma_px,
+        confidence * huber_weights(error, huber_px), points3d.shape[:2], points3d, sigma_px,
     )  # fmt: skip
     return PointUncertainty(sigma, DETECTION_NOISE_ONLY, subject_size(points3d, people), sigma_px)

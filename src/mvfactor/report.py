@@ -741,8 +741,9 @@ def _points_uncertainty_html(summary: dict[str, Any]) -> str:
     uncertainty = (summary.get("points3d") or {}).get("uncertainty")
     if not uncertainty:
         return '<p class="note">No 3-D uncertainty was computed for this result.</p>'
-    units = str(uncertainty.get("units") or "")
-    unit = units.split(" ")[0] if units.startswith(("m ", "mm", "m(")) or units == "m" else "units"
+    from mvfactor.reconstruct import length_unit
+
+    unit = length_unit(str(uncertainty.get("units") or ""))
     per = uncertainty.get("per_keypoint") or {}
     values = [v.get("median") for v in per.values()]
     largest = max((v for v in values if v is not None), default=0.0) or 1.0

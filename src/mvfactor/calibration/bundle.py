@@ -25,7 +25,14 @@ from mvfactor.calibration.pinhole import (
 )
 from mvfactor.errors import FactorizationError
 
-__all__ = ["HUBER_PX", "PRINCIPAL_PRIOR_PX", "BundleResult", "bundle_adjust"]
+__all__ = [
+    "HUBER_PX",
+    "PRINCIPAL_PRIOR_PX",
+    "BundleResult",
+    "bundle_adjust",
+    "huber_weights",
+    "scatter",
+]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -308,12 +315,8 @@ def bundle_adjust(
     decrease = float("nan")
     with progress.task(description, total=max_iterations, unit="iterations") as bar:
         while iterations < max_iterations:
-            distance = np.sqrt(np.sum(image**2, axis=1))
-            with np.errstate(divide="ignore"):
-                huber = np.where(
-                    distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300)
-                )
-            w = confidence * huber  # IRLS weight of each observation's squared error
+            # IRLS weight of each observation's squared error
+            w = confidence * huber_weights(image, huber_px)
             jc, jp = observation_jacobian(
                 cams,
                 pts[frame, slot],
@@ -331,24 +334,24 @@ def bundle_adjust(
             wjp = jp * w[:, None, None]
             u_values = np.einsum("mki,mkj->mij", wjc, jc)
             pair = (cam_cols[:, :, None] * n_c + cam_cols[:, None, :]).ravel()
-            u = _scatter(pair, u_values.ravel(), size=n_c * n_c).reshape(n_c, n_c)
-            g_c = _scatter(cam_cols.ravel(), np.einsum("mki,mk->mi", wjc, image).ravel(), size=n_c)
+            u = scatter(pair, u_values.ravel(), size=n_c * n_c).reshape(n_c, n_c)
+            g_c = scatter(cam_cols.ravel(), np.einsum("mki,mk->mi", wjc, image).ravel(), size=n_c)
             point_cols = 3 * slot[:, None] + np.arange(3)  # within the frame's block
             w_values = np.einsum("mki,mkj->mij", wjc, jp)  # (m, n_local, 3)
             w_index = (frame[:, None, None] * n_c + cam_cols[:, :, None]) * block + point_cols[
                 :, None, :
             ]
-            w_full = _scatter(
+            w_full = scatter(
                 w_index.ravel(), w_values.ravel(), size=n_frames * n_c * block
             ).reshape(n_frames, n_c, block)
             v_values = np.einsum("mki,mkj->mij", wjp, jp)
             v_index = (frame[:, None, None] * block + point_cols[:, :, None]) * block + point_cols[
                 :, None, :
             ]
-            v_full = _scatter(
+            v_full = scatter(
                 v_index.ravel(), v_values.ravel(), size=n_frames * block * block
             ).reshape(n_frames, block, block)
-            g_p = _scatter(
+            g_p = scatter(
                 (frame[:, None] * block + point_cols).ravel(),
                 np.einsum("mki,mk->mi", wjp, image).ravel(),
                 size=n_frames * block,
@@ -445,7 +448,17 @@ def bundle_adjust(
     )
 
 
-def _scatter(index: IntArray, values: FloatArray, size: int) -> FloatArray:
+def huber_weights(error: FloatArray, huber_px: float) -> FloatArray:
+    """Return each 2-D error's (m, 2) IRLS weight under a Huber loss of ``huber_px``.
+
+    1 within the threshold, ``huber_px / |error|`` beyond it.
+    """
+    distance = np.sqrt(np.sum(error**2, axis=1))
+    with np.errstate(divide="ignore"):
+        return np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
+
+
+def scatter(index: IntArray, values: FloatArray, size: int) -> FloatArray:
     """Sum ``values`` into a vector of length ``size`` at ``index`` (np.bincount)."""
     return np.bincount(index, values, minlength=size).astype(np.float64, copy=False)
 

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mvfactor.calibration.bundle import HUBER_PX, BundleResult
+from mvfactor.calibration.bundle import HUBER_PX, BundleResult, huber_weights, scatter
 from mvfactor.calibration.pinhole import (
     Intrinsics,
     PinholeParameters,
@@ -70,6 +70,7 @@ __all__ = [
     "ReducedSystem",
     "camera_uncertainty",
     "gauge_directions",
+    "noise_scale",
     "parameter_covariances",
     "pinhole_jacobians",
     "point_sigma",
@@ -263,9 +264,7 @@ def point_sigma(
     view, frame, point = np.nonzero(observed)
     x = points3d[frame, point]
     error = cams.project(x, view) - xy[view, frame, point]
-    distance = np.sqrt(np.sum(error**2, axis=1))
-    with np.errstate(divide="ignore"):
-        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
+    huber = huber_weights(error, huber_px)
     jc, jp, cols, _, _, _ = pinhole_jacobians(cams, x, view, intrinsics)
     covariances = [uncertainty.covariance]
     if uncertainty.clustered_covariance is not None:
@@ -274,6 +273,18 @@ def point_sigma(
         (view, frame, point), (jc, jp, cols), weights[view, frame, point] * huber,
         points3d.shape[:2], points3d, uncertainty.sigma_px, covariances,
     )  # fmt: skip
+
+
+def noise_scale(error: FloatArray, confidence: FloatArray, n_parameters: int) -> float:
+    """Return the robust residual scale, pixels per coordinate (see the module's notes).
+
+    1.4826 times the median absolute confidence-weighted residual ``sqrt(c) e`` of the m
+    errors (m, 2), inflated by ``sqrt(2m / (2m - n))`` for the ``n_parameters`` fitted.
+    """
+    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
+    dof = max(scaled.size - n_parameters, 1)
+    sigma = _MAD_TO_SIGMA * float(np.median(np.abs(scaled))) * np.sqrt(scaled.size / dof)
+    return max(sigma, 1e-12)
 
 
 def reduced_system(
@@ -298,12 +309,9 @@ def reduced_system(
     """
     view, frame, point = observations
     jc, jp, cols = jacobians
-    distance = np.sqrt(np.sum(error**2, axis=1))
-    with np.errstate(divide="ignore"):
-        huber = np.where(distance <= huber_px, 1.0, huber_px / np.maximum(distance, 1e-300))
-    w = confidence * huber
+    w = confidence * huber_weights(error, huber_px)
     wjc = jc * w[:, None, None]
-    u = _scatter(
+    u = scatter(
         (cols[:, :, None] * n_c + cols[:, None, :]).ravel(),
         np.einsum("mki,mkj->mij", wjc, jc).ravel(),
         n_c * n_c,
@@ -311,12 +319,12 @@ def reduced_system(
     _, block_index = np.unique(frame * n_points + point, return_inverse=True)
     block_index = block_index.ravel()
     n_blocks = int(block_index.max()) + 1 if block_index.size else 0
-    v = _scatter(
+    v = scatter(
         (block_index[:, None] * 9 + np.arange(9)).ravel(),
         np.einsum("mki,mkj->mij", jp * w[:, None, None], jp).ravel(),
         n_blocks * 9,
     ).reshape(n_blocks, 3, 3)
-    w_blocks = _scatter(
+    w_blocks = scatter(
         ((block_index[:, None] * n_c + cols)[:, :, None] * 3 + np.arange(3)).ravel(),
         np.einsum("mki,mkj->mij", wjc, jp).ravel(),
         n_blocks * n_c * 3,
@@ -355,13 +363,10 @@ def parameter_covariances(
         system.block_index, system.v_inverse, system.w_blocks, system.schur,
     )  # fmt: skip
     n_points = int(point.max()) + 1 if point.size else 1
-    # the residual scale, corrected for the parameters fitted
-    scaled = (np.sqrt(confidence)[:, None] * error).ravel()
-    n_residuals = scaled.size
+    n_residuals = 2 * len(error)
     n_parameters = 3 * system.n_blocks + n_c - gauge.shape[1]
     dof = max(n_residuals - n_parameters, 1)
-    sigma = _MAD_TO_SIGMA * float(np.median(np.abs(scaled))) * np.sqrt(n_residuals / dof)
-    sigma = max(sigma, 1e-12)
+    sigma = noise_scale(error, confidence, n_parameters)
     pp = np.zeros(0, dtype=np.intp) if prior_index is None else prior_index
     basis = np.linalg.svd(gauge, full_matrices=True)[0][:, gauge.shape[1] :]
     information = schur / sigma**2
@@ -384,7 +389,7 @@ def parameter_covariances(
     z -= np.einsum("mck,mk->mc", w_blocks[block_index], solved)
     _, cluster = np.unique(view * n_points + point, return_inverse=True)
     n_clusters = int(cluster.max()) + 1
-    summed = _scatter(
+    summed = scatter(
         (cluster[:, None] * n_c + np.arange(n_c)).ravel(), z.ravel(), n_clusters * n_c
     ).reshape(n_clusters, n_c)
     clustered = inverse @ (summed.T @ summed) @ inverse
@@ -495,11 +500,6 @@ def _camera_sigmas(
         jacobian = _centre_jacobian(cams.rotations[f], cams.translations[f])
         centre[f] = np.sqrt(max(np.trace(jacobian @ block_cov @ jacobian.T), 0.0)) / unit
     return np.stack([focal, centre, orientation])
-
-
-def _scatter(index: IntArray, values: FloatArray, size: int) -> FloatArray:
-    """Sum ``values`` into a vector of length ``size`` at ``index`` (np.bincount)."""
-    return np.bincount(index, values, minlength=size).astype(np.float64, copy=False)
 
 
 def _gauge_free_inverse(matrix: FloatArray, basis: FloatArray) -> FloatArray:
