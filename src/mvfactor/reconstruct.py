@@ -1018,12 +1018,7 @@ def _perspective(
         }
     points3d = triangulate(tracks, cameras)
     distances = reprojection_errors(cameras, points3d, tracks.xy)
-    sigma = _perspective_sigma(calibration, work, points3d, normalising)
-    uncertainty = None
-    if sigma is not None and calibration.uncertainty is not None:
-        noise = calibration.uncertainty.sigma_px
-        size = subject_size(points3d, people_of_points(tracks.points))
-        uncertainty = PointUncertainty(sigma, WITH_CAMERAS, size, noise)
+    uncertainty = _perspective_uncertainty(calibration, work, points3d, normalising)
     try:
         quality = assess(
             calibration, cameras, distances, accept_poor=accept_poor, points=uncertainty
@@ -1163,20 +1158,21 @@ def _normalised_world(
     return moved, transform
 
 
-def _perspective_sigma(
+def _perspective_uncertainty(
     calibration: Any, work: Tracks, points3d: FloatArray, transform: Any
-) -> FloatArray | None:
-    """Each point's sigma (the normalised world's units) from the self-calibration."""
+) -> PointUncertainty | None:
+    """Return the points' sigmas (the normalised world's units) from the self-calibration."""
     from mvfactor.calibration.uncertainty import point_sigma
     from mvfactor.triangulation import HUBER_PX
 
-    if calibration.uncertainty is None:
+    cameras = calibration.uncertainty
+    if cameras is None:
         return None
     # back into the bundle adjustment's world, where its covariance lives
     inside = (points3d - transform.translation) @ transform.rotation / transform.scale
     sigma = point_sigma(
-        calibration.bundle, calibration.model, calibration.uncertainty, work.xy,
-        _observation_weights(work),
+        calibration.bundle, calibration.model, cameras, work.xy, _observation_weights(work),
         inside, HUBER_PX,
     )  # fmt: skip
-    return sigma * transform.scale
+    size = subject_size(points3d, people_of_points(work.points))
+    return PointUncertainty(sigma * transform.scale, WITH_CAMERAS, size, cameras.sigma_px)

@@ -387,8 +387,4 @@ def _remedies(calibration: SelfCalibration, n_views: int) -> str:
         if calibration.model.shared is False and n_views > 1:
             remedies.append("--shared-intrinsics if the cameras are identical")
     remedies.append("record more motion over more of the images")
-    return (
-        ", or ".join([", ".join(remedies[:-1]), remedies[-1]])
-        if len(remedies) > 1
-        else remedies[0]
-    )
+    return ", or ".join([", ".join(remedies[:-1]), remedies[-1]])
