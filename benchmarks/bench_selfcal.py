@@ -36,11 +36,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine_description, replace_section  # noqa: E402
 from mvfactor import point_error, reconstruct, to_world  # noqa: E402
 from mvfactor.calibration import Intrinsics  # noqa: E402
+from mvfactor.calibration.perspective import (  # noqa: E402
+    PerspectiveSetup,
+    self_calibrated_reconstruction,
+)
 from mvfactor.evaluate import compare_calibrations, compare_points  # noqa: E402
 from mvfactor.io.calibration import read_calibration  # noqa: E402
 from mvfactor.io.load import read_tracks  # noqa: E402
-from mvfactor.reconstruct import _bone_indices, _perspective  # noqa: E402
 from mvfactor.simulate_lab import simulate_lab  # noqa: E402
+from mvfactor.skeletons import bone_indices  # noqa: E402
 from mvfactor.triangulation import triangulate  # noqa: E402
 
 DEMO = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim-demo"
@@ -91,11 +95,13 @@ def real_data() -> list[str]:
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for label, intrinsics, with_bones in VARIANTS:
-        bones = _bone_indices(BONES, tracks.points) if with_bones else ()
+        bones = bone_indices(BONES, tracks.points) if with_bones else ()
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = _perspective(tracks, [IMAGE_SIZE] * 4, intrinsics, bones)
+            result = self_calibrated_reconstruction(
+                tracks, PerspectiveSetup([IMAGE_SIZE] * 4, intrinsics, bones)
+            )
         elapsed = time.perf_counter() - start
         cameras = compare_calibrations(result.cameras, reference)  # type: ignore[arg-type]
         points = compare_points(result.points3d, truth3d)

@@ -373,12 +373,13 @@ def test_exact_lab_data_give_the_true_focal_lengths_and_distortion():
 
 def test_bone_lengths_and_keypoint_offsets_keep_exact_data_exact(lab):
     from mvfactor.calibration import Intrinsics
-    from mvfactor.reconstruct import _perspective
+    from mvfactor.calibration.perspective import PerspectiveSetup, self_calibrated_reconstruction
 
     bones = (("right_hip", "right_knee"), ("right_knee", "right_ankle"), ("neck", "head"))
     result = reconstruct(lab.tracks, camera="perspective", image_size=(640, 480), bones=bones)
     assert point_error(result.points3d, lab.points3d).relative < 1e-8
-    offsets = _perspective(lab.tracks, [(640, 480)] * 5, Intrinsics(keypoint_offsets_px=5.0), ())
+    setup = PerspectiveSetup([(640, 480)] * 5, Intrinsics(keypoint_offsets_px=5.0), ())
+    offsets = self_calibrated_reconstruction(lab.tracks, setup)
     assert point_error(offsets.points3d, lab.points3d).relative < 1e-6
     with pytest.raises(InputError, match="Unknown point 'tail'"):
         reconstruct(lab.tracks, camera="perspective", bones=[("tail", "head")])

@@ -7,7 +7,6 @@ after the similarity that the self-calibration cannot know
 
 from __future__ import annotations
 
-import sys
 import warnings
 
 import numpy as np
@@ -218,18 +217,17 @@ def test_strong_perspective_is_calibrated_and_the_start_reported():
 
 
 def test_reconstruct_goes_on_from_the_epipolar_starts_when_the_factorization_fails(monkeypatch):
-    module = sys.modules["mvfactor.reconstruct"]  # the package's reconstruct is the function
+    from mvfactor.calibration import perspective
+
     small = simulate_lab(n_frames=50, n_points=20, seed=3)
-    real = module.reconstruct
 
-    def failing(tracks, *args, camera="weak-perspective", **options):
-        if camera == "weak-perspective":
-            raise FactorizationError("Algorithm S: no metric upgrade exists (simulated).")
-        return real(tracks, *args, camera=camera, **options)
+    def failing(*args, **options):
+        raise FactorizationError("Algorithm S: no metric upgrade exists (simulated).")
 
-    monkeypatch.setattr(module, "reconstruct", failing)
+    monkeypatch.setattr(perspective, "reconstruct_affine", failing)
     with pytest.warns(DegenerateDataWarning, match="weak-perspective start failed"):
-        result = module._perspective(small.tracks, [SIZE] * 6, Intrinsics(), ())
+        setup = perspective.PerspectiveSetup([SIZE] * 6, Intrinsics(), ())
+        result = perspective.self_calibrated_reconstruction(small.tracks, setup)
     start = result.calibration["start"]
     assert all(h["name"].startswith("epipolar") for h in start["hypotheses"])
     orientation, focal = errors(result.cameras, small.cameras)

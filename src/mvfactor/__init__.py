@@ -27,7 +27,8 @@ pixels (x right, y down), NaN where not seen; confidence
 ``(n_views, n_frames, n_points)`` in [0, 1]; 3-D points ``(n_frames, n_points, 3)``.
 """
 
-from mvfactor.alignment import SimilarityTransform, align_similarity
+import mvfactor.reconstruct  # noqa: F401  (the old path, loaded before the function is bound)
+from mvfactor.affine.alignment import SimilarityTransform, align_similarity
 from mvfactor.calibration.trials import Calibration, calibrate
 from mvfactor.cameras import AffineCamera
 from mvfactor.errors import (
@@ -41,7 +42,8 @@ from mvfactor.errors import (
 from mvfactor.io import read_tracks
 from mvfactor.io.calibration import CalibratedCamera, read_calibration, write_calibration
 from mvfactor.metrics import point_error, relative_recovery_error, reprojection_error
-from mvfactor.reconstruct import Reconstruction, reconstruct
+from mvfactor.pipeline import reconstruct
+from mvfactor.result import Reconstruction
 from mvfactor.simulate import Simulation, simulate
 from mvfactor.temporal import butterworth, fill_gaps
 from mvfactor.tracks import Tracks, as_tracks

@@ -7,17 +7,17 @@ as the in-memory path, so the results are the same up to rounding:
 
 - **Algorithm S** (complete tracks, or ``robust=False``): pass 1 accumulates every
   block's 2F x 2F Gram matrix of the complete columns of W
-  (:func:`mvfactor.factorization.gram_sums`, centred within the block and merged by
+  (:func:`mvfactor.affine.factorization.gram_sums`, centred within the block and merged by
   the parallel-variance formula); the eigenvectors, the metric upgrade and the gauge are
-  computed on that small matrix (:func:`~mvfactor.factorization.fit_from_gram`); the
-  3-D points are pass 2, block by block (:func:`~mvfactor.factorization.project_points`),
+  computed on that small matrix (:func:`~mvfactor.affine.factorization.fit_from_gram`); the
+  3-D points are pass 2, block by block (:func:`~mvfactor.affine.factorization.project_points`),
   returned lazily. The Gram route rather than a tall-skinny QR
   (``dask.array.linalg.tsqr``) of W^T: measured in ``BENCHMARKS.md`` (``bench_dask``).
-- **Gaps and confidence** (the robust Algorithm S of :mod:`mvfactor.robust`): the
+- **Gaps and confidence** (the robust Algorithm S of :mod:`mvfactor.affine.robust`): the
   cameras, the robust scale of every reweighting round and the jump limit are fitted
   once on the calibration frames, gathered into memory
-  (:func:`mvfactor.robust.fit_robust_model`); every block is then triangulated with
-  them fixed (:func:`mvfactor.robust.robust_points`), with two frames of overlap either
+  (:func:`mvfactor.affine.robust.fit_robust_model`); every block is then triangulated with
+  them fixed (:func:`mvfactor.affine.robust.robust_points`), with two frames of overlap either
   side for the temporal jump test. One eager pass sums the centroid and the
   reprojection errors; the points are a second, lazy pass.
 - **Pinhole cameras** (``calibration=`` or ``camera="perspective"``): the cameras are
@@ -50,25 +50,46 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from mvfactor.cameras import AffineCamera
-from mvfactor.errors import InputError
-from mvfactor.factorization import (
+from mvfactor.affine.factorization import (
     GramFit,
     GramSums,
+    check_columns,
     fit_from_gram,
     gram_sums,
     project_points,
     rough_centre,
+    warn_if_model_misfits,
 )
+from mvfactor.affine.measurement import CHUNK_COLUMNS
+from mvfactor.affine.overlap.start import metric_motion
+from mvfactor.affine.robust import JUMP_WINDOW
+from mvfactor.affine.stage import affine_cameras, placement
+from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
-from mvfactor.measurement import CHUNK_COLUMNS
-from mvfactor.robust import JUMP_WINDOW
+from mvfactor.result import Reconstruction
+from mvfactor.skeletons import bone_indices, mirror_pairs
+from mvfactor.vocabulary import (
+    ALGORITHMS,
+    ALONE,
+    CAMERA_MODELS,
+    DOWN_WEIGHTED,
+    REJECTED,
+    UNITS,
+    USED,
+    ambiguities,
+    check_choice,
+)
 
 if TYPE_CHECKING:
-    from mvfactor.reconstruct import Reconstruction
-    from mvfactor.robust import RobustModel
+    from mvfactor.affine.robust import RobustModel
 
-__all__ = ["ChunkedTracks", "as_chunked_tracks", "is_dask", "reconstruct_chunked"]
+__all__ = [
+    "ChunkedTracks",
+    "as_chunked_tracks",
+    "is_chunked",
+    "is_dask",
+    "reconstruct_chunked",
+]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -85,6 +106,14 @@ _INSTALL = 'install the Dask extra: pip install "mvfactor[dask]"'
 def is_dask(value: object) -> bool:
     """Return whether ``value`` is a Dask collection (told without importing Dask)."""
     return type(value).__module__.split(".")[0] == "dask"
+
+
+def is_chunked(value: object) -> bool:
+    """Return whether :func:`mvfactor.reconstruct` hands ``value`` to this backend.
+
+    A Dask array or :class:`ChunkedTracks` (told without importing Dask).
+    """
+    return is_dask(value) or isinstance(value, ChunkedTracks)
 
 
 def _dask() -> Any:
@@ -449,7 +478,7 @@ def _robust_block(
     model: RobustModel,
     min_confidence: float,
 ) -> tuple[FloatArray, FloatArray, NDArray[np.int8], BoolArray, slice]:
-    from mvfactor.robust import robust_points
+    from mvfactor.affine.robust import robust_points
 
     xy, confidence = _prepare(xy, confidence, min_confidence)
     points, status, withheld = robust_points(model, xy, confidence, int(frame_index[0]))
@@ -463,7 +492,7 @@ def _robust_sums_block(
     model: RobustModel,
     min_confidence: float,
 ) -> tuple[FloatArray, int, FloatArray, FloatArray, NDArray[np.int64], int]:
-    from mvfactor.robust import robust_sums
+    from mvfactor.affine.robust import robust_sums
 
     xy, points, status, withheld, own = _robust_block(
         xy, confidence, frame_index, model, min_confidence
@@ -657,16 +686,13 @@ refine_aspect, refine_skew
         As :func:`mvfactor.reconstruct`; InputError also without Dask installed.
 
     """
-    from mvfactor.metric import CAMERA_MODELS as AFFINE_MODELS
-    from mvfactor.reconstruct import _ambiguities, _bone_indices, _check_choice
-
     data = as_chunked_tracks(tracks, confidence)
     if data.xy.nbytes > TRIM_ABOVE_BYTES:
         _return_freed_memory()
     if not 0.0 <= min_confidence <= 1.0:
         raise InputError(f"Expected `min_confidence` in [0, 1], got {min_confidence}.")
-    algorithm = _check_choice(str(algorithm).upper(), ("S", "R"), "algorithm")
-    camera = _check_choice(camera, (*AFFINE_MODELS, "perspective"), "camera")
+    algorithm = check_choice(str(algorithm).upper(), ALGORITHMS, "algorithm")
+    camera = check_choice(camera, CAMERA_MODELS, "camera")
     if algorithm == "R":
         raise InputError(
             "Algorithm R is in memory only; expected algorithm='S' for Dask tracks "
@@ -692,12 +718,12 @@ refine_aspect, refine_skew
             distortion,
             shared_intrinsics,
             refine_principal_point,
-            bones if _bone_indices(bones, data.points) else None,
+            bones if bone_indices(bones, data.points) else None,
             accept_poor_calibration,
             refine_aspect,
             refine_skew,
         )
-    from mvfactor.robust import model_frames
+    from mvfactor.affine.robust import model_frames
 
     gathered, calibration_at = model_frames(data.n_frames, data.n_points)
     scan, _ = _scan(data, min_confidence)
@@ -710,27 +736,11 @@ refine_aspect, refine_skew
         xy_g, conf_g = data.gather(gathered)
         xy_g, conf_g = _prepare(xy_g, conf_g, min_confidence)
         return _robust(data, camera, min_confidence, xy_g, conf_g, gathered, calibration_at, scan)
-    return _plain(data, camera, min_confidence, scan, _ambiguities)
+    return _plain(data, camera, min_confidence, scan)
 
 
 def _observations(scan: _Scan) -> int:
     return int(scan.observed.sum())
-
-
-def _affine_cameras(
-    views: tuple[str, ...], camera: str, motion: FloatArray, offset: FloatArray
-) -> tuple[AffineCamera, ...]:
-    n_views = len(views)
-    return tuple(
-        AffineCamera(
-            name=view,
-            model=camera,
-            i=motion[f].copy(),
-            j=motion[n_views + f].copy(),
-            offset=offset[f].copy(),
-        )
-        for f, view in enumerate(views)
-    )
 
 
 def _rms(sq_sum: FloatArray, count: FloatArray) -> FloatArray:
@@ -738,18 +748,12 @@ def _rms(sq_sum: FloatArray, count: FloatArray) -> FloatArray:
         return np.asarray(np.sqrt(sq_sum / count))
 
 
-def _plain(
-    data: ChunkedTracks, camera: str, min_confidence: float, scan: _Scan, ambiguities: Any
-) -> Reconstruction:
+def _plain(data: ChunkedTracks, camera: str, min_confidence: float, scan: _Scan) -> Reconstruction:
     """Algorithm S on the complete columns; the others triangulated (pass 2, lazy)."""
     dask = _dask()
     da = dask.array
-    from mvfactor.reconstruct import _UNITS, Reconstruction
-
     if scan.n_complete == 0:
-        from mvfactor.factorization import _check_columns
-
-        _check_columns(0)
+        check_columns(0)
     sums = GramSums(gram=scan.gram, sums=np.zeros_like(scan.mean), n_complete=scan.n_complete)
     shift = scan.mean.reshape(2, data.n_views).T
     fit = fit_from_gram(sums, shift, camera)
@@ -781,7 +785,7 @@ def _plain(
     )
     return Reconstruction(
         points3d=points3d,
-        cameras=_affine_cameras(data.views, camera, fit.motion, fit.offset),
+        cameras=affine_cameras(data.views, camera, fit.motion, fit.offset),
         singular_values=fit.singular_values,
         residual_rms=fit.residual_rms,
         reprojection_rms=_rms(sq_sum, count),
@@ -797,7 +801,7 @@ def _plain(
         raw_points3d=None,
         frame_transforms=None,
         metric_forced=int(fit.forced),
-        units=_UNITS[camera],
+        units=UNITS[camera],
         ambiguities=ambiguities(camera, data.views[0], robust=False),
     )
 
@@ -815,10 +819,7 @@ def _robust(
     """Run the robust Algorithm S: model on the gathered frames, then every block with it."""
     dask = _dask()
     da = dask.array
-    from mvfactor.factorization import _warn_if_model_misfits
-    from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities, _placement
-    from mvfactor.robust import _motion, check_views, fit_robust_model, normalise_cameras
-    from mvfactor.skeletons import mirror_pairs
+    from mvfactor.affine.robust import check_views, fit_robust_model, normalise_cameras
 
     model, _, _, _ = fit_robust_model(
         xy_g, conf_g, camera, gathered, calibration_at, data.n_frames, mirror_pairs(data.points)
@@ -836,8 +837,8 @@ def _robust(
     check_views(np.asarray(count))
     centre = np.asarray(total) / n_finite if n_finite else np.zeros(3)
     rotations, scales, offsets, gauge, k = normalise_cameras(model, camera, centre)
-    motion = _motion(rotations, scales)
-    _warn_if_model_misfits(motion, camera, "Algorithm S (robust)")
+    motion = metric_motion(rotations, scales)
+    warn_if_model_misfits(motion, camera, "Algorithm S (robust)")
     xy_o, conf_o, index_o = _overlapped(data)
     n_views = data.n_views
     packed = da.blockwise(
@@ -864,7 +865,7 @@ def _robust(
     status = da.moveaxis(packed[..., 3 : 3 + n_views], -1, 0).astype(np.int8)
     reconstruction = Reconstruction(
         points3d=packed[..., :3],
-        cameras=_affine_cameras(data.views, camera, motion, offsets),
+        cameras=affine_cameras(data.views, camera, motion, offsets),
         singular_values=model.start.singular_values,
         residual_rms=model.start.residual_rms,
         reprojection_rms=_rms(np.asarray(sq_sum), np.asarray(count)),
@@ -880,9 +881,9 @@ def _robust(
         raw_points3d=None,
         frame_transforms=None,
         metric_forced=model.start.metric_forced,
-        units=_UNITS[camera],
-        ambiguities=_ambiguities(
-            camera, data.views[0], robust=True, placement=_placement(model.bridges, data.views)
+        units=UNITS[camera],
+        ambiguities=ambiguities(
+            camera, data.views[0], robust=True, placement=placement(model.bridges, data.views)
         ),
         observation_status=status,
         withheld=packed[..., -1] > 0.5,
@@ -893,8 +894,6 @@ def _robust(
 
 
 def _counts(status_counts: Any, parts: Sequence[Any]) -> dict[str, int]:
-    from mvfactor.robust import ALONE, DOWN_WEIGHTED, REJECTED, USED
-
     counts = np.asarray(status_counts)
     return {
         "used": int(counts[USED]),
@@ -919,10 +918,9 @@ def _triangulated(
     """Every block triangulated with fixed pinhole cameras (lazy) and the error sums."""
     dask = _dask()
     da = dask.array
-    from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities
-    from mvfactor.triangulation import _check_cameras
+    from mvfactor.triangulation import check_cameras
 
-    _check_cameras(cameras, data.n_views)
+    check_cameras(cameras, data.n_views)
     sums_block = dask.delayed(_triangulated_sums_block, pure=True)
     parts = dask.compute(*[sums_block(x, c, cameras, min_confidence) for x, c, _ in _blocks(data)])
     sq_sum = sum(p[0] for p in parts)
@@ -961,8 +959,8 @@ def _triangulated(
         raw_points3d=None,
         frame_transforms=None,
         metric_forced=affine.metric_forced if affine else 0,
-        units=_UNITS[camera_model],
-        ambiguities=_ambiguities(camera_model, data.views[0]),
+        units=UNITS[camera_model],
+        ambiguities=ambiguities(camera_model, data.views[0]),
         robust_sigma=sigma,
         calibration=info,
     )
@@ -982,8 +980,11 @@ def _perspective(
     refine_skew: bool = False,
 ) -> Reconstruction:
     """Self-calibrate in memory on the gathered calibration frames; triangulate every block."""
-    from mvfactor.reconstruct import reconstruct
-    from mvfactor.robust import calibration_frames
+    from mvfactor.affine.robust import calibration_frames
+    from mvfactor.calibration.perspective import (
+        perspective_setup,
+        self_calibrated_reconstruction,
+    )
     from mvfactor.tracks import Tracks
 
     frames = calibration_frames(data.n_frames, data.n_points)
@@ -1003,20 +1004,23 @@ def _perspective(
         frames=data.frames[frames],
         fps=data.fps,
     )
-    calibrated = reconstruct(
+    subset = subset.with_min_confidence(min_confidence)
+    if not subset.is_complete:
+        from mvfactor.affine.overlap import require_connected
+
+        require_connected(subset.observed, subset.views)
+    setup = perspective_setup(
         subset,
-        camera="perspective",
-        min_confidence=min_confidence,
-        robust=robust,
-        image_size=image_size,
-        distortion=distortion,
-        shared_intrinsics=shared_intrinsics,
-        refine_principal_point=refine_principal_point,
-        bones=bones or None,
-        accept_poor_calibration=accept_poor_calibration,
+        image_size,
+        distortion,
+        shared_intrinsics,
+        refine_principal_point,
+        bones or None,
+        None,
         refine_aspect=refine_aspect,
         refine_skew=refine_skew,
     )
+    calibrated = self_calibrated_reconstruction(subset, setup, robust, accept_poor_calibration)
     cameras = cast(tuple[CalibratedCamera, ...], calibrated.cameras)
     info = dict(calibrated.calibration or {})
     info["calibration_frames"] = int(frames.size)

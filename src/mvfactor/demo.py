@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from mvfactor.affine.measurement import image_centroids
 from mvfactor.cameras import AffineCamera, project
 from mvfactor.io.atomic import to_jsonable, write_json_atomic
-from mvfactor.measurement import image_centroids
 from mvfactor.metrics import point_error, relative_recovery_error
-from mvfactor.reconstruct import Reconstruction, reconstruct
+from mvfactor.pipeline import reconstruct
+from mvfactor.result import Reconstruction
 from mvfactor.simulate import MOTIONS, SKELETON_EDGES, Simulation, simulate
 
 __all__ = ["PAPER_SECONDS", "run_demo"]

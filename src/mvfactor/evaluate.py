@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvfactor.alignment import SimilarityTransform, align_similarity
+from mvfactor.affine.alignment import SimilarityTransform, align_similarity
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import to_jsonable
 from mvfactor.io.calibration import CalibratedCamera, as_cameras
@@ -477,7 +477,7 @@ def compare_calibrations(
 
     The cameras are matched by order. One similarity ``X -> s R X + t`` from the estimated
     world into the reference world is fitted on the camera centres *and* orientations, in
-    closed form: Umeyama's least squares (:func:`~mvfactor.alignment.align_similarity`) on
+    closed form: Umeyama's least squares (:func:`~mvfactor.affine.alignment.align_similarity`) on
     four points per camera, its centre ``c`` and the points ``c + d a`` at distance ``d``
     along each of its three axes ``a`` (the rows of its world-to-camera rotation), with
     ``d`` the mean distance of the centres from their centroid (in each world's own units,
@@ -572,7 +572,7 @@ def compare_points(
         Map the estimated points with this transform (a calibration comparison's, so the
         points are judged in the world the cameras were aligned to). Default: the best
         similarity alignment of the points themselves
-        (:func:`~mvfactor.alignment.align_similarity`), which gives the smallest
+        (:func:`~mvfactor.affine.alignment.align_similarity`), which gives the smallest
         distances any choice of world can.
     names : sequence of str, optional
         The ``n_points`` point names, for the per-point lines of the table.

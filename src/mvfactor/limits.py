@@ -14,16 +14,26 @@ the Dask backend (``--backend dask`` with tracks in zarr), which works block by 
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from mvfactor.errors import InputError
+from mvfactor.vocabulary import AFFINE_MODELS
+
+if TYPE_CHECKING:
+    from mvfactor.tracks import Tracks
 
 __all__ = [
     "PEAK_FACTOR_COMPLETE",
     "PEAK_FACTOR_OTHER",
     "PEAK_FACTOR_ROBUST",
     "ROBUST_FIXED_BYTES",
+    "MAX_PIXEL",
     "available_memory",
     "require_memory",
+    "require_pixels",
+    "require_reconstruction_memory",
 ]
 
 #: Peak memory of a reconstruction over the size of its tracks (see the module docstring):
@@ -75,3 +85,50 @@ def require_memory(needed: float, what: str) -> None:
         f"{what} needs about {needed / 2**30:.1f} GiB of memory and {available / 2**30:.1f} "
         f"GiB are available; {DASK_HINT}."
     )
+
+
+#: Coordinates beyond this many pixels are no image's (and would overflow when squared).
+MAX_PIXEL = 1e9
+
+
+def require_pixels(tracks: Tracks) -> None:
+    """Refuse coordinates no image has (they would overflow the Gram matrix)."""
+    xy = tracks.xy
+    if xy.size == 0 or not tracks.is_complete and np.isnan(xy).all():
+        return
+    largest = max(abs(float(np.nanmax(xy))), abs(float(np.nanmin(xy))))
+    if largest > MAX_PIXEL:
+        raise InputError(
+            f"Expected pixel coordinates within +-{MAX_PIXEL:.0e}, got {largest:.3g}: these "
+            "are not image coordinates."
+        )
+
+
+def require_reconstruction_memory(
+    tracks: Tracks, algorithm: str, camera: str, robust: bool | None, calibrated: bool
+) -> bool:
+    """Refuse, pointing to the Dask backend, work that would not fit in memory.
+
+    Returns True for the plain Algorithm S (complete tracks, affine cameras).
+    """
+    plain = (
+        tracks.is_complete
+        and algorithm == "S"
+        and camera in AFFINE_MODELS
+        and not calibrated
+        and robust is not True
+        and (tracks.confidence is None or bool(np.nanmin(tracks.confidence, initial=1.0) >= 1))
+    )
+    affine_s = algorithm == "S" and camera in AFFINE_MODELS and not calibrated
+    if plain:
+        needed = PEAK_FACTOR_COMPLETE * tracks.xy.nbytes
+    elif affine_s:  # the robust Algorithm S
+        needed = ROBUST_FIXED_BYTES + PEAK_FACTOR_ROBUST * tracks.xy.nbytes
+    else:
+        needed = PEAK_FACTOR_OTHER * tracks.xy.nbytes
+    n_views, n_frames, n_points, _ = tracks.xy.shape
+    require_memory(
+        needed,
+        f"Reconstructing {n_views} views x {n_frames:,} frames x {n_points} points in memory",
+    )
+    return plain

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mvfactor.alignment import SimilarityTransform, align_similarity
+from mvfactor.affine.alignment import SimilarityTransform, align_similarity
 from mvfactor.errors import InputError
-from mvfactor.reconstruct import Reconstruction
+from mvfactor.result import Reconstruction
 from mvfactor.tracks import Tracks, as_tracks
 
 __all__ = [

@@ -17,7 +17,7 @@ the standard deviation of the point's position, from two sources:
   detector's bias repeating over the frames) adds ``dX C dX^T``.
 
 The second is taken **after the alignment a comparison makes**: one similarity fitted to
-all the points (:func:`mvfactor.alignment.align_similarity`, as
+all the points (:func:`mvfactor.affine.alignment.align_similarity`, as
 :func:`mvfactor.evaluate.evaluate` aligns a result on its reference). A camera change that
 moves every point by one similarity (the gauge, or most of the focal-depth valley) costs
 nothing there; only what distorts the motion counts. With the similarity basis ``S``

@@ -16,10 +16,11 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
+from mvfactor.errors import InputError
 from mvfactor.io.keypoints import KEYPOINT_SETS
 from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
 
-__all__ = ["SKELETONS", "mirror_pairs", "skeleton_for", "skeleton_of_people"]
+__all__ = ["SKELETONS", "bone_indices", "mirror_pairs", "skeleton_for", "skeleton_of_people"]
 
 _FACE = (("Nose", "LEye"), ("Nose", "REye"), ("LEye", "LEar"), ("REye", "REar"))
 _ARMS = (
@@ -198,4 +199,22 @@ def mirror_pairs(point_names: Sequence[str]) -> tuple[tuple[int, int], ...]:
         other = name[: match.start()] + _swapped(match.group()) + name[match.end() :]
         if other in index and index[other] != k:
             pairs.append((k, index[other]))
+    return tuple(pairs)
+
+
+def bone_indices(
+    bones: Sequence[tuple[str, str]] | None, points: tuple[str, ...]
+) -> tuple[tuple[int, int], ...]:
+    """Point-name pairs -> index pairs into ``points``; an unknown name is an InputError."""
+    if not bones:
+        return ()
+    index = {name: n for n, name in enumerate(points)}
+    pairs = []
+    for a, b in bones:
+        for name in (a, b):
+            if name not in index:
+                raise InputError(
+                    f"Unknown point {name!r} in `bones`; the points are {', '.join(points)}."
+                )
+        pairs.append((index[a], index[b]))
     return tuple(pairs)

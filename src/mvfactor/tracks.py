@@ -23,7 +23,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError, InputWarning
 
-__all__ = ["Tracks", "as_tracks"]
+__all__ = [
+    "IMAGE_MARGIN",
+    "Tracks",
+    "as_tracks",
+    "check_image_extent",
+    "image_sizes",
+    "observation_weights",
+    "require_detections",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -213,3 +221,105 @@ def as_tracks(tracks: Tracks | ArrayLike, confidence: ArrayLike | None = None) -
         return replace(tracks, confidence=cast(FloatArray, confidence))
     # Tracks.__post_init__ converts and validates; the casts only inform the type checker.
     return Tracks(xy=cast(FloatArray, tracks), confidence=cast(FloatArray | None, confidence))
+
+
+def observation_weights(tracks: Tracks) -> FloatArray:
+    """Return each detection's weight, (n_views, n_frames, n_points).
+
+    Its confidence (1 without one), 0 where not seen.
+    """
+    confidence = tracks.confidence
+    weights = (
+        np.ones(tracks.xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    )
+    return np.where(tracks.observed, weights, 0.0)
+
+
+def require_detections(tracks: Tracks, min_confidence: float = 0.0) -> int:
+    """Return the number of detections; InputError naming a view that has none.
+
+    ``min_confidence``: the threshold the tracks were cut at, named in the message.
+    """
+    if tracks.is_complete:
+        return int(tracks.xy[..., 0].size)
+    observed = tracks.observed
+    seen = np.any(observed, axis=(1, 2)).tolist()
+    for view, any_seen in zip(tracks.views, seen, strict=True):
+        if not any_seen:
+            below = (
+                f" with a confidence of at least {min_confidence} (--min-confidence)"
+                if min_confidence > 0.0
+                else ""
+            )
+            raise InputError(f"View {view!r} has no detections{below}; expected at least one.")
+    return int(np.count_nonzero(observed))
+
+
+def image_sizes(
+    image_size: tuple[int, int] | Sequence[tuple[int, int]] | None, n_views: int
+) -> list[tuple[int, int]] | None:
+    """One (width, height) per camera, in whole pixels, from one size or one per camera."""
+    if image_size is None:
+        return None
+    array = np.asarray(image_size, dtype=np.float64)
+    if array.shape == (2,):
+        array = np.tile(array, (n_views, 1))
+    if (
+        array.shape != (n_views, 2)
+        or not np.isfinite(array).all()
+        or (array <= 0).any()
+        or (array != np.round(array)).any()
+    ):
+        raise InputError(
+            "Expected `image_size` to be (width, height) in whole pixels, for all cameras or "
+            f"one per camera ({n_views}), got {image_size!r}."
+        )
+    return [(int(w), int(h)) for w, h in array]
+
+
+#: Detections may reach beyond the image by this fraction of its size (a keypoint
+#: extrapolated past the border); further, the image size is wrong.
+IMAGE_MARGIN = 0.02
+
+
+def check_image_extent(tracks: Tracks, sizes: Sequence[tuple[int, int]], source: str) -> None:
+    """Refuse detections beyond the image size by more than :data:`IMAGE_MARGIN` of it.
+
+    Parameters
+    ----------
+    tracks : Tracks
+        After ``min_confidence``.
+    sizes : sequence of (width, height)
+        One per view.
+    source : str
+        Where the sizes come from, for the message ("given", "of the calibration").
+
+    Raises
+    ------
+    InputError
+        Naming the first such camera, the size and the extent seen; when the detections
+        would fit the size with width and height swapped, it says so.
+
+    """
+    for f, (view, (width, height)) in enumerate(zip(tracks.views, sizes, strict=True)):
+        xy = tracks.xy[f]
+        if not np.isfinite(xy[..., 0]).any():
+            continue
+        low = np.nanmin(xy, axis=(0, 1))
+        high = np.nanmax(xy, axis=(0, 1))
+        size = np.array([width, height], dtype=np.float64)
+        margin = IMAGE_MARGIN * size
+        if (low >= -margin).all() and (high <= size - 1 + margin).all():
+            continue
+        swapped = size[::-1]
+        hint = (
+            "; the width and height may be swapped"
+            if (low >= -IMAGE_MARGIN * swapped).all()
+            and (high <= swapped - 1 + IMAGE_MARGIN * swapped).all()
+            else ""
+        )
+        raise InputError(
+            f"{view}: detections reach x {low[0]:.0f}-{high[0]:.0f}, y {low[1]:.0f}-"
+            f"{high[1]:.0f} px, beyond the image size {width} x {height} (width x height) "
+            f"{source}{hint}."
+        )

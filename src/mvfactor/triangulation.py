@@ -38,20 +38,28 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mvfactor import progress
+from mvfactor.affine.overlap.start import RAYLEIGH_MEDIAN
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera, as_cameras
-from mvfactor.tracks import Tracks, as_tracks
+from mvfactor.people.layout import people_of_points
+from mvfactor.point_uncertainty import PointUncertainty, given_camera_uncertainty
+from mvfactor.result import Reconstruction
+from mvfactor.tracks import Tracks, as_tracks, check_image_extent, observation_weights
+from mvfactor.vocabulary import UNITS, ambiguities
 
 __all__ = [
     "HUBER_PX",
     "projection_matrices",
+    "reconstruct_with_cameras",
     "reprojection_errors",
     "triangulate",
+    "triangulated_reconstruction",
     "triangulate_normalised",
     "undistort_pixels",
 ]
@@ -394,7 +402,8 @@ def _check_steps(refine_steps: int) -> int:
     return int(refine_steps)
 
 
-def _check_cameras(cameras: Sequence[CalibratedCamera], n_views: int) -> list[CalibratedCamera]:
+def check_cameras(cameras: Sequence[CalibratedCamera], n_views: int) -> list[CalibratedCamera]:
+    """Return the cameras as a list, refusing any count but one per view."""
     listed = list(as_cameras(cameras))
     if len(listed) != n_views:
         raise InputError(
@@ -407,7 +416,7 @@ def _check_cameras(cameras: Sequence[CalibratedCamera], n_views: int) -> list[Ca
 def projection_matrices(cameras: Sequence[CalibratedCamera]) -> FloatArray:
     """Return the (n_views, 3, 4) matrices ``[R | t]`` of the cameras (world to camera)."""
     listed = list(cameras)
-    _check_cameras(listed, len(listed))
+    check_cameras(listed, len(listed))
     out = np.empty((len(listed), 3, 4))
     for index, camera in enumerate(listed):
         out[index, :, :3] = camera.rotation_matrix
@@ -502,7 +511,7 @@ def triangulate(
 
     """
     data = as_tracks(tracks, confidence).with_min_confidence(min_confidence)
-    listed = _check_cameras(cameras, data.n_views)
+    listed = check_cameras(cameras, data.n_views)
     steps = _check_steps(refine_steps)
     n_views, n_frames, n_points = data.n_views, data.n_frames, data.n_points
     n = n_frames * n_points
@@ -650,7 +659,7 @@ def reprojection_errors(
 
     """
     pixels = as_tracks(xy).xy
-    listed = _check_cameras(cameras, pixels.shape[0])
+    listed = check_cameras(cameras, pixels.shape[0])
     try:
         points = np.asarray(points3d, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -665,3 +674,80 @@ def reprojection_errors(
         difference = camera.project(points) - pixels[view]
         out[view] = np.hypot(difference[..., 0], difference[..., 1])
     return out
+
+
+def triangulated_reconstruction(
+    tracks: Tracks,
+    cameras: tuple[CalibratedCamera, ...],
+    points3d: FloatArray,
+    camera_model: str,
+    affine: Reconstruction | None,
+    calibration: dict[str, Any] | None,
+    distance: FloatArray | None = None,
+    uncertainty: PointUncertainty | None = None,
+) -> Reconstruction:
+    """Return a Reconstruction of points triangulated with pinhole cameras.
+
+    ``camera_model``: "calibrated" (given cameras) or "perspective" (self-calibrated, with
+    ``affine`` the weak-perspective start, whose singular values it reports);
+    ``calibration``: the summary's ``calibration`` entry; ``distance``: the reprojection
+    errors of ``points3d`` (:func:`reprojection_errors`), when already computed.
+    """
+    if distance is None:
+        distance = reprojection_errors(cameras, points3d, tracks.xy)
+    used = np.isfinite(distance)
+    count = np.count_nonzero(used, axis=(1, 2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rms = np.sqrt(np.nansum(distance**2, axis=(1, 2)) / count)
+    observed = tracks.observed
+    finite = distance[used]
+    sigma = float(np.median(finite) / RAYLEIGH_MEDIAN) if finite.size else None
+    return Reconstruction(
+        points3d=points3d,
+        cameras=cameras,
+        singular_values=affine.singular_values if affine else np.zeros(0),
+        residual_rms=affine.residual_rms if affine else float("nan"),
+        reprojection_rms=rms,
+        n_reprojected=count.astype(np.int64),
+        algorithm="S" if affine else "triangulation",
+        camera_model=camera_model,
+        views=tracks.views,
+        points=tracks.points,
+        frames=tracks.frames,
+        fps=tracks.fps,
+        n_observations=int(np.count_nonzero(observed)),
+        n_complete_columns=int(np.count_nonzero(np.all(observed, axis=0))),
+        raw_points3d=None,
+        frame_transforms=None,
+        metric_forced=affine.metric_forced if affine else 0,
+        units=UNITS[camera_model],
+        ambiguities=ambiguities(camera_model, tracks.views[0]),
+        robust_sigma=sigma,
+        calibration=calibration,
+        point_uncertainty=uncertainty,
+    )
+
+
+def reconstruct_with_cameras(
+    tracks: Tracks, cameras: tuple[CalibratedCamera, ...]
+) -> Reconstruction:
+    """Triangulate every frame with known cameras, one per view in order.
+
+    The ``calibration=`` stage of :func:`mvfactor.reconstruct`; every point's sigma comes
+    from the detection noise (the cameras taken as exact).
+    """
+    if len(cameras) != tracks.n_views:
+        raise InputError(
+            f"Expected one calibrated camera per view ({tracks.n_views}: "
+            f"{', '.join(tracks.views)}), got {len(cameras)}."
+        )
+    check_image_extent(tracks, [camera.size for camera in cameras], "of the calibration")
+    points3d = triangulate(tracks, cameras)
+    info = {"source": "given", "cameras": [camera.name for camera in cameras]}
+    uncertainty = given_camera_uncertainty(
+        cameras, points3d, tracks.xy, observation_weights(tracks), HUBER_PX,
+        people_of_points(tracks.points),
+    )  # fmt: skip
+    return triangulated_reconstruction(
+        tracks, cameras, points3d, "calibrated", None, info, uncertainty=uncertainty
+    )

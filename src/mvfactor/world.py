@@ -32,14 +32,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mvfactor.alignment import SimilarityTransform
+from mvfactor.affine.alignment import SimilarityTransform
 from mvfactor.cameras import AffineCamera
 from mvfactor.errors import DegenerateDataWarning, InputError
 from mvfactor.handedness import Handedness, body_handedness
 from mvfactor.io.calibration import CalibratedCamera
 
 if TYPE_CHECKING:
-    from mvfactor.reconstruct import Reconstruction
+    from mvfactor.result import Reconstruction
 
 __all__ = [
     "ASSUMED_SCALE_PERCENT",

@@ -94,7 +94,7 @@ class ResultFolder:
 
     def reproject(self) -> FloatArray:
         """Return the 3-D points in every camera, (n_views, n_frames, n_points, 2) pixels."""
-        from mvfactor.reconstruct import project_any
+        from mvfactor.result import project_any
 
         return project_any(self.cameras, self.points3d)
 

@@ -24,7 +24,8 @@ from mvfactor.io.atomic import to_jsonable, write_json_atomic
 from mvfactor.io.calibration import LENGTH_UNITS, CalibratedCamera, write_calibration
 from mvfactor.io.load import write_points3d
 from mvfactor.io.points3d import Points3D, by_person, write_points3d_csv, write_points3d_npz
-from mvfactor.reconstruct import Reconstruction, length_unit
+from mvfactor.result import Reconstruction
+from mvfactor.vocabulary import length_unit
 
 __all__ = ["CALIBRATION_FILE", "EXPORT_FORMATS", "RESULT_FILES", "write_reconstruction"]
 

@@ -383,7 +383,7 @@ def reconstruct_to_zarr(
     from mvfactor.errors import MvfactorError
     from mvfactor.io.atomic import to_jsonable, write_json_atomic
     from mvfactor.io.results import cameras_document
-    from mvfactor.reconstruct import reconstruct
+    from mvfactor.pipeline import reconstruct
 
     fps = read_args[-1]
     label = inputs[0] if len(inputs) == 1 else Path(_os.path.commonpath(inputs))

@@ -53,7 +53,7 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    to 96 % (3 people, weak perspective), with no switch either way; it costs one more
    pass (no calibration), and is left to the caller.
 
-Triangulation is the project's: :func:`mvfactor.factorization.triangulate_affine` for
+Triangulation is the project's: :func:`mvfactor.affine.factorization.triangulate_affine` for
 affine cameras, :func:`mvfactor.triangulation.triangulate` for pinhole ones.
 
 The camera model matters: people walking over metres a few metres from the cameras
@@ -248,7 +248,7 @@ class _Geometry:
     def triangulate(self, xy: FloatArray, weights: FloatArray) -> FloatArray:
         """(n_views, n, 2) pixels (NaN not seen), (n_views, n) weights -> (n, 3)."""
         if self.affine:
-            from mvfactor.factorization import triangulate_affine
+            from mvfactor.affine.factorization import triangulate_affine
 
             centred = xy - self.offsets[:, None, :]
             rows = np.concatenate([centred[..., 0], centred[..., 1]])

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from mvfactor.errors import InputError
 
-__all__ = ["person_point", "person_points", "split_person_point"]
+__all__ = ["people_of_points", "person_point", "person_points", "split_person_point"]
 
 SEPARATOR = ":"
 
@@ -35,3 +35,12 @@ def split_person_point(label: str) -> tuple[int, str]:
     if not sep or not number.isdigit() or not keypoint:
         raise InputError(f"Expected a point label 'N{SEPARATOR}keypoint', got {label!r}.")
     return int(number), keypoint
+
+
+def people_of_points(points: Sequence[str]) -> list[int] | None:
+    """Each point's person when the labels are several people's (``"N:keypoint"``), else None."""
+    try:
+        people = [split_person_point(label)[0] for label in points]
+    except InputError:
+        return None
+    return people if len(set(people)) > 1 else None

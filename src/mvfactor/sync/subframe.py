@@ -187,7 +187,7 @@ def refine_delays(
         The alternations made.
     """
     from mvfactor.errors import InputWarning
-    from mvfactor.reconstruct import reconstruct
+    from mvfactor.pipeline import reconstruct
     from mvfactor.sync.resample import apply_offsets
 
     options = dict(reconstruct_options or {})

@@ -6,7 +6,7 @@ every camera sees. When there are enough of them, :func:`complete_start` factors
 body often have none: cameras see the side facing them. Then :func:`overlap_start`
 assembles the cameras from the parts of W that are complete:
 
-1. **Seed**: the block (:mod:`mvfactor.overlap.visibility`) of the most cameras that see
+1. **Seed**: the block (:mod:`mvfactor.affine.overlap.visibility`) of the most cameras that see
    at least ``MIN_BLOCK_COLUMNS`` columns together is factored on its own: a complete
    sub-matrix of W, rank 3, metric cameras up to a similarity and a mirror.
 2. **Grow**, repeatedly:
@@ -22,7 +22,7 @@ assembles the cameras from the parts of W that are complete:
      images by the columns, if any, that other cameras of both sides see; otherwise
      this is stated as an ambiguity of the result, see :class:`Bridge`).
 
-The result is only a start: :mod:`mvfactor.robust` refines every camera and point by a
+The result is only a start: :mod:`mvfactor.affine.robust` refines every camera and point by a
 bundle adjustment over every observation.
 
 Why blocks and not a completion of W on the rank-3 model: the start must hold for the
@@ -44,11 +44,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor.affine.factorization import (
+    MIN_COMPLETE_COLUMNS,
+    AffineFit,
+    algorithm_s,
+    triangulate_affine,
+)
+from mvfactor.affine.measurement import complete_columns, image_centroids
+from mvfactor.affine.overlap.visibility import MIN_BLOCK_CAMERAS, Block, candidate_blocks
 from mvfactor.cameras import nearest_rotation
 from mvfactor.errors import FactorizationError, InputError
-from mvfactor.factorization import MIN_COMPLETE_COLUMNS, AffineFit, algorithm_s, triangulate_affine
-from mvfactor.measurement import complete_columns, image_centroids
-from mvfactor.overlap.visibility import MIN_BLOCK_CAMERAS, Block, candidate_blocks
 
 __all__ = [
     "MIN_BLOCK_COLUMNS",
@@ -88,7 +93,9 @@ RESECTION_QUANTILE = 0.3
 #: the best block's; at most this many blocks are assessed.
 SOUND_RATIO = 2.0
 MAX_ASSESSED_BLOCKS = 64
-_RAYLEIGH_MEDIAN = float(np.sqrt(2.0 * np.log(2.0)))
+#: The median of the length of a 2-D error of unit standard deviation per axis: a
+#: median pixel distance over it is a robust per-axis sigma.
+RAYLEIGH_MEDIAN = float(np.sqrt(2.0 * np.log(2.0)))
 #: Columns that cameras of both sides of a one-camera bridge see (besides the bridge)
 #: needed to choose the mirror between them.
 MIN_LINK_COLUMNS = 4
@@ -203,7 +210,7 @@ def robust_sigma(distances: FloatArray) -> float:
     values = distances[np.isfinite(distances)]
     if values.size == 0:
         return MIN_SIGMA_PX
-    return max(float(np.median(values)) / _RAYLEIGH_MEDIAN, MIN_SIGMA_PX)
+    return max(float(np.median(values)) / RAYLEIGH_MEDIAN, MIN_SIGMA_PX)
 
 
 def _off_subspace(w: FloatArray) -> FloatArray:
