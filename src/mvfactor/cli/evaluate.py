@@ -234,7 +234,7 @@ def _recorded_detections(summary_path: Path) -> tuple[Tracks, float]:
     """
     import json
 
-    from mvfactor.calibration.trials import stack_trials
+    from mvfactor.calibration.stacking import stack_trials
 
     try:
         summary = json.loads(summary_path.read_text(encoding="utf-8"))

@@ -30,7 +30,7 @@ def echo_calibration_verdict(calibration: dict[str, Any], units: str) -> None:
 
     ``units``: the result's (``Reconstruction.units``), whose unit the centres are in.
     """
-    from mvfactor.reconstruct import length_unit
+    from mvfactor.vocabulary import length_unit
 
     if "uncertainty" in calibration:
 

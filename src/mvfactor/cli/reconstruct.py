@@ -360,7 +360,7 @@ def _run(
     label: Path,
 ) -> Any:
     """Reconstruct the tracks and move the result into the world (--up, the scale)."""
-    from mvfactor.reconstruct import reconstruct as run
+    from mvfactor.pipeline import reconstruct as run
     from mvfactor.world import to_world
 
     size = image_size(o.image_sizes, tracks.n_views)
@@ -481,7 +481,7 @@ def _associate(
     from mvfactor.io import read_detections
     from mvfactor.io.multiview import parse_frame_offsets
     from mvfactor.people import associate_people
-    from mvfactor.reconstruct import reconstruct as run
+    from mvfactor.pipeline import reconstruct as run
 
     input_format, keypoints, frame_offsets, fps = reading
     detections = read_detections(
@@ -546,7 +546,7 @@ def _echo_points_uncertainty(result: Any) -> None:
     finite = uncertainty.sigma[np.isfinite(uncertainty.sigma)]
     if not finite.size:
         return
-    from mvfactor.reconstruct import length_unit
+    from mvfactor.vocabulary import length_unit
 
     unit = length_unit(result.units)
     factor, unit = (1000.0, "mm") if unit == "m" else (1.0, unit)
