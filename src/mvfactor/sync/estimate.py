@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError, InputWarning
 from mvfactor.sync.consistency import frame_costs, joint_residual
-from mvfactor.sync.resample import _dense, apply_offsets
+from mvfactor.sync.resample import apply_offsets, dense_frames
 from mvfactor.sync.signals import correlation_by_lag, motion_signals
 from mvfactor.tracks import Tracks
 
@@ -181,7 +181,7 @@ def whole_frame_offsets(
     dict of view name to int
         Offsets in frames, the first camera's 0 (unless fixed).
     """
-    tracks = _dense(tracks)
+    tracks = dense_frames(tracks)
     fixed = dict(fixed or {})
     n = tracks.n_frames
     if max_lag is None:
@@ -506,7 +506,7 @@ def estimate_offsets(
             f"Fixed offsets name unknown view(s) {', '.join(map(repr, unknown))}; the views "
             f"are {', '.join(map(repr, tracks.views))}."
         )
-    tracks = _dense(tracks)
+    tracks = dense_frames(tracks)
     if max_lag is None:
         max_lag = max(1, tracks.n_frames // 3)
     seen = tracks.with_min_confidence(min_confidence) if min_confidence > 0 else tracks

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from mvfactor.errors import InputError, InputWarning
 from mvfactor.tracks import Tracks
 
-__all__ = ["apply_offsets", "resample_rates", "sample_track", "view_spans"]
+__all__ = ["apply_offsets", "dense_frames", "resample_rates", "sample_track", "view_spans"]
 
 FloatArray = NDArray[np.float64]
 
@@ -86,7 +86,7 @@ def view_spans(tracks: Tracks) -> NDArray[np.int64]:
     return spans
 
 
-def _dense(tracks: Tracks) -> Tracks:
+def dense_frames(tracks: Tracks) -> Tracks:
     """Return the tracks on consecutive frame numbers (missing ones as NaN rows)."""
     frames = tracks.frames
     if frames.size == 0 or np.all(np.diff(frames) == 1):
@@ -168,7 +168,7 @@ def apply_offsets(tracks: Tracks, offsets_frames: Mapping[str, float]) -> Tracks
         For an unknown view, a non-finite offset, or no instant common to all cameras.
     """
     offsets = _checked_offsets(tracks, offsets_frames)
-    tracks = _dense(tracks)
+    tracks = dense_frames(tracks)
     spans = view_spans(tracks)
     d = np.array([offsets.get(view, 0.0) for view in tracks.views])
     frames = _common_frames(tracks, spans, [(1.0, float(x)) for x in d])
@@ -232,7 +232,7 @@ def resample_rates(tracks: Tracks, rates: Mapping[str, float]) -> Tracks:
     reference = per_view[0]
     if all(rate == reference for rate in per_view):
         return replace(tracks, fps=reference)
-    tracks = _dense(tracks)
+    tracks = dense_frames(tracks)
     spans = view_spans(tracks)
     # camera v's row r is at time (frames[0] + r) / rate_v; output frame F at F / reference
     f0 = tracks.frames[0]
