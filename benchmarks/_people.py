@@ -27,7 +27,7 @@ from _report import machine_description  # noqa: E402
 from mvfactor.alignment import align_similarity  # noqa: E402
 from mvfactor.people import associate_people  # noqa: E402
 from mvfactor.reconstruct import reconstruct  # noqa: E402
-from mvfactor.simulate_lab import simulate_people  # noqa: E402
+from mvfactor.simulation import simulate_people  # noqa: E402
 
 SIZE = (1920, 1088)
 OPTIONS = {"accept_poor_calibration": True}

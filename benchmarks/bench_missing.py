@@ -56,9 +56,16 @@ from mvfactor.errors import FactorizationError, InputError  # noqa: E402
 from mvfactor.io import read_points3d  # noqa: E402
 from mvfactor.metrics import point_error  # noqa: E402
 from mvfactor.robust import DOWN_WEIGHTED, REJECTED, USED  # noqa: E402
-from mvfactor.simulate import MOTIONS as SIMULATED_MOTIONS  # noqa: E402
-from mvfactor.simulate import POINT_NAMES, SimulatedCamera, human_motion, place_cameras  # noqa: E402
-from mvfactor.simulate_lab import SIDE_MARGIN_DEG, hidden_by_own_body, ring_cameras  # noqa: E402
+from mvfactor.simulation import MOTIONS as SIMULATED_MOTIONS  # noqa: E402
+from mvfactor.simulation import (  # noqa: E402
+    POINT_NAMES,
+    SIDE_MARGIN_DEG,
+    SimulatedCamera,
+    hidden_by_own_body,
+    human_motion,
+    place_cameras,
+    ring_cameras,
+)
 from mvfactor.tracks import Tracks  # noqa: E402
 
 MOTIONS = ("sit-stand", "walk")
@@ -719,7 +726,7 @@ def memory(n_frames: int) -> list[str]:
     """Peak memory (tracemalloc) of the robust path over the size of its tracks."""
     import tracemalloc
 
-    from mvfactor.simulate_lab import simulate_lab
+    from mvfactor.simulation import simulate_lab
 
     lines = [
         "| tracks | size | robust S peak | peak / tracks |",

@@ -48,7 +48,7 @@ from mvfactor.alignment import align_similarity  # noqa: E402
 from mvfactor.people import associate_people  # noqa: E402
 from mvfactor.people.faults import detector_faults  # noqa: E402
 from mvfactor.reconstruct import reconstruct  # noqa: E402
-from mvfactor.simulate_lab import simulate_people  # noqa: E402
+from mvfactor.simulation import simulate_people  # noqa: E402
 from mvfactor.skeletons import skeleton_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

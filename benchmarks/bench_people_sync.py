@@ -33,8 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine_description, replace_section  # noqa: E402
 from mvfactor import reconstruct  # noqa: E402
 from mvfactor.metrics import point_error  # noqa: E402
+from mvfactor.simulation import unsynchronised_lab  # noqa: E402
 from mvfactor.sync import apply_offsets, estimate_offsets, whole_frame_offsets  # noqa: E402
-from mvfactor.sync._lab import unsynchronised_lab  # noqa: E402
 from mvfactor.tracks import Tracks  # noqa: E402
 
 DEMO = (

@@ -40,7 +40,7 @@ from mvfactor.evaluate import compare_calibrations, compare_points  # noqa: E402
 from mvfactor.io.calibration import read_calibration  # noqa: E402
 from mvfactor.io.load import read_tracks  # noqa: E402
 from mvfactor.reconstruct import _bone_indices, _perspective  # noqa: E402
-from mvfactor.simulate_lab import simulate_lab  # noqa: E402
+from mvfactor.simulation import simulate_lab  # noqa: E402
 from mvfactor.triangulation import triangulate  # noqa: E402
 
 DEMO = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim-demo"

@@ -46,7 +46,7 @@ from mvfactor import reconstruct  # noqa: E402
 from mvfactor.evaluate import compare_calibrations  # noqa: E402
 from mvfactor.io import read_tracks  # noqa: E402
 from mvfactor.io.calibration import CalibratedCamera, read_calibration  # noqa: E402
-from mvfactor.simulate_lab import simulate_lab  # noqa: E402
+from mvfactor.simulation import simulate_lab  # noqa: E402
 from mvfactor.tracks import Tracks  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"

@@ -262,7 +262,7 @@ def _error_mm(tracks: Tracks, truth: np.ndarray) -> float:
 
 def subframe_section(cases: int, seed: int = 0, fps: float = 50.0) -> list[str]:
     from mvfactor.io import read_points3d
-    from mvfactor.simulate_lab import ring_cameras
+    from mvfactor.simulation import ring_cameras
 
     lines = [
         "| C3D | frames at 50 Hz | true delays (frames) | estimated | sigma | status | "

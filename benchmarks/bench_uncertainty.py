@@ -39,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _report import machine_description, replace_section  # noqa: E402
 from mvfactor import reconstruct  # noqa: E402
 from mvfactor.evaluate import compare_calibrations  # noqa: E402
-from mvfactor.simulate_lab import simulate_lab  # noqa: E402
+from mvfactor.simulation import simulate_lab  # noqa: E402
 
 VIEWS = (3, 4, 5)
 POINTS = (20, 25)

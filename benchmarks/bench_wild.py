@@ -199,7 +199,7 @@ def recordings(tmp: Path, only: set[str]) -> list[Recording]:
                     )
                 )
     if wanted("simulated lab"):
-        from mvfactor.simulate_lab import simulate_lab
+        from mvfactor.simulation import simulate_lab
 
         lab = simulate_lab(seed=0)
         path = tmp / "lab.csv"

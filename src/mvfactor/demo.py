@@ -25,7 +25,7 @@ from mvfactor.io.atomic import to_jsonable, write_json_atomic
 from mvfactor.measurement import image_centroids
 from mvfactor.metrics import point_error, relative_recovery_error
 from mvfactor.reconstruct import Reconstruction, reconstruct
-from mvfactor.simulate import MOTIONS, SKELETON_EDGES, Simulation, simulate
+from mvfactor.simulation import MOTIONS, SKELETON_EDGES, Simulation, simulate
 
 __all__ = ["PAPER_SECONDS", "run_demo"]
 

@@ -17,7 +17,7 @@ import re
 from collections.abc import Sequence
 
 from mvfactor.io.keypoints import KEYPOINT_SETS
-from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
+from mvfactor.simulation.body import POINT_NAMES, SKELETON_EDGES
 
 __all__ = ["SKELETONS", "mirror_pairs", "skeleton_for", "skeleton_of_people"]
 
