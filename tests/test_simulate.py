@@ -1,4 +1,4 @@
-"""Tests of mvfactor.simulate: the body, the cameras, the noise and the arguments.
+"""Tests of mvfactor.simulation's paper experiment: the body, the cameras, noise, arguments.
 
 Every expectation is computed here from first principles (distances, angles,
 the pinhole formula, counts), not read back from the simulator's own constants.
@@ -6,15 +6,20 @@ the pinhole formula, counts), not read back from the simulator's own constants.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import importlib
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import mvfactor
+import mvfactor.simulation
 from mvfactor.errors import InputError
-from mvfactor.simulate import (
+from mvfactor.simulation import (
     CAMERA_MODELS,
     MOTIONS,
     POINT_NAMES,
@@ -426,3 +431,43 @@ def test_other_functions_reject_bad_arguments() -> None:
         dataclasses.replace(camera, model="fisheye")
     with pytest.raises(InputError, match="`rotation`"):
         dataclasses.replace(camera, rotation=np.eye(2))
+
+
+# ------------------------------------------------------------ the package and old paths
+
+
+def test_the_old_import_paths_give_the_same_objects() -> None:
+    """``mvfactor.simulate``, ``mvfactor.simulate_lab`` and ``mvfactor.sync._lab`` re-export."""
+    old_paths = ("mvfactor.simulate", "mvfactor.simulate_lab", "mvfactor.sync._lab")
+    for path in old_paths:
+        old = importlib.import_module(path)
+        assert old.__doc__ is not None and "mvfactor.simulation" in old.__doc__
+        for name in old.__all__:
+            value = getattr(old, name)
+            if callable(value):  # defined in the new package, not a copy
+                assert value.__module__.startswith("mvfactor.simulation."), (path, name)
+            if name in mvfactor.simulation.__all__:
+                assert value is getattr(mvfactor.simulation, name), (path, name)
+    lab = importlib.import_module("mvfactor.simulate_lab")
+    assert set(lab.__all__) >= {"simulate_lab", "simulate_people", "ring_cameras", "SEGMENTS"}
+    # The package's function, not the module of the same name, after the module's import.
+    assert callable(mvfactor.simulate)
+    assert mvfactor.simulate is mvfactor.simulation.simulate
+    sim = mvfactor.simulate("walk", n_views=2, seed=0)
+    assert sim.tracks.xy.shape == (2, 40, 15, 2)
+
+
+def test_the_simulators_import_no_private_name_of_another_module() -> None:
+    package = Path(mvfactor.simulation.__file__).parent
+    files = [*package.glob("*.py"), package.parent / "simulate.py"]
+    files += [package.parent / "simulate_lab.py", package.parent / "sync" / "_lab.py"]
+    assert len(files) >= 10
+    private = [
+        (file.name, node.module, alias.name)
+        for file in files
+        for node in ast.walk(ast.parse(file.read_text()))
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("mvfactor")
+        for alias in node.names
+        if alias.name.startswith("_")
+    ]
+    assert private == []

@@ -1,4 +1,4 @@
-"""Tests of mvfactor.simulate_lab: the subject, the cameras, the damage and the arguments.
+"""Tests of mvfactor.simulation's lab: the subject, the cameras, the damage and the arguments.
 
 Expectations are computed here from first principles (distances, the Rodrigues and
 OpenCV formulas written out, counts, sample statistics), never by comparing the
@@ -7,6 +7,7 @@ simulator with its own earlier output.
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import math
 from typing import Any
@@ -16,9 +17,10 @@ import pytest
 
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
-from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
-from mvfactor.simulate_lab import (
+from mvfactor.simulation import (
+    POINT_NAMES,
     SEGMENTS,
+    SKELETON_EDGES,
     LabSimulation,
     body_sides,
     hidden_by_own_body,
@@ -26,6 +28,7 @@ from mvfactor.simulate_lab import (
     lab_points,
     ring_cameras,
     simulate_lab,
+    simulate_people,
 )
 
 P = {name: index for index, name in enumerate(POINT_NAMES)}
@@ -628,3 +631,9 @@ def test_six_ring_cameras_see_real_motion_by_sides_and_almost_nothing_by_all(
         facing = np.array([c.position[1] - c.reference_point[1] for c in cameras])
         assert left[facing > 1.0].mean() > 0.9 and left[facing < -1.0].mean() < 0.1
         assert right[facing < -1.0].mean() > 0.9 and right[facing > 1.0].mean() < 0.1
+
+
+def test_the_lab_simulators_are_short_named_steps() -> None:
+    """Issue 25: no function over 150 lines (they were 227 and 221)."""
+    for function in (simulate_lab, simulate_people):
+        assert len(inspect.getsourcelines(function)[0]) <= 150, function.__name__
