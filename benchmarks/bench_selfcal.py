@@ -43,7 +43,7 @@ from mvfactor.calibration.perspective import (  # noqa: E402
 from mvfactor.evaluate import compare_calibrations, compare_points  # noqa: E402
 from mvfactor.io.calibration import read_calibration  # noqa: E402
 from mvfactor.io.load import read_tracks  # noqa: E402
-from mvfactor.simulate_lab import simulate_lab  # noqa: E402
+from mvfactor.simulation import simulate_lab  # noqa: E402
 from mvfactor.skeletons import bone_indices  # noqa: E402
 from mvfactor.triangulation import triangulate  # noqa: E402
 

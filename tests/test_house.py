@@ -71,8 +71,7 @@ def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
         return MODULES[name].name == "__init__.py"
 
     graph = {
-        m: sorted(d for d in edges[m] if not is_package(d) and not is_package(m))
-        for m in MODULES
+        m: sorted(d for d in edges[m] if not is_package(d) and not is_package(m)) for m in MODULES
     }
     index: dict[str, int] = {}
     low: dict[str, int] = {}
@@ -109,7 +108,9 @@ def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_checker_sees_a_planted_cycle_and_a_private_import():
     # the checks themselves can fail: a cycle a -> b -> a and a private name are found
-    assert _cycles({"mvfactor.tracks": {"mvfactor.errors"}, "mvfactor.errors": {"mvfactor.tracks"}})
+    assert _cycles(
+        {"mvfactor.tracks": {"mvfactor.errors"}, "mvfactor.errors": {"mvfactor.tracks"}}
+    )
     assert len(MODULES) > 50 and "mvfactor.pipeline" in MODULES
 
 

@@ -28,6 +28,7 @@ pixels (x right, y down), NaN where not seen; confidence
 """
 
 import mvfactor.reconstruct  # noqa: F401  (the old path, loaded before the function is bound)
+import mvfactor.simulate  # noqa: F401  (the old path, loaded before the function is bound)
 from mvfactor.affine.alignment import SimilarityTransform, align_similarity
 from mvfactor.calibration.trials import Calibration, calibrate
 from mvfactor.cameras import AffineCamera
@@ -44,7 +45,7 @@ from mvfactor.io.calibration import CalibratedCamera, read_calibration, write_ca
 from mvfactor.metrics import point_error, relative_recovery_error, reprojection_error
 from mvfactor.pipeline import reconstruct
 from mvfactor.result import Reconstruction
-from mvfactor.simulate import Simulation, simulate
+from mvfactor.simulation import Simulation, simulate
 from mvfactor.temporal import butterworth, fill_gaps
 from mvfactor.tracks import Tracks, as_tracks
 from mvfactor.triangulation import triangulate

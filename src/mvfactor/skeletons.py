@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 from mvfactor.errors import InputError
 from mvfactor.io.keypoints import KEYPOINT_SETS
-from mvfactor.simulate import POINT_NAMES, SKELETON_EDGES
+from mvfactor.simulation.body import POINT_NAMES, SKELETON_EDGES
 
 __all__ = ["SKELETONS", "bone_indices", "mirror_pairs", "skeleton_for", "skeleton_of_people"]
 

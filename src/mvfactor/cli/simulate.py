@@ -71,7 +71,7 @@ def simulate(
     true 3-D points (frame, point, x, y, z in metres, Z up); OUT/truth_cameras.json
     the true cameras.
     """
-    from mvfactor.simulate import simulate as run
+    from mvfactor.simulation import simulate as run
 
     check_output_folder(out, overwrite)
     simulation = run(
