@@ -106,11 +106,12 @@ def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-def test_the_checker_sees_a_planted_cycle_and_a_private_import():
-    # the checks themselves can fail: a cycle a -> b -> a and a private name are found
-    assert _cycles(
-        {"mvfactor.tracks": {"mvfactor.errors"}, "mvfactor.errors": {"mvfactor.tracks"}}
-    )
+def test_the_checker_sees_a_planted_cycle():
+    # the check itself can fail: a cycle tracks -> errors -> tracks is found
+    planted: dict[str, set[str]] = defaultdict(set)
+    planted["mvfactor.tracks"].add("mvfactor.errors")
+    planted["mvfactor.errors"].add("mvfactor.tracks")
+    assert _cycles(planted) == [["mvfactor.errors", "mvfactor.tracks"]]
     assert len(MODULES) > 50 and "mvfactor.pipeline" in MODULES
 
 
