@@ -28,6 +28,7 @@ __all__ = [
     "Tracks",
     "as_tracks",
     "check_image_extent",
+    "detection_weights",
     "image_sizes",
     "observation_weights",
     "require_detections",
@@ -223,16 +224,20 @@ def as_tracks(tracks: Tracks | ArrayLike, confidence: ArrayLike | None = None) -
     return Tracks(xy=cast(FloatArray, tracks), confidence=cast(FloatArray | None, confidence))
 
 
-def observation_weights(tracks: Tracks) -> FloatArray:
+def detection_weights(xy: FloatArray, confidence: FloatArray | None) -> FloatArray:
     """Return each detection's weight, (n_views, n_frames, n_points).
 
-    Its confidence (1 without one), 0 where not seen.
+    ``xy`` (n_views, n_frames, n_points, 2) pixels, NaN where not seen; ``confidence``
+    (n_views, n_frames, n_points) or None. The weight is the confidence (1 without one,
+    or where it is NaN), 0 where not seen.
     """
-    confidence = tracks.confidence
-    weights = (
-        np.ones(tracks.xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
-    )
-    return np.where(tracks.observed, weights, 0.0)
+    weights = np.ones(xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    return np.where(np.isnan(xy[..., 0]), 0.0, weights)
+
+
+def observation_weights(tracks: Tracks) -> FloatArray:
+    """Return each detection's weight: :func:`detection_weights` of the tracks."""
+    return detection_weights(tracks.xy, tracks.confidence)
 
 
 def require_detections(tracks: Tracks, min_confidence: float = 0.0) -> int:

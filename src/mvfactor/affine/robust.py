@@ -67,6 +67,7 @@ from mvfactor.affine.overlap.start import metric_projection as _projection
 from mvfactor.affine.overlap.start import robust_sigma as _robust_sigma
 from mvfactor.affine.overlap.start import triangulate_metric as _triangulate
 from mvfactor.errors import InputError
+from mvfactor.tracks import detection_weights
 from mvfactor.vocabulary import ALONE, DOWN_WEIGHTED, NOT_SEEN, REJECTED, USED
 
 __all__ = [
@@ -391,11 +392,7 @@ def model_frames(n_frames: int, n_points: int) -> tuple[NDArray[np.intp], NDArra
 
 def _weights(xy: FloatArray, confidence: FloatArray | None) -> tuple[BoolArray, FloatArray]:
     """Observed mask and base weights (confidence; NaN counts as 1), (F, n_frames, n_points)."""
-    observed = ~np.isnan(xy[..., 0])
-    base_weight = np.ones(observed.shape)
-    if confidence is not None:
-        base_weight = np.where(np.isnan(confidence), 1.0, confidence)
-    return observed, np.where(observed, base_weight, 0.0)
+    return ~np.isnan(xy[..., 0]), detection_weights(xy, confidence)
 
 
 def _reweight(
