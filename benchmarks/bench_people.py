@@ -9,7 +9,9 @@ alignment: the cameras fix the world) side by side. Output people are assigned t
 people (Hungarian, on each pair's own error); an output person assigned to nobody, or
 further than a person's half size from its match, is a ghost. An identity switch is a
 change, between consecutive frames where it is seen, of the true person an output
-person is nearest to.
+person is nearest to. Beside them: the simulated scenes' PCP bound (limbs whose ends two
+or more cameras see well: what triangulating the detections can reach) and the PCP with
+gaps of up to 10 frames filled by :func:`mvfactor.temporal.fill_gaps` (``--fill-gaps``).
 
 Data:
 
@@ -50,12 +52,37 @@ from mvfactor.people.faults import detector_faults  # noqa: E402
 from mvfactor.reconstruct import reconstruct  # noqa: E402
 from mvfactor.simulate_lab import simulate_people  # noqa: E402
 from mvfactor.skeletons import skeleton_for  # noqa: E402
+from mvfactor.temporal import fill_gaps  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data" / "pose2sim-demo"
 TRIAL = SHARED / "S00_P01_MultiParticipants" / "S00_P01_T02_Participants1-2"
 WAND = SHARED / "S00_Calibration" / "Calib_qualisys.toml"
 OPTIONS = {"accept_poor_calibration": True}
+
+#: Longest gap filled for the "filled" PCP: ``--fill-gaps 10`` (Pose2Sim's default
+#: ``interp_if_gap_smaller_than``), a cubic spline through each point's measured frames.
+FILL = 10
+
+#: A detection counts towards the simulated scenes' PCP bound when within this of the
+#: true projection, pixels (the faults and outliers move theirs by 40 px or more).
+GOOD_PX = 10.0
+
+
+def filled_pcp(
+    points3d: np.ndarray,
+    n_people: int,
+    truth: np.ndarray,
+    bones: np.ndarray,
+    align: bool,
+    index: list[int] | None = None,
+) -> dict[int, float]:
+    """Each true person's PCP after :func:`mvfactor.temporal.fill_gaps` (``FILL``)."""
+    filled, _ = fill_gaps(points3d, FILL)
+    estimate = _per_person(filled, n_people)
+    if index is not None:
+        estimate = estimate[:, :, index]
+    return {j: p["pcp"] for j, p in score(estimate, truth, bones, align)["people"].items()}
 
 
 def score(
@@ -149,15 +176,20 @@ def trial() -> list[dict[str, Any]]:
                 association.tracks, camera="perspective", image_size=(1088, 1920), **OPTIONS
             )
             estimate = _per_person(result.points3d, len(association.people))[:, :, index]
+            points3d = result.points3d
             align = True
         else:
             association = associate_people(detections, cameras=wand, min_confidence=0.3)
             result = reconstruct(association.tracks, calibration=wand)
             estimate = _per_person(result.points3d, len(association.people))[:, :, index]
             estimate = estimate[..., [1, 2, 0]]  # the calibration's Z up -> the TRC's Y up
+            points3d = result.points3d[..., [1, 2, 0]]
             align = False
         seconds = time.perf_counter() - start
         scored = score(estimate, truth, bones, align)
+        filled = filled_pcp(points3d, len(association.people), truth, bones, align, index)
+        for person, pcp in filled.items():
+            scored["people"][person]["filled"] = pcp
         rows.append({"data": "Pose2Sim two-person trial", "cameras": label,
                      "seconds": seconds, "found": len(association.people), **scored,
                      "dropped": association.outlier_views_dropped})  # fmt: skip
@@ -182,11 +214,21 @@ def simulated(
     size = (1920, 1088)
     owner = faulty.slot_person if faults else sim.slot_person
     seen2 = {}  # what the input allows: (frame, keypoint) pairs seen by 2+ cameras
+    bound = {}  # and limbs whose two ends 2+ cameras see well (within GOOD_PX)
+    true_px = np.stack([camera.project(sim.points3d) for camera in sim.cameras])
     for person in range(n_people):
         seen = np.zeros((detections.n_views, detections.n_frames, detections.n_points), bool)
+        good = np.zeros_like(seen)
         for v, t, slot in zip(*np.nonzero(owner == person), strict=True):
             seen[v, t] |= ~np.isnan(detections.xy[v, t, slot, :, 0])
+            off = np.linalg.norm(detections.xy[v, t, slot] - true_px[v, person, t], axis=-1)
+            good[v, t] |= off < GOOD_PX
         seen2[person] = 100 * float((seen.sum(axis=0) >= 2).mean())
+        well = good.sum(axis=0) >= 2
+        length = np.linalg.norm(truth[:, person, bones[:, 0]] - truth[:, person, bones[:, 1]],
+                                axis=-1)  # fmt: skip
+        limb = (well[:, bones[:, 0]] & well[:, bones[:, 1]])[np.isfinite(length)]
+        bound[person] = 100 * float(limb.mean())
     rows = []
     for label in ("calibration-free", "known cameras"):
         start = time.perf_counter()
@@ -202,8 +244,12 @@ def simulated(
         seconds = time.perf_counter() - start
         estimate = _per_person(result.points3d, len(association.people))
         scored = score(estimate, truth, bones, label == "calibration-free")
+        filled = filled_pcp(result.points3d, len(association.people), truth, bones,
+                            label == "calibration-free")  # fmt: skip
         for person, figures in scored["people"].items():
             figures["seen2"] = seen2[person]
+            figures["bound"] = bound[person]
+            figures["filled"] = filled[person]
         rows.append({"data": f"simulated, {n_people} people", "cameras": label,
                      "seconds": seconds, "found": len(association.people), **scored,
                      "dropped": association.outlier_views_dropped})  # fmt: skip
@@ -235,9 +281,10 @@ def speed(n_views: int = 5, n_people: int = 4, n_frames: int = 3000) -> dict[str
 
 def _table(rows: list[dict[str, Any]]) -> list[str]:
     lines = [
-        "| data | cameras | found | ghosts | PCP per person | mean PCP | MPJPE per person (mm) "
+        "| data | cameras | found | ghosts | PCP per person | mean PCP | PCP bound "
+        f"| PCP, gaps <= {FILL} filled | mean | MPJPE per person (mm) "
         "| returned (%) (seen by 2+ cameras) | switches | views left out | time (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         people = [row["people"][j] for j in sorted(row["people"])]
@@ -249,10 +296,13 @@ def _table(rows: list[dict[str, Any]]) -> list[str]:
         )
         switches = sum(p["switches"] for p in people)
         mean = np.mean([p["pcp"] for p in people]) if people else float("nan")
+        bound = " / ".join(f"{p['bound']:.1f}" for p in people if "bound" in p) or "-"
+        filled = " / ".join(f"{p['filled']:.1f}" for p in people)
+        filled_mean = np.mean([p["filled"] for p in people]) if people else float("nan")
         lines.append(
             f"| {row['data']} | {row['cameras']} | {row['found']} | {row['ghosts']} | {pcp} | "
-            f"{mean:.1f} | {mpjpe} | {returned} | {switches} | {row['dropped']} | "
-            f"{row['seconds']:.1f} |"
+            f"{mean:.1f} | {bound} | {filled} | {filled_mean:.1f} | {mpjpe} | {returned} | "
+            f"{switches} | {row['dropped']} | {row['seconds']:.1f} |"
         )
     return lines
 
@@ -286,6 +336,14 @@ def main() -> None:
         "Simulated: 4 cameras at 8 m, with 2 % split detections, 2 % left/right swaps, "
         "2 % merged limbs and each person missed by one camera for 60 frames "
         "(`mvfactor.people.faults.detector_faults`).",
+        "",
+        "*PCP bound* (simulated scenes only): the limbs whose two ends are each seen by two "
+        f"or more cameras within {GOOD_PX:.0f} px of their true image, in the faulty "
+        "detections: what a triangulation of the detections can get right at most (a "
+        "point one camera sees has no depth). *Gaps filled*: the same result after "
+        f"`mvfactor.temporal.fill_gaps` with gaps of at most {FILL} frames (`--fill-gaps "
+        f"{FILL}` on the command line, Pose2Sim's default interpolation): a temporal prior "
+        "that puts a point where no two cameras saw it, interpolated, not measured.",
         "",
         *_table(rows),
     ]

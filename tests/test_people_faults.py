@@ -195,3 +195,72 @@ def test_a_camera_no_person_links_is_named_in_one_sentence() -> None:
     within = float(message.split("within ")[1].split(" %")[0])
     assert 1.0 <= within <= 5.0  # never below RANSAC's inlier distance, 1 % of the size
     assert "cam1" not in message and "cam2" not in message and "cam3" not in message
+
+
+def _known_cameras_scene(n_people: int, **faults):  # type: ignore[no-untyped-def]
+    sim = simulate_people(n_people, n_frames=300, seed=n_people)
+    faulty = detector_faults(sim.detections, sim.slot_person, seed=n_people, **faults)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        association = associate_people(faulty.detections, cameras=sim.cameras)
+    return sim, faulty, association
+
+
+def test_both_halves_of_a_split_detection_go_to_its_person() -> None:
+    """A detector's split (the legs in a slot of their own): the per-camera assignment
+    gives each person one detection, so before, the other half was nobody's (0 of the
+    190 split detections had both halves given to their person); now both (measured 160
+    of 190, the rest with a half too small or hidden to place). A half given to another
+    person: 8, before and after (the per-camera assignment's, not the parts')."""
+    sim, faulty, association = _known_cameras_scene(3, split=0.05, swap=0.0, merge=0.0)
+    split_slot = faulty.detections.xy.shape[2] - 1
+    whole, wrong = 0, 0
+    for v, t in zip(*np.nonzero(faulty.slot_person[:, :, split_slot] >= 0), strict=True):
+        person = faulty.slot_person[v, t, split_slot]
+        upper = np.flatnonzero(faulty.slot_person[v, t, :split_slot] == person)
+        legs = association.assignment[v, t, split_slot]
+        body = association.assignment[v, t, upper[0]] if upper.size else 0
+        whole += int(legs > 0 and legs == body)
+        wrong += int(legs > 0 and body > 0 and legs != body)
+    n_split = int((faulty.slot_person[:, :, split_slot] >= 0).sum())
+    assert n_split >= 30
+    assert whole >= 0.75 * n_split
+    assert wrong <= 10
+
+
+def test_every_person_reaches_what_the_detections_allow() -> None:
+    """Five people, every fault, the true cameras: each person's PCP is within half a
+    point of its bound, the limbs whose two ends two or more cameras see within 10 px of
+    their true image (what a triangulation can get right). Before: 1.4 points below it
+    for two of them (good keypoints of raised arms left out as off the body, the halves
+    of split detections left out)."""
+    sim, faulty, association = _known_cameras_scene(
+        5, split=0.02, swap=0.02, merge=0.02, miss_frames=60
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = reconstruct(association.tracks, calibration=sim.cameras)
+    detections = faulty.detections
+    n_frames, n_points = detections.n_frames, detections.n_points
+    estimate = result.points3d.reshape(n_frames, -1, n_points, 3)
+    bones = np.array([(1, 0), (1, 2), (2, 3), (3, 4), (1, 5), (5, 6), (6, 7), (8, 1),
+                      (8, 9), (9, 10), (10, 11), (8, 12), (12, 13), (13, 14)])  # fmt: skip
+    assert detections.points[4] == "right_wrist" and detections.points[14] == "left_ankle"
+    true_px = np.stack([camera.project(sim.points3d) for camera in sim.cameras])
+    assert len(association.people) == 5
+    for person in range(5):
+        # the output person holding most of this person's detections (an assignment)
+        given = association.assignment[faulty.slot_person == person]
+        ours = int(np.bincount(given[given > 0]).argmax()) - 1
+        good = np.zeros((detections.n_views, n_frames, n_points), dtype=bool)
+        for v, t, s in zip(*np.nonzero(faulty.slot_person == person), strict=True):
+            off = np.linalg.norm(detections.xy[v, t, s] - true_px[v, person, t], axis=-1)
+            good[v, t] |= off < 10.0
+        well = good.sum(axis=0) >= 2
+        truth = sim.points3d[person]
+        error = np.linalg.norm(estimate[:, ours] - truth, axis=-1)
+        length = np.linalg.norm(truth[:, bones[:, 0]] - truth[:, bones[:, 1]], axis=-1)
+        limb = 0.5 * (error[:, bones[:, 0]] + error[:, bones[:, 1]])
+        pcp = 100 * np.mean(np.nan_to_num(limb, nan=np.inf) < 0.5 * length)
+        bound = 100 * np.mean(well[:, bones[:, 0]] & well[:, bones[:, 1]])
+        assert pcp >= bound - 0.5, (person, pcp, bound)

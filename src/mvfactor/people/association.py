@@ -21,8 +21,14 @@ person's keypoints, person-major (:mod:`mvfactor.people.layout`), ready for
    keypoint distance, gated at :data:`GATE` of the person's size in that image
    (:data:`GATE_AFFINE` with affine cameras). The assigned detections are
    triangulated, and a camera whose detection then reprojects beyond the gate is
-   dropped (when three or more see the person). Detections left over start new people
-   when they are consistent (triangulated together, every one within
+   dropped (when three or more see the person). A detection left over that holds
+   keypoints of a person the person's own detection in that camera lacks, each within
+   :data:`PART_GATE` of where they project and clearly nearer that person than any
+   other (:func:`_parts`), is a part of that person: a detector's split (the legs
+   apart from the upper body) or the one or two keypoints of someone mostly hidden
+   (measured, 5 simulated people with detector faults, known cameras: PCP 87.7 ->
+   88.3, the split detections' loss 0.9 -> 0.3 points). Detections left over then
+   start new people when they are consistent (triangulated together, every one within
    :data:`NEW_GATE` of the size) in at least ``new_person_views`` cameras
    (:data:`NEW_PERSON_VIEWS` = 3 by default, two when there are only two): two
    cameras alone cannot tell a person from a "ghost" where the epipolar lines of two
@@ -129,14 +135,24 @@ OUTLIER_FACTOR = 4.0
 OUTLIER_PASSES = 2
 
 #: A keypoint triangulated farther than this many times its person's usual reach from
-#: the person's median keypoint is left out (:func:`_drop_off_body`).
-OFF_BODY = 1.5
+#: the person's median keypoint is left out (:func:`_drop_off_body`). Measured: 1.5
+#: left out good keypoints of raised arms (5 simulated people, known cameras, 1.5
+#: points of PCP for the worst person); 1.75 and 2 leave out the same, and none of
+#: either value's drops is on the Pose2Sim two-person trial.
+OFF_BODY = 1.75
 
 #: With affine cameras, a detection whose cost for another person (or a person whose
 #: cost for another detection) is within this factor of the chosen pair's is left to
 #: nobody: the affine model's misfit (5-10 % of a person's size) is then as large as
 #: the difference, and which person it is cannot be told.
 AMBIGUOUS_RATIO = 1.5
+
+#: A leftover detection is part of a followed person when each of its keypoints
+#: reprojects within this fraction of the person's size (:func:`_parts`) ...
+PART_GATE = 0.1
+
+#: ... and every other person is this many times farther.
+PART_RATIO = 2.0
 
 #: Followed people not seen for more than this many frames are no longer predicted.
 MAX_GAP = 10
@@ -384,6 +400,52 @@ def _clean(
     return xy, confidence, labels, flips, beyond
 
 
+def _calibrate_on_seed(
+    detections: Detections,
+    xy: FloatArray,
+    confidence: FloatArray | None,
+    labels: NDArray[np.int64],
+    epipolar_tolerance: float,
+    camera: str,
+    image_size: Any,
+    reconstruct_options: Mapping[str, Any] | None,
+) -> tuple[Seed, Any]:
+    """Choose the seed people and calibrate the cameras on them alone.
+
+    :func:`~mvfactor.people.epipolar.choose_seed`, then
+    :func:`~mvfactor.reconstruct.reconstruct` on the seed's tracks: returns the seed and
+    that Reconstruction.
+
+    ``xy`` (V, T, S, K, 2) and ``confidence`` the cleaned detections, ``labels`` their
+    tracklets (V, T, S); the rest as :func:`associate_people`.
+    """
+    from mvfactor.reconstruct import reconstruct
+
+    seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
+    masked = Detections(xy, confidence, views=detections.views, points=detections.points)
+    seed_tracks = masked.slot_tracks(seed.slots)
+    if seed.extra:  # people linking the cameras the first does not reach
+        parts = [seed_tracks, *(masked.slot_tracks(slots) for slots in seed.extra)]
+        confidences = [part.confidence for part in parts]
+        seed_tracks = Tracks(
+            np.concatenate([part.xy for part in parts], axis=2),
+            None
+            if any(c is None for c in confidences)
+            else np.concatenate([c for c in confidences if c is not None], axis=2),
+            views=detections.views,
+            points=person_points(range(1, len(parts) + 1), detections.points),
+            frames=detections.frames,
+            fps=detections.fps,
+        )
+    options = dict(reconstruct_options or {})
+    if image_size is not None:
+        options["image_size"] = image_size
+    with warnings.catch_warnings():  # the final reconstruction says it, once
+        warnings.filterwarnings("ignore", WRONG_MODEL, DegenerateDataWarning)
+        seed_fit = reconstruct(seed_tracks, camera=camera, **options)
+    return seed, seed_fit
+
+
 def associate_people(
     detections: Detections,
     *,
@@ -440,8 +502,6 @@ def associate_people(
         No person consistent across cameras (the message says why), fewer than two
         views, or a bad argument.
     """
-    from mvfactor.reconstruct import reconstruct
-
     _check_arguments(detections, new_person_views, min_confidence)
     xy = detections.xy
     confidence = detections.confidence
@@ -465,28 +525,10 @@ def associate_people(
     seed: Seed | None = None
     seed_fit = None
     if cameras is None:
-        seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
-        masked = Detections(xy, confidence, views=detections.views, points=detections.points)
-        seed_tracks = masked.slot_tracks(seed.slots)
-        if seed.extra:  # people linking the cameras the first does not reach
-            parts = [seed_tracks, *(masked.slot_tracks(slots) for slots in seed.extra)]
-            confidences = [part.confidence for part in parts]
-            seed_tracks = Tracks(
-                np.concatenate([part.xy for part in parts], axis=2),
-                None
-                if any(c is None for c in confidences)
-                else np.concatenate([c for c in confidences if c is not None], axis=2),
-                views=detections.views,
-                points=person_points(range(1, len(parts) + 1), detections.points),
-                frames=detections.frames,
-                fps=detections.fps,
-            )
-        options = dict(reconstruct_options or {})
-        if image_size is not None:
-            options["image_size"] = image_size
-        with warnings.catch_warnings():  # the final reconstruction says it, once
-            warnings.filterwarnings("ignore", WRONG_MODEL, DegenerateDataWarning)
-            seed_fit = reconstruct(seed_tracks, camera=camera, **options)
+        seed, seed_fit = _calibrate_on_seed(
+            detections, xy, confidence, labels, epipolar_tolerance, camera, image_size,
+            reconstruct_options,
+        )  # fmt: skip
         cameras = seed_fit.cameras
     elif len(cameras) != detections.n_views or not all(
         isinstance(c, AffineCamera | CalibratedCamera) for c in cameras
@@ -497,7 +539,7 @@ def associate_people(
         )
     geometry = _Geometry(tuple(cameras))
 
-    assignment, pieces, piece_present, ambiguous = _follow(
+    assignment, is_part, pieces, piece_present, ambiguous = _follow(
         xy, weight, geometry, detections.points, min(new_person_views, detections.n_views)
     )
     owner = join_pieces(pieces)
@@ -514,7 +556,7 @@ def associate_people(
     final = np.where(assignment >= 0, piece_number[assignment], 0)
 
     n_people = len(kept)
-    out, out_conf = _gather(xy, confidence, final, n_people)
+    out, out_conf = _gather(xy, confidence, final, is_part, n_people)
     # pinhole cameras only: the affine models misfit people by 5-10 % of their size,
     # structured (most far from the image centre), and good views would go (measured:
     # 3 people at 16 m, weak perspective, 3-D error 31 -> 41 mm with it)
@@ -547,17 +589,28 @@ def associate_people(
 
 
 def _gather(
-    xy: FloatArray, confidence: FloatArray | None, final: NDArray[np.int64], n_people: int
+    xy: FloatArray,
+    confidence: FloatArray | None,
+    final: NDArray[np.int64],
+    part: NDArray[np.bool_],
+    n_people: int,
 ) -> tuple[FloatArray, FloatArray | None]:
-    """Each person's detections: (V, T, n_people, K, 2) pixels and (V, T, n_people, K)."""
+    """Each person's detections: (V, T, n_people, K, 2) pixels and (V, T, n_people, K).
+
+    The parts of a person (``part`` (V, T, S), :func:`_parts`) fill only the keypoints
+    its own detection in that camera and frame lacks.
+    """
     n_views, n_frames, _, n_points = xy.shape[:4]
     out = np.full((n_views, n_frames, n_people, n_points, 2), np.nan)
     out_conf = None if confidence is None else np.full(out.shape[:4], np.nan)
-    v, t, s = np.nonzero(final > 0)
-    p = final[v, t, s] - 1
-    out[v, t, p] = xy[v, t, s]
-    if out_conf is not None and confidence is not None:
-        out_conf[v, t, p] = confidence[v, t, s]
+    for chosen in (~part, part):
+        v, t, s = np.nonzero((final > 0) & chosen)
+        p = final[v, t, s] - 1
+        fill = np.isnan(out[v, t, p, :, 0]) & ~np.isnan(xy[v, t, s, :, 0])  # (n, K)
+        out[v, t, p] = np.where(fill[..., None], xy[v, t, s], out[v, t, p])
+        if out_conf is not None and confidence is not None:
+            out_conf[v, t, p] = np.where(fill, confidence[v, t, s], out_conf[v, t, p])
+    if out_conf is not None:
         out_conf[np.isnan(out[..., 0])] = np.nan
     return out, out_conf
 
@@ -663,17 +716,20 @@ def _follow(
     geometry: _Geometry,
     names: tuple[str, ...],
     new_views: int,
-) -> tuple[NDArray[np.int64], list[Piece], list[NDArray[np.bool_]], int]:
+) -> tuple[NDArray[np.int64], NDArray[np.bool_], list[Piece], list[NDArray[np.bool_]], int]:
     """Follow every person frame by frame: the piece of each detection (V, T, S), -1 none.
 
-    Also returns the detections left out as ambiguous (affine cameras only: within
-    :data:`AMBIGUOUS_RATIO` of fitting two people, or a person fitting two of them).
+    Also returns which detections are parts of a person (:func:`_parts`; (V, T, S)
+    bool), the pieces, each piece's frames, and the detections left out as ambiguous
+    (affine cameras only: within :data:`AMBIGUOUS_RATIO` of fitting two people, or a
+    person fitting two of them).
     """
     from mvfactor.skeletons import skeleton_for
 
     n_views, n_frames, n_slots, n_points = xy.shape[:4]
     _, bones = skeleton_for(names)
     assignment = np.full((n_views, n_frames, n_slots), -1, dtype=np.int64)
+    part = np.zeros(assignment.shape, dtype=bool)
     ambiguous = 0
     pieces: list[Piece] = []
     present: list[NDArray[np.bool_]] = []
@@ -735,6 +791,12 @@ def _follow(
                     continue
                 _update(f, points3d[a], t, pieces, present, bone_index)
                 assignment[views, t, chosen[a, views]] = f.piece
+            # each keypoint where last seen (now, or before when not triangulated now)
+            latest = np.stack([f.points if f.last == t else f.points * np.nan for f in followed])
+            for v, slot, a in _parts(geometry, frame_xy, frame_w, detected & ~taken, chosen,
+                                     latest):  # fmt: skip
+                assignment[v, t, slot] = followed[a].piece
+                part[v, t, slot] = taken[v, slot] = True
         # leftovers: new people
         for group, points in _new_groups(
             geometry, frame_xy, frame_w, detected & ~taken, new_views
@@ -747,7 +809,51 @@ def _follow(
             followed.append(f)
             for v, slot in group:
                 assignment[v, t, slot] = f.piece
-    return assignment, pieces, present, ambiguous
+    return assignment, part, pieces, present, ambiguous
+
+
+def _parts(
+    geometry: _Geometry,
+    frame_xy: FloatArray,
+    frame_w: FloatArray,
+    free: NDArray[np.bool_],
+    chosen: NDArray[np.int64],
+    points3d: FloatArray,
+) -> list[tuple[int, int, int]]:
+    """Leftover detections that are parts of a followed person: ``(view, slot, person)``.
+
+    A detector splits one person into two detections (the upper body and the legs), or
+    finds only one or two keypoints of a person mostly hidden: the per-camera
+    assignment gives each person one detection, and the rest is left over. A leftover
+    detection ``free`` (V, S) is a part of followed person ``a`` (``points3d`` (A, K, 3),
+    each keypoint where it was last triangulated, NaN for people not triangulated in
+    this frame; ``chosen`` (A, V) its detections) when every keypoint
+    it holds reprojects within :data:`PART_GATE` of that person's size in the image,
+    at least one of them is one the person's chosen detection in that camera lacks,
+    and the next nearest person is :data:`PART_RATIO` times farther (a wrist between
+    two people is nobody's).
+    """
+    found: list[tuple[int, int, int]] = []
+    if not free.any() or not len(points3d):
+        return found
+    projected = geometry.project(points3d)  # (V, A, K, 2)
+    sizes = detection_sizes(projected)  # (V, A)
+    for v, slot in zip(*np.nonzero(free), strict=True):
+        seen = frame_w[v, slot] > 0  # (K,)
+        d = np.linalg.norm(projected[v][:, seen] - frame_xy[v, slot][seen][None], axis=-1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            worst = np.where(np.isnan(d).any(axis=1), np.inf, np.max(d, axis=1)) / sizes[v]
+        worst = np.nan_to_num(worst, nan=np.inf)
+        order = np.argsort(worst)
+        a = int(order[0])
+        if worst[a] > PART_GATE or (worst.size > 1 and worst[order[1]] < PART_RATIO * worst[a]):
+            continue
+        mine = chosen[a, v]
+        lacks = seen if mine < 0 else seen & (frame_w[v, mine] <= 0)
+        if lacks.any():
+            found.append((int(v), int(slot), a))
+    return found
 
 
 def _ambiguous(cost: FloatArray, row: int, column: int) -> bool:
