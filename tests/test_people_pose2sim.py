@@ -142,6 +142,27 @@ def test_the_default_affine_model_does_not_mix_them(shared_data, outputs) -> Non
         assert figure["mean"] <= 0.08
 
 
+def test_the_default_affine_model_says_it_misfits_and_names_the_remedy(
+    shared_data, outputs
+) -> None:  # type: ignore[no-untyped-def]
+    """Where the affine model cannot fit the two people (person 2, nearer the cameras,
+    64 mm from Pose2Sim's 3-D against 28 mm with the perspective model) it says so: one
+    warning naming ``--camera perspective``, and a claimed 3-D uncertainty of the same
+    order as that error (median sigma 56 mm measured), not the perspective model's."""
+    out, process = outputs("default")
+    said = process.stdout + process.stderr
+    assert "the affine camera model is the wrong one" in said
+    assert "--camera perspective" in said
+    truth, names = _reference(shared_data)
+    _, figures = match_people(read_points3d(out / "points3d.csv"), truth, names, True)
+    worst = max(figure["mean"] for figure in figures.values())
+    assert worst > 0.03  # the issue's 30 mm is not met by this model: say so
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["perspective_effects"]["term_rms_px"] >= 2.0  # the rule's threshold
+    sigma = summary["points3d"]["uncertainty"]["median"]
+    assert 0.5 * worst <= sigma <= 2.0 * worst
+
+
 def test_keypoints_beyond_the_image_are_dropped_and_counted(outputs) -> None:  # type: ignore[no-untyped-def]
     out, _ = outputs("perspective")
     association = json.loads((out / "summary.json").read_text())["association"]
