@@ -413,13 +413,13 @@ def _calibrate_on_seed(
     """Choose the seed people and calibrate the cameras on them alone.
 
     :func:`~mvfactor.people.epipolar.choose_seed`, then
-    :func:`~mvfactor.reconstruct.reconstruct` on the seed's tracks: returns the seed and
+    :func:`~mvfactor.pipeline.reconstruct` on the seed's tracks: returns the seed and
     that Reconstruction.
 
     ``xy`` (V, T, S, K, 2) and ``confidence`` the cleaned detections, ``labels`` their
     tracklets (V, T, S); the rest as :func:`associate_people`.
     """
-    from mvfactor.reconstruct import reconstruct
+    from mvfactor.pipeline import reconstruct
 
     seed = choose_seed(xy, labels, detections.views, epipolar_tolerance)
     masked = Detections(xy, confidence, views=detections.views, points=detections.points)
