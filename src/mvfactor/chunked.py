@@ -62,6 +62,7 @@ from mvfactor.factorization import (
 )
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.measurement import CHUNK_COLUMNS
+from mvfactor.optional import require_dask
 from mvfactor.robust import JUMP_WINDOW
 
 if TYPE_CHECKING:
@@ -79,21 +80,10 @@ DEFAULT_CHUNK_FRAMES = 10_000
 #: The robust path's temporal jump test reads this many frames either side of a block.
 _OVERLAP = JUMP_WINDOW
 
-_INSTALL = 'install the Dask extra: pip install "mvfactor[dask]"'
-
 
 def is_dask(value: object) -> bool:
     """Return whether ``value`` is a Dask collection (told without importing Dask)."""
     return type(value).__module__.split(".")[0] == "dask"
-
-
-def _dask() -> Any:
-    try:
-        import dask
-        import dask.array
-    except ImportError:
-        raise InputError(f"Chunked (Dask) tracks need Dask: {_INSTALL}.") from None
-    return dask
 
 
 #: Tracks above this many bytes make the process return freed memory to the system.
@@ -180,7 +170,7 @@ class ChunkedTracks:
 
     def gather(self, frames: NDArray[np.intp]) -> tuple[FloatArray, FloatArray | None]:
         """Read some frames into memory: ``xy`` and ``confidence`` of those frames."""
-        dask = _dask()
+        dask = require_dask()
         index = np.asarray(frames, dtype=np.intp)
         parts = [self.xy[:, index]]
         if self.confidence is not None:
@@ -224,9 +214,9 @@ def as_chunked_tracks(
         Wrong shapes, or labels that do not match them.
 
     """
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
-    from mvfactor.tracks import _given, _labels
+    from mvfactor.tracks import as_labels, given_labels
 
     if isinstance(tracks, ChunkedTracks):
         views = tracks.views if views is None else views
@@ -279,8 +269,8 @@ def as_chunked_tracks(
     return ChunkedTracks(
         xy=xy,
         confidence=confidence,
-        views=_labels(_given(views), n_views, "view", "views"),
-        points=_labels(_given(points), n_points, "point", "points"),
+        views=as_labels(given_labels(views), n_views, "view", "views"),
+        points=as_labels(given_labels(points), n_points, "point", "points"),
         frames=frame_numbers,
         fps=None if fps is None else float(fps),
     )
@@ -537,7 +527,7 @@ def _triangulated_sums_block(
 
 def _blocks(tracks: ChunkedTracks, overlap: bool = False) -> list[tuple[Any, Any, Any]]:
     """Delayed (xy, confidence, frame index) per block, overlapped by 2 frames if asked."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     xy, conf = tracks.xy, tracks.confidence
     index = da.arange(tracks.n_frames, chunks=(xy.chunks[1],), dtype=np.int64)
@@ -550,7 +540,7 @@ def _blocks(tracks: ChunkedTracks, overlap: bool = False) -> list[tuple[Any, Any
 
 
 def _overlapped(tracks: ChunkedTracks) -> tuple[Any, Any, Any]:
-    da = _dask().array
+    da = require_dask().array
     xy, conf = tracks.xy, tracks.confidence
     index = da.arange(tracks.n_frames, chunks=(xy.chunks[1],), dtype=np.int64)
     if len(xy.chunks[1]) == 1:
@@ -569,7 +559,7 @@ def _scan(
     tracks: ChunkedTracks, min_confidence: float, extra: Sequence[Any] = ()
 ) -> tuple[_Scan, list[Any]]:
     """Pass 1 over every block (and any other Dask values, computed in the same pass)."""
-    dask = _dask()
+    dask = require_dask()
     scan = dask.delayed(_scan_block, pure=True)
     parts = [scan(x, c, min_confidence, CHUNK_COLUMNS) for x, c, _ in _blocks(tracks)]
     values = dask.compute(*parts, *extra)
@@ -742,7 +732,7 @@ def _plain(
     data: ChunkedTracks, camera: str, min_confidence: float, scan: _Scan, ambiguities: Any
 ) -> Reconstruction:
     """Algorithm S on the complete columns; the others triangulated (pass 2, lazy)."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     from mvfactor.reconstruct import _UNITS, Reconstruction
 
@@ -813,7 +803,7 @@ def _robust(
     scan: _Scan,
 ) -> Reconstruction:
     """Run the robust Algorithm S: model on the gathered frames, then every block with it."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     from mvfactor.factorization import _warn_if_model_misfits
     from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities, _placement
@@ -917,7 +907,7 @@ def _triangulated(
     sigma: float | None = None,
 ) -> Reconstruction:
     """Every block triangulated with fixed pinhole cameras (lazy) and the error sums."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     from mvfactor.reconstruct import _UNITS, Reconstruction, _ambiguities
     from mvfactor.triangulation import _check_cameras

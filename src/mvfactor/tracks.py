@@ -28,14 +28,27 @@ __all__ = ["Tracks", "as_tracks"]
 FloatArray = NDArray[np.float64]
 
 
-def _given(values: Sequence[Any] | NDArray[Any] | None) -> Sequence[Any] | NDArray[Any] | None:
-    """None when no labels were given (None or empty), else the labels."""
+def given_labels(
+    values: Sequence[Any] | NDArray[Any] | None,
+) -> Sequence[Any] | NDArray[Any] | None:
+    """Return None when no labels were given (None or empty), else the labels as given."""
     return None if values is None or len(values) == 0 else values
 
 
-def _labels(
+def as_labels(
     values: Sequence[Any] | NDArray[Any] | None, n: int, prefix: str, name: str
 ) -> tuple[str, ...]:
+    """Return ``n`` distinct labels as strings, or the defaults when ``values`` is None.
+
+    The defaults are ``prefix`` and the index, zero-padded to the width of the count
+    (``point00 .. point14`` for 15). ``name`` is the argument's name for the message.
+
+    Raises
+    ------
+    InputError
+        If there are not ``n`` labels, or one repeats.
+
+    """
     if values is None:
         width = len(str(max(n - 1, 0)))
         return tuple(f"{prefix}{i:0{width}d}" for i in range(n))
@@ -79,7 +92,7 @@ class Tracks:
     fps: float | None = None
 
     def __post_init__(self) -> None:
-        xy = _as_float_array(self.xy, "tracks")
+        xy = as_float_array(self.xy, "tracks")
         if xy.ndim != 4 or xy.shape[-1] != 2:
             raise InputError(
                 "Expected `tracks` to have shape (n_views, n_frames, n_points, 2), "
@@ -101,7 +114,7 @@ class Tracks:
         n_views, n_frames, n_points, _ = xy.shape
         confidence = self.confidence
         if confidence is not None:
-            confidence = _as_float_array(confidence, "confidence")
+            confidence = as_float_array(confidence, "confidence")
             if confidence.shape != xy.shape[:3]:
                 raise InputError(
                     "Expected `confidence` to have shape (n_views, n_frames, n_points) = "
@@ -132,9 +145,11 @@ class Tracks:
         object.__setattr__(self, "xy", xy)
         object.__setattr__(self, "_complete", complete)
         object.__setattr__(self, "confidence", confidence)
-        object.__setattr__(self, "views", _labels(_given(self.views), n_views, "view", "views"))
         object.__setattr__(
-            self, "points", _labels(_given(self.points), n_points, "point", "points")
+            self, "views", as_labels(given_labels(self.views), n_views, "view", "views")
+        )
+        object.__setattr__(
+            self, "points", as_labels(given_labels(self.points), n_points, "point", "points")
         )
         object.__setattr__(self, "frames", frames)
         object.__setattr__(self, "fps", None if fps is None else float(fps))
@@ -189,7 +204,8 @@ class Tracks:
         return replace(self, xy=xy, confidence=confidence)
 
 
-def _as_float_array(values: ArrayLike, name: str) -> FloatArray:
+def as_float_array(values: ArrayLike, name: str) -> FloatArray:
+    """Return ``values`` as a float64 array; refuse what is not numbers, naming ``name``."""
     try:
         return np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as exc:

@@ -48,8 +48,8 @@ from numpy.typing import ArrayLike
 
 from mvfactor.errors import InputError, InputWarning
 from mvfactor.io.atomic import PathLike, atomic_write
-from mvfactor.io.generic_csv import _prefixed, _read_bytes
-from mvfactor.io.points3d import Points3D, _as_points3d_data
+from mvfactor.io.points3d import Points3D, validated_points3d
+from mvfactor.io.text import file_error, read_bytes
 
 __all__ = ["read_c3d", "write_c3d"]
 
@@ -102,7 +102,7 @@ def read_c3d(path: PathLike) -> Points3D:
 
     """
     name = os.fspath(path)
-    head = _read_bytes(path, _EXPECTED, size=512)
+    head = read_bytes(path, _EXPECTED, size=512)
     if len(head) < 512 or head[1] != _C3D_KEY:
         raise InputError(
             f"{name}: is not a C3D file (no C3D header: its second byte is not 0x50); "
@@ -133,7 +133,7 @@ def read_c3d(path: PathLike) -> Points3D:
     try:
         return Points3D(xyz=xyz, frames=frames, points=labels, fps=rate, units=units)
     except InputError as exc:
-        raise _prefixed(name, exc) from None
+        raise file_error(name, exc) from None
 
 
 def write_c3d(
@@ -179,7 +179,7 @@ def write_c3d(
         unit cannot be written, or the file cannot be written.
 
     """
-    data = _as_points3d_data(xyz, frames, points, fps, units)
+    data = validated_points3d(xyz, frames, points, fps, units)
     if data.fps is None:
         raise InputError("Expected `fps` to be a positive number (POINT:RATE), got None.")
     if data.units is None or data.units != data.units.strip():

@@ -53,7 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, write_text_atomic
-from mvfactor.io.generic_csv import _read_text
+from mvfactor.io.text import read_text
 
 __all__ = [
     "LENGTH_UNITS",
@@ -305,7 +305,7 @@ def read_calibration(path: PathLike) -> tuple[CalibratedCamera, ...]:
 
     """
     name = os.fspath(path)
-    text = _read_text(path, _EXPECTED)
+    text = read_text(path, _EXPECTED)
     loose = [line[len(NOT_DETERMINED) :].strip() for line in text.splitlines()
              if line.startswith(NOT_DETERMINED)]  # fmt: skip
     if loose:
@@ -358,7 +358,7 @@ def read_calibration_units(path: PathLike) -> str | None:
     """
     name = os.fspath(path)
     try:
-        document = tomllib.loads(_read_text(path, _EXPECTED))
+        document = tomllib.loads(read_text(path, _EXPECTED))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{name}: not valid TOML: {exc}; expected {_EXPECTED}.") from None
     metadata = document.get("metadata")

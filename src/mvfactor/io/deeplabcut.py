@@ -52,7 +52,6 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike
-from mvfactor.io.generic_csv import _parse_float, _read_bytes, _read_text
 from mvfactor.io.multiview import (
     ViewDetections,
     ViewTracks,
@@ -61,6 +60,7 @@ from mvfactor.io.multiview import (
     stack_views,
     view_names_from_files,
 )
+from mvfactor.io.text import parse_float, read_bytes, read_text
 from mvfactor.tracks import Tracks
 
 if TYPE_CHECKING:
@@ -166,7 +166,7 @@ def read_deeplabcut_detections(
 
 
 def _read_view_detections(path: Path, name: str) -> ViewDetections:
-    head = _read_bytes(path, _EXPECTED, size=len(_HDF5_SIGNATURE))
+    head = read_bytes(path, _EXPECTED, size=len(_HDF5_SIGNATURE))
     table = _read_h5(path) if head == _HDF5_SIGNATURE else _read_csv_table(path)
     if table.individuals is None:
         animals: list[str | None] = [None]
@@ -229,7 +229,7 @@ class _Table:
 
 
 def _read_view(path: Path, name: str, individual: str | None) -> ViewTracks:
-    head = _read_bytes(path, _EXPECTED, size=len(_HDF5_SIGNATURE))
+    head = read_bytes(path, _EXPECTED, size=len(_HDF5_SIGNATURE))
     table = _read_h5(path) if head == _HDF5_SIGNATURE else _read_csv_table(path)
     return _select(table, name, individual)
 
@@ -387,7 +387,7 @@ def _frame_from_label(text: str, where: str) -> int:
 
 def _read_csv_table(path: Path) -> _Table:
     name = os.fspath(path)
-    text = _read_text(path, _EXPECTED)
+    text = read_text(path, _EXPECTED)
     reader = csv.reader(io.StringIO(text, newline=""))
     rows: list[tuple[int, list[str]]] = []
     try:
@@ -478,7 +478,7 @@ def _read_csv_table(path: Path) -> _Table:
             numbers = [float(cell) if cell.strip() else nan for cell in cells]
         except ValueError:
             numbers = [
-                _parse_float(cell, _describe(bodyparts, coords, individuals, j, first), where)
+                parse_float(cell, _describe(bodyparts, coords, individuals, j, first), where)
                 for j, cell in enumerate(cells)
             ]
         values.append(numbers)

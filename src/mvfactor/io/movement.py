@@ -44,7 +44,6 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, atomic_write
-from mvfactor.io.generic_csv import _read_bytes
 from mvfactor.io.multiview import (
     ViewDetections,
     ViewTracks,
@@ -53,6 +52,7 @@ from mvfactor.io.multiview import (
     view_names_from_files,
 )
 from mvfactor.io.points3d import Points3D, by_person
+from mvfactor.io.text import read_bytes
 from mvfactor.tracks import Tracks, as_tracks
 
 if TYPE_CHECKING:
@@ -664,7 +664,7 @@ def _load(item: Any, xarray: Any) -> tuple[Any, str]:
             f"Expected a path or an xarray.Dataset, got {type(item).__name__} ({item!r})."
         )
     name = os.fspath(item)
-    head = _read_bytes(item, _EXPECTED, size=8)
+    head = read_bytes(item, _EXPECTED, size=8)
     if head.startswith(b"\x89HDF") and not any(
         importlib.util.find_spec(engine) for engine in ("h5netcdf", "netCDF4")
     ):

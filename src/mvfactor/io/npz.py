@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, save_npz_atomic
-from mvfactor.io.generic_csv import _prefixed, _read_bytes
+from mvfactor.io.text import file_error, read_bytes
 from mvfactor.tracks import Tracks, as_tracks
 
 __all__ = ["read_npz", "write_npz"]
@@ -69,7 +69,7 @@ def read_npz(path: PathLike) -> Tracks:
         path, _EXPECTED, "tracks", "(n_views, n_frames, n_points, 2) pixel coordinates"
     ) as archive:
         keys = set(archive.files)
-        xy = _numeric(name, "tracks", _get(name, archive, "tracks"))
+        xy = array_numbers(name, "tracks", archive_array(name, archive, "tracks"))
         if xy.ndim != 4 or xy.shape[-1] != 2:
             raise InputError(
                 f"{name}: expected array `tracks` to have shape "
@@ -78,25 +78,31 @@ def read_npz(path: PathLike) -> Tracks:
         n_views, n_frames, n_points, _ = xy.shape
         confidence = None
         if "confidence" in keys:
-            confidence = _numeric(name, "confidence", _get(name, archive, "confidence"))
+            confidence = array_numbers(
+                name, "confidence", archive_array(name, archive, "confidence")
+            )
         views: tuple[str, ...] = ()
         if "views" in keys:
-            views = _labels(name, "views", _get(name, archive, "views"), n_views, "view")
+            views = array_labels(
+                name, "views", archive_array(name, archive, "views"), n_views, "view"
+            )
         points: tuple[str, ...] = ()
         if "points" in keys:
-            points = _labels(name, "points", _get(name, archive, "points"), n_points, "point")
+            points = array_labels(
+                name, "points", archive_array(name, archive, "points"), n_points, "point"
+            )
         frames = np.zeros(0, dtype=np.int64)
         if "frames" in keys:
-            frames = _frames(name, _get(name, archive, "frames"), n_frames)
+            frames = array_frames(name, archive_array(name, archive, "frames"), n_frames)
         fps = None
         if "fps" in keys:
-            fps = _fps(name, _get(name, archive, "fps"))
+            fps = array_fps(name, archive_array(name, archive, "fps"))
     try:
         return Tracks(
             xy=xy, confidence=confidence, views=views, points=points, frames=frames, fps=fps
         )
     except InputError as exc:
-        raise _prefixed(name, exc) from None
+        raise file_error(name, exc) from None
 
 
 def write_npz(path: PathLike, tracks: Tracks) -> None:
@@ -151,7 +157,7 @@ def open_npz(path: PathLike, expected: str, required: str, meaning: str) -> np.l
         Open; use it as a context manager.
     """
     name = os.fspath(path)
-    head = _read_bytes(path, expected, size=len(_NPY_MAGIC))
+    head = read_bytes(path, expected, size=len(_NPY_MAGIC))
     if head.startswith(_NPY_MAGIC):
         raise InputError(
             f"{name}: is a single .npy array, not an .npz archive; expected {expected} "
@@ -176,7 +182,18 @@ def open_npz(path: PathLike, expected: str, required: str, meaning: str) -> np.l
     return archive
 
 
-def _get(name: str, archive: np.lib.npyio.NpzFile, key: str) -> NDArray[Any]:
+def archive_array(name: str, archive: np.lib.npyio.NpzFile, key: str) -> NDArray[Any]:
+    """Return the array ``key`` of an open archive (:func:`open_npz`), refusing pickled data.
+
+    ``name`` is the file's name, for the message.
+
+    Raises
+    ------
+    InputError
+        If the array holds Python objects (pickled: not loaded, so that reading a file
+        cannot run code) or cannot be read.
+
+    """
     try:
         return np.asarray(archive[key])
     except ValueError as exc:
@@ -190,7 +207,8 @@ def _get(name: str, archive: np.lib.npyio.NpzFile, key: str) -> NDArray[Any]:
         raise InputError(f"{name}: cannot read array `{key}`: {exc}.") from None
 
 
-def _numeric(name: str, key: str, array: NDArray[Any]) -> NDArray[np.float64]:
+def array_numbers(name: str, key: str, array: NDArray[Any]) -> NDArray[np.float64]:
+    """Return an archive's array ``key`` as float64; refuse one that does not hold real numbers."""
     if array.dtype.kind not in "fiu":
         raise InputError(
             f"{name}: expected array `{key}` to hold real numbers, got dtype {array.dtype}."
@@ -198,7 +216,20 @@ def _numeric(name: str, key: str, array: NDArray[Any]) -> NDArray[np.float64]:
     return array.astype(np.float64)
 
 
-def _labels(name: str, key: str, array: NDArray[Any], count: int, what: str) -> tuple[str, ...]:
+def array_labels(
+    name: str, key: str, array: NDArray[Any], count: int, what: str
+) -> tuple[str, ...]:
+    """Return an archive's array ``key`` as ``count`` text labels (one per ``what``).
+
+    Unicode, UTF-8 bytes and integers are taken (integers as their decimal text).
+
+    Raises
+    ------
+    InputError
+        If the array is not one-dimensional of length ``count``, holds bytes that are not
+        UTF-8, or holds anything else (floats, objects).
+
+    """
     if array.ndim != 1 or len(array) != count:
         raise InputError(
             f"{name}: expected array `{key}` to hold {count} labels (one per {what}), "
@@ -220,7 +251,17 @@ def _labels(name: str, key: str, array: NDArray[Any], count: int, what: str) -> 
     )
 
 
-def _frames(name: str, array: NDArray[Any], count: int) -> NDArray[np.int64]:
+def array_frames(name: str, array: NDArray[Any], count: int) -> NDArray[np.int64]:
+    """Return an archive's array ``frames`` as ``count`` int64 frame numbers.
+
+    Integers, and floats that are all whole numbers, are taken.
+
+    Raises
+    ------
+    InputError
+        If the shape is not ``(count,)`` or the values are not whole numbers.
+
+    """
     if array.ndim != 1 or len(array) != count:
         raise InputError(
             f"{name}: expected array `frames` to hold {count} frame numbers (one per frame "
@@ -235,7 +276,15 @@ def _frames(name: str, array: NDArray[Any], count: int) -> NDArray[np.int64]:
     )
 
 
-def _fps(name: str, array: NDArray[Any]) -> float | None:
+def array_fps(name: str, array: NDArray[Any]) -> float | None:
+    """Return an archive's array ``fps`` (one number, Hz); NaN means unknown, None.
+
+    Raises
+    ------
+    InputError
+        If it is not one real number, or is not positive.
+
+    """
     if array.size != 1 or array.dtype.kind not in "fiu":
         raise InputError(
             f"{name}: expected array `fps` to be one number (frames per second), "

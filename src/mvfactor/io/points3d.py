@@ -61,18 +61,25 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, atomic_write, save_npz_atomic
-from mvfactor.io.generic_csv import (
-    _check_frames,
-    _check_labels,
-    _format_floats,
-    _open_table,
-    _parse_float,
-    _parse_frame,
-    _parse_label,
-    _prefixed,
-    _same_values,
+from mvfactor.io.npz import (  # the same checks as the tracks' archive
+    archive_array,
+    array_fps,
+    array_frames,
+    array_labels,
+    array_numbers,
+    open_npz,
 )
-from mvfactor.io.npz import _fps, _frames, _get, _labels, _numeric, open_npz  # the same checks
+from mvfactor.io.text import (
+    check_frames,
+    check_labels,
+    file_error,
+    format_floats,
+    open_table,
+    parse_float,
+    parse_frame,
+    parse_label,
+    same_values,
+)
 
 __all__ = [
     "PeoplePoints3D",
@@ -90,8 +97,6 @@ _PERSON = "person"
 _SIGMA = "sigma"
 _HEADER_HINT = "frame, point, x, y, z"
 _NPZ_EXPECTED = "a NumPy .npz archive with an array `points3d` of shape (n_frames, n_points, 3)"
-_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
-_NPY_MAGIC = b"\x93NUMPY"
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,7 +145,7 @@ class Points3D:
             xyz = xyz.copy()
             xyz[partial] = np.nan
         frames = _as_frames(self.frames, n_frames)
-        _check_frames(frames)
+        check_frames(frames)
         if isinstance(self.points, str):
             raise InputError(
                 f"Expected `points` to be a sequence of {n_points} labels, got a string."
@@ -243,14 +248,26 @@ def by_person(xyz: ArrayLike, points: Sequence[str]) -> PeoplePoints3D:
     return PeoplePoints3D(people, keypoints, out)
 
 
-def _as_points3d_data(
+def validated_points3d(
     xyz: ArrayLike,
     frames: ArrayLike,
     points: Sequence[str],
     fps: float | None,
     units: str | None,
 ) -> Points3D:
-    """Validate a writer's arguments into a :class:`Points3D` (errors name the argument)."""
+    """Return a writer's arguments as a validated :class:`Points3D` (errors name the argument).
+
+    What the 3-D writers (CSV, NPZ, TRC, C3D) check first: ``xyz`` (n_frames, n_points, 3)
+    finite or NaN, ``frames`` (n_frames,) distinct integers, ``points`` (n_points,) distinct
+    labels (a string is refused, not split into characters), ``fps`` positive or None,
+    ``units`` a non-empty string or None.
+
+    Raises
+    ------
+    InputError
+        As :class:`Points3D`, the message naming the argument (``Expected `xyz` ...``).
+
+    """
     if isinstance(points, str):
         raise InputError("Expected `points` to be a sequence of labels, got a string.")
     return Points3D(
@@ -306,7 +323,7 @@ def write_points3d_csv(
         label is not ``"N:keypoint"`` with ``people``, or the file cannot be written.
 
     """
-    checked = _as_points3d_data(points3d, frames, points, None, None)  # validates once
+    checked = validated_points3d(points3d, frames, points, None, None)  # validates once
     spread = None if sigma is None else np.asarray(sigma, dtype=np.float64)
     if spread is not None and spread.shape != checked.xyz.shape[:2]:
         raise InputError(
@@ -317,12 +334,12 @@ def write_points3d_csv(
         _write_people_csv(path, checked, spread)
         return
     xyz, frame_numbers, labels = checked.xyz, checked.frames, checked.points
-    _check_labels(labels, "points")
-    _check_frames(frame_numbers)
+    check_labels(labels, "points")
+    check_frames(frame_numbers)
     reconstructed: NDArray[np.bool_] = ~np.any(np.isnan(xyz), axis=-1)
     keep = reconstructed
     values = xyz[keep]
-    columns = [_format_floats(values[:, k]) for k in range(3)]
+    columns = [format_floats(values[:, k]) for k in range(3)]
     header: tuple[str, ...] = _COLUMNS
     if spread is not None:
         columns.append(_sigma_text(spread[keep]))
@@ -338,7 +355,7 @@ def write_points3d_csv(
 def _sigma_text(values: NDArray[np.float64]) -> list[str]:
     """Format the sigma column: shortest round-tripping numbers, empty where NaN."""
     finite = np.isfinite(values)
-    text = _format_floats(np.where(finite, values, 0.0))
+    text = format_floats(np.where(finite, values, 0.0))
     return [t if ok else "" for t, ok in zip(text, finite.tolist(), strict=True)]
 
 
@@ -348,8 +365,8 @@ def _write_people_csv(
     """Write the ``person,frame,point,x,y,z`` file of :func:`write_points3d_csv`."""
     from mvfactor.people.layout import split_person_point
 
-    _check_labels(checked.points, "points")
-    _check_frames(checked.frames)
+    check_labels(checked.points, "points")
+    check_frames(checked.frames)
     split = [split_person_point(label) for label in checked.points]
     order = sorted(range(len(split)), key=lambda j: split[j][0])  # stable: keypoint order kept
     xyz = checked.xyz[:, order]
@@ -360,7 +377,7 @@ def _write_people_csv(
     rank = np.lexsort((cells[:, 1], cells[:, 0], person_of[cells[:, 1]]))
     cells = cells[rank]
     values = xyz[cells[:, 0], cells[:, 1]]
-    columns = [_format_floats(values[:, k]) for k in range(3)]
+    columns = [format_floats(values[:, k]) for k in range(3)]
     header: tuple[str, ...] = (_PERSON, *_COLUMNS)
     if sigma is not None:
         columns.append(_sigma_text(sigma[:, order][cells[:, 0], cells[:, 1]]))
@@ -401,7 +418,7 @@ def read_points3d_csv(path: PathLike) -> Points3D:
         the line and what was expected.
 
     """
-    name, columns, rows = _open_table(path, _COLUMNS, (_PERSON,), _HEADER_HINT)
+    name, columns, rows = open_table(path, _COLUMNS, (_PERSON,), _HEADER_HINT)
     i_frame, i_point, i_x, i_y, i_z = (columns[c] for c in _COLUMNS)
     i_person = columns.get(_PERSON)
     point_index: dict[str, int] = {}
@@ -412,21 +429,21 @@ def read_points3d_csv(path: PathLike) -> Points3D:
     lines: list[int] = []
     for line, row in rows:
         where = f"{name}, line {line}"
-        frame = _parse_frame(row[i_frame], "frame", where)
-        point = _parse_label(row[i_point], "point", where)
+        frame = parse_frame(row[i_frame], "frame", where)
+        point = parse_label(row[i_point], "point", where)
         if i_person is not None:
             point = _person_label(row[i_person], point, where)
         value = (
-            _parse_float(row[i_x], "x", where),
-            _parse_float(row[i_y], "y", where),
-            _parse_float(row[i_z], "z", where),
+            parse_float(row[i_x], "x", where),
+            parse_float(row[i_y], "y", where),
+            parse_float(row[i_z], "z", where),
         )
         if any(math.isnan(c) for c in value):
             value = (math.nan, math.nan, math.nan)
         p = point_index.setdefault(point, len(point_index))
         earlier = first_row.get((frame, p))
         if earlier is not None:
-            if not _same_values(values[earlier], value):
+            if not same_values(values[earlier], value):
                 raise InputError(
                     f"{where}: conflicting duplicate of line {lines[earlier]} for frame "
                     f"{frame}, point {point!r}."
@@ -576,7 +593,7 @@ def write_points3d_npz(
         with ``people``, or the file cannot be written.
 
     """
-    data = _as_points3d_data(xyz, frames, points, fps, units)
+    data = validated_points3d(xyz, frames, points, fps, units)
     for label in data.points:
         if "\x00" in label:
             raise InputError(
@@ -630,10 +647,10 @@ def read_points3d_npz(path: PathLike) -> Points3D:
         path, _NPZ_EXPECTED, "points3d", "(n_frames, n_points, 3) coordinates"
     ) as archive:
         keys = set(archive.files)
-        xyz = _numeric(name, "points3d", _get(name, archive, "points3d"))
+        xyz = array_numbers(name, "points3d", archive_array(name, archive, "points3d"))
         people: tuple[int, ...] | None = None
         if "individuals" in keys:
-            people = _individuals(name, _get(name, archive, "individuals"), xyz)
+            people = _individuals(name, archive_array(name, archive, "individuals"), xyz)
             xyz = xyz.reshape(xyz.shape[0], -1, 3)
         if xyz.ndim != 3 or xyz.shape[-1] != 3:
             raise InputError(
@@ -643,7 +660,7 @@ def read_points3d_npz(path: PathLike) -> Points3D:
         n_frames, n_points, _ = xyz.shape
         frames = np.arange(n_frames, dtype=np.int64)
         if "frames" in keys:
-            frames = _frames(name, _get(name, archive, "frames"), n_frames)
+            frames = array_frames(name, archive_array(name, archive, "frames"), n_frames)
         points = tuple(f"point{i}" for i in range(n_points))
         if people is not None:
             from mvfactor.people.layout import person_points
@@ -651,22 +668,24 @@ def read_points3d_npz(path: PathLike) -> Points3D:
             n_keypoints = n_points // max(len(people), 1)
             keypoints = tuple(f"point{i}" for i in range(n_keypoints))
             if "points" in keys:
-                keypoints = _labels(
-                    name, "points", _get(name, archive, "points"), n_keypoints, "keypoint"
+                keypoints = array_labels(
+                    name, "points", archive_array(name, archive, "points"), n_keypoints, "keypoint"
                 )
             points = person_points(people, keypoints)
         elif "points" in keys:
-            points = _labels(name, "points", _get(name, archive, "points"), n_points, "point")
+            points = array_labels(
+                name, "points", archive_array(name, archive, "points"), n_points, "point"
+            )
         fps = None
         if "fps" in keys:
-            fps = _fps(name, _get(name, archive, "fps"))
+            fps = array_fps(name, archive_array(name, archive, "fps"))
         units = None
         if "units" in keys:
-            units = _units(name, _get(name, archive, "units"))
+            units = _units(name, archive_array(name, archive, "units"))
     try:
         return Points3D(xyz=xyz, frames=frames, points=points, fps=fps, units=units)
     except InputError as exc:
-        raise _prefixed(name, exc) from None
+        raise file_error(name, exc) from None
 
 
 _INDIVIDUAL = "person"
@@ -679,7 +698,7 @@ def _individuals(name: str, array: NDArray[Any], xyz: NDArray[np.float64]) -> tu
             f"{name}: has `individuals`, so expected array `points3d` to have shape "
             f"(n_frames, n_individuals, n_keypoints, 3), got {xyz.shape}."
         )
-    names = _labels(name, "individuals", array, xyz.shape[1], "individual")
+    names = array_labels(name, "individuals", array, xyz.shape[1], "individual")
     people: list[int] = []
     for label in names:
         number = label.removeprefix(_INDIVIDUAL)

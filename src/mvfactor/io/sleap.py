@@ -50,7 +50,6 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike
-from mvfactor.io.generic_csv import _read_bytes
 from mvfactor.io.multiview import (
     ViewDetections,
     ViewTracks,
@@ -59,6 +58,7 @@ from mvfactor.io.multiview import (
     stack_views,
     view_names_from_files,
 )
+from mvfactor.io.text import read_bytes
 from mvfactor.tracks import Tracks
 
 if TYPE_CHECKING:
@@ -189,7 +189,7 @@ def _read_view_detections(path: Path, view_name: str) -> ViewDetections:
 
 def _read_view(path: Path, view_name: str, track: str | int | None) -> ViewTracks:
     name = os.fspath(path)
-    _read_bytes(path, _EXPECTED, size=0)  # a clear message for a missing file or a folder
+    read_bytes(path, _EXPECTED, size=0)  # a clear message for a missing file or a folder
     try:
         import h5py  # type: ignore[import-untyped]
     except ImportError:

@@ -59,14 +59,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, atomic_write
-from mvfactor.io.generic_csv import (
-    _is_blank,
-    _parse_float,
-    _parse_frame,
-    _prefixed,
-    _read_text,
+from mvfactor.io.points3d import Points3D, validated_points3d
+from mvfactor.io.text import (
+    file_error,
+    is_blank,
+    parse_float,
+    parse_frame,
+    read_text,
 )
-from mvfactor.io.points3d import Points3D, _as_points3d_data
 
 __all__ = ["read_trc", "write_trc"]
 
@@ -131,7 +131,7 @@ def write_trc(
         file cannot be written.
 
     """
-    data = _as_points3d_data(xyz, frames, points, fps, units)
+    data = validated_points3d(xyz, frames, points, fps, units)
     if data.fps is None:
         raise InputError("Expected `fps` to be a positive number (the TRC DataRate), got None.")
     if data.units is None or any(c.isspace() for c in data.units):
@@ -216,7 +216,7 @@ def read_trc(path: PathLike) -> Points3D:
 
     """
     name = os.fspath(path)
-    text = _read_text(path, _EXPECTED)
+    text = read_text(path, _EXPECTED)
     lines = [line.rstrip("\r") for line in text.split("\n")]
     if not any(line.strip() for line in lines):
         raise InputError(f"{name}: the file is empty; expected {_EXPECTED}.")
@@ -246,7 +246,7 @@ def read_trc(path: PathLike) -> Points3D:
         )
     header = dict(zip(_KEYS, values, strict=True))
     where = f"{name}, line 3"
-    fps = _parse_float(header["DataRate"], "DataRate", where)
+    fps = parse_float(header["DataRate"], "DataRate", where)
     if not fps > 0:  # also NaN (an empty or 'nan' DataRate)
         raise InputError(
             f"{where}: expected a positive frame rate for `DataRate`, got {header['DataRate']!r}."
@@ -310,13 +310,13 @@ def read_trc(path: PathLike) -> Points3D:
                 "one row per frame up to the end of the file."
             )
         fields = line.split("\t")
-        if len(fields) < n_fields or (len(fields) > n_fields and not _is_blank(fields[n_fields:])):
+        if len(fields) < n_fields or (len(fields) > n_fields and not is_blank(fields[n_fields:])):
             raise InputError(
                 f"{where}: expected {n_fields} tab-separated fields (Frame#, Time and X, Y, Z "
                 f"of {n_markers} markers), got {len(fields)}."
             )
-        frame = _parse_frame(fields[0], "Frame#", where)
-        time = _parse_float(fields[1], "Time", where)
+        frame = parse_frame(fields[0], "Frame#", where)
+        time = parse_float(fields[1], "Time", where)
         if math.isnan(time):
             raise InputError(f"{where}: expected a time in seconds in column `Time`, got none.")
         earlier = first_line.get(frame)
@@ -349,7 +349,7 @@ def read_trc(path: PathLike) -> Points3D:
             units=units,
         )
     except InputError as exc:
-        raise _prefixed(name, exc) from None
+        raise file_error(name, exc) from None
 
 
 def _fields(line: str) -> list[str]:
@@ -377,7 +377,7 @@ def _parse_coordinates(fields: list[str], where: str) -> list[float]:
     """X, Y, Z of every marker; empty or 'nan' is NaN, anything else must be a finite number."""
     try:
         if any("_" in field for field in fields):
-            raise ValueError  # float() would take '1_0'; _parse_float says why not
+            raise ValueError  # float() would take '1_0'; parse_float says why not
         values = [float(field) for field in fields]
     except ValueError:
         values = []
@@ -386,5 +386,5 @@ def _parse_coordinates(fields: list[str], where: str) -> list[float]:
     parsed: NDArray[np.float64] = np.empty(len(fields))
     for k, field in enumerate(fields):
         column = f"{'XYZ'[k % 3]}{k // 3 + 1}"
-        parsed[k] = _parse_float(field, column, where)
+        parsed[k] = parse_float(field, column, where)
     return parsed.tolist()

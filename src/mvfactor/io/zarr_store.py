@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import final_folder
+from mvfactor.optional import require_dask
 
 __all__ = ["is_zarr_path", "read_tracks_zarr", "write_points3d_zarr", "write_tracks_zarr"]
 
@@ -74,9 +75,9 @@ def read_tracks_zarr(path: str | os.PathLike[str], chunk_frames: int | None = No
 
     """
     zarr = _zarr()
-    from mvfactor.chunked import _dask, as_chunked_tracks
+    from mvfactor.chunked import as_chunked_tracks
 
-    da = _dask().array
+    da = require_dask().array
     where = Path(path).absolute()  # the workers of a running scheduler have another cwd
     if not where.exists():
         raise InputError(f"{path}: not found; expected a zarr store of tracks.")
@@ -229,9 +230,7 @@ def write_points3d_zarr(
 
     """
     zarr = _zarr()
-    from mvfactor.chunked import _dask
-
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     target = Path(path).absolute()  # written by workers that may have another cwd
     folder = target.parent
@@ -466,6 +465,4 @@ def reconstruct_to_zarr(
 
 
 def _dask_isnan(values: Any) -> Any:
-    from mvfactor.chunked import _dask
-
-    return _dask().array.isnan(values)
+    return require_dask().array.isnan(values)

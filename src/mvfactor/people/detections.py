@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
-from mvfactor.tracks import Tracks, _as_float_array, _given
+from mvfactor.tracks import Tracks, as_float_array, given_labels
 
 __all__ = ["Detections"]
 
@@ -64,7 +64,7 @@ class Detections:
     fps: float | None = None
 
     def __post_init__(self) -> None:
-        xy = _as_float_array(self.xy, "detections")
+        xy = as_float_array(self.xy, "detections")
         if xy.ndim != 5 or xy.shape[-1] != 2:
             raise InputError(
                 "Expected `detections` to have shape (n_views, n_frames, n_slots, n_points, "
@@ -79,7 +79,7 @@ class Detections:
             xy[half] = np.nan
         confidence = self.confidence
         if confidence is not None:
-            confidence = _as_float_array(confidence, "confidence")
+            confidence = as_float_array(confidence, "confidence")
             if confidence.shape != xy.shape[:4]:
                 raise InputError(
                     "Expected `confidence` to have shape (n_views, n_frames, n_slots, "
@@ -105,8 +105,8 @@ class Detections:
             xy[:, :, :1].reshape(xy.shape[0], xy.shape[1], -1, 2)
             if xy.shape[2]
             else np.full((xy.shape[0], xy.shape[1], xy.shape[3], 2), np.nan),
-            views=cast(tuple[str, ...], _given(self.views) or ()),
-            points=cast(tuple[str, ...], _given(self.points) or ()),
+            views=cast(tuple[str, ...], given_labels(self.views) or ()),
+            points=cast(tuple[str, ...], given_labels(self.points) or ()),
             frames=self.frames,
             fps=self.fps,
         )
