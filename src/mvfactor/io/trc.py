@@ -216,7 +216,25 @@ def read_trc(path: PathLike) -> Points3D:
 
     """
     name = os.fspath(path)
-    text = read_text(path, _EXPECTED)
+    lines = _trc_lines(name, read_text(path, _EXPECTED))
+    fps, n_frames, n_markers, units = _header_values(name, lines)
+    markers = _marker_names(name, lines, n_markers)
+    frames, rows = _data_rows(name, lines, n_markers, n_frames)
+    xyz = np.asarray(rows, dtype=np.float64).reshape(len(rows), n_markers, 3)
+    try:
+        return Points3D(
+            xyz=xyz,
+            frames=np.asarray(frames, dtype=np.int64),
+            points=tuple(markers),
+            fps=fps,
+            units=units,
+        )
+    except InputError as exc:
+        raise file_error(name, exc) from None
+
+
+def _trc_lines(name: str, text: str) -> list[str]:
+    """Split a TRC file into lines (CRLF endings accepted); check line 1 and the header length."""
     lines = [line.rstrip("\r") for line in text.split("\n")]
     if not any(line.strip() for line in lines):
         raise InputError(f"{name}: the file is empty; expected {_EXPECTED}.")
@@ -231,6 +249,11 @@ def read_trc(path: PathLike) -> Points3D:
             f"{_HEADER_LINES}: PathFileType, the keys, their values, the marker names and "
             f"X1 Y1 Z1...); expected {_EXPECTED}."
         )
+    return lines
+
+
+def _header_values(name: str, lines: list[str]) -> tuple[float, int, int, str]:
+    """Return ``DataRate``, ``NumFrames``, ``NumMarkers`` and ``Units`` of lines 2 and 3."""
     keys = _fields(lines[1])
     if tuple(keys) != _KEYS:
         hint = " (the fields must be separated by tabs)" if "\t" not in lines[1] else ""
@@ -253,8 +276,11 @@ def read_trc(path: PathLike) -> Points3D:
         )
     n_frames = _parse_count(header["NumFrames"], "NumFrames", where)
     n_markers = _parse_count(header["NumMarkers"], "NumMarkers", where)
-    units = header["Units"]
+    return fps, n_frames, n_markers, header["Units"]
 
+
+def _marker_names(name: str, lines: list[str], n_markers: int) -> list[str]:
+    """Return the marker names of line 4; check them and the coordinate labels of line 5."""
     labels = [field.strip() for field in lines[3].split("\t")]
     if labels[:2] != ["Frame#", "Time"]:
         raise InputError(
@@ -288,7 +314,18 @@ def read_trc(path: PathLike) -> Points3D:
             f"{name}, line 5: expected the coordinate labels X1 Y1 Z1 ... X{n_markers} "
             f"Y{n_markers} Z{n_markers}, got {got} where {want} belongs."
         )
+    return markers
 
+
+def _data_rows(
+    name: str, lines: list[str], n_markers: int, n_frames: int
+) -> tuple[list[int], list[list[float]]]:
+    """Return the frame numbers and the coordinates (3 per marker) of the data rows.
+
+    Blank lines before the first row and after the last are skipped; one between rows is
+    refused (OpenSim stops reading there), as are a repeated frame number and a count of
+    rows other than ``NumFrames``.
+    """
     n_fields = 2 + 3 * n_markers
     frames: list[int] = []
     rows: list[list[float]] = []
@@ -339,17 +376,7 @@ def read_trc(path: PathLike) -> Points3D:
             f"{name}, line 3: NumFrames is {n_frames} but the file has {len(rows)} data rows "
             f"(lines {data_lines[0]}-{data_lines[-1]})."
         )
-    xyz = np.asarray(rows, dtype=np.float64).reshape(len(rows), n_markers, 3)
-    try:
-        return Points3D(
-            xyz=xyz,
-            frames=np.asarray(frames, dtype=np.int64),
-            points=tuple(markers),
-            fps=fps,
-            units=units,
-        )
-    except InputError as exc:
-        raise file_error(name, exc) from None
+    return frames, rows
 
 
 def _fields(line: str) -> list[str]:
