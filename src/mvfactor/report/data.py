@@ -166,7 +166,12 @@ def result_skeleton(result: ResultFolder) -> tuple[str | None, tuple[tuple[int, 
 
 
 def _person_of(result: ResultFolder) -> list[int]:
-    """Return, for each point of a result of several people, the index of its person."""
+    """Return, for each point of a result of several people, the index of its person.
+
+    The index into ``result.people`` (0, 1, ...), for the page's colours; not
+    :func:`mvfactor.reconstruct.people_of_points`, which gives the person's number (1, 2,
+    ...) and None when the labels name one person only.
+    """
     from mvfactor.people.layout import split_person_point
 
     people = list(result.people or ())
