@@ -17,6 +17,7 @@ from mvfactor.cameras import AffineCamera
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.result_folder import ResultFolder
 from mvfactor.report.data import MAX_FRAMES, is_metric, person_colour, result_skeleton
+from mvfactor.vocabulary import length_unit
 
 
 def escape(value: Any) -> str:
@@ -364,8 +365,6 @@ def points_uncertainty_html(summary: dict[str, Any]) -> str:
     uncertainty = (summary.get("points3d") or {}).get("uncertainty")
     if not uncertainty:
         return '<p class="note">No 3-D uncertainty was computed for this result.</p>'
-    from mvfactor.reconstruct import length_unit
-
     unit = length_unit(str(uncertainty.get("units") or ""))
     per = uncertainty.get("per_keypoint") or {}
     values = [v.get("median") for v in per.values()]
