@@ -66,6 +66,7 @@ from mvfactor.affine.robust import JUMP_WINDOW
 from mvfactor.affine.stage import affine_cameras, placement
 from mvfactor.errors import InputError
 from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.optional import require_dask
 from mvfactor.result import Reconstruction
 from mvfactor.skeletons import bone_indices, mirror_pairs
 from mvfactor.vocabulary import (
@@ -100,8 +101,6 @@ DEFAULT_CHUNK_FRAMES = 10_000
 #: The robust path's temporal jump test reads this many frames either side of a block.
 _OVERLAP = JUMP_WINDOW
 
-_INSTALL = 'install the Dask extra: pip install "mvfactor[dask]"'
-
 
 def is_dask(value: object) -> bool:
     """Return whether ``value`` is a Dask collection (told without importing Dask)."""
@@ -114,15 +113,6 @@ def is_chunked(value: object) -> bool:
     A Dask array or :class:`ChunkedTracks` (told without importing Dask).
     """
     return is_dask(value) or isinstance(value, ChunkedTracks)
-
-
-def _dask() -> Any:
-    try:
-        import dask
-        import dask.array
-    except ImportError:
-        raise InputError(f"Chunked (Dask) tracks need Dask: {_INSTALL}.") from None
-    return dask
 
 
 #: Tracks above this many bytes make the process return freed memory to the system.
@@ -209,7 +199,7 @@ class ChunkedTracks:
 
     def gather(self, frames: NDArray[np.intp]) -> tuple[FloatArray, FloatArray | None]:
         """Read some frames into memory: ``xy`` and ``confidence`` of those frames."""
-        dask = _dask()
+        dask = require_dask()
         index = np.asarray(frames, dtype=np.intp)
         parts = [self.xy[:, index]]
         if self.confidence is not None:
@@ -253,9 +243,9 @@ def as_chunked_tracks(
         Wrong shapes, or labels that do not match them.
 
     """
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
-    from mvfactor.tracks import _given, _labels
+    from mvfactor.tracks import as_labels, given_labels
 
     if isinstance(tracks, ChunkedTracks):
         views = tracks.views if views is None else views
@@ -308,8 +298,8 @@ def as_chunked_tracks(
     return ChunkedTracks(
         xy=xy,
         confidence=confidence,
-        views=_labels(_given(views), n_views, "view", "views"),
-        points=_labels(_given(points), n_points, "point", "points"),
+        views=as_labels(given_labels(views), n_views, "view", "views"),
+        points=as_labels(given_labels(points), n_points, "point", "points"),
         frames=frame_numbers,
         fps=None if fps is None else float(fps),
     )
@@ -566,7 +556,7 @@ def _triangulated_sums_block(
 
 def _blocks(tracks: ChunkedTracks, overlap: bool = False) -> list[tuple[Any, Any, Any]]:
     """Delayed (xy, confidence, frame index) per block, overlapped by 2 frames if asked."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     xy, conf = tracks.xy, tracks.confidence
     index = da.arange(tracks.n_frames, chunks=(xy.chunks[1],), dtype=np.int64)
@@ -579,7 +569,7 @@ def _blocks(tracks: ChunkedTracks, overlap: bool = False) -> list[tuple[Any, Any
 
 
 def _overlapped(tracks: ChunkedTracks) -> tuple[Any, Any, Any]:
-    da = _dask().array
+    da = require_dask().array
     xy, conf = tracks.xy, tracks.confidence
     index = da.arange(tracks.n_frames, chunks=(xy.chunks[1],), dtype=np.int64)
     if len(xy.chunks[1]) == 1:
@@ -598,7 +588,7 @@ def _scan(
     tracks: ChunkedTracks, min_confidence: float, extra: Sequence[Any] = ()
 ) -> tuple[_Scan, list[Any]]:
     """Pass 1 over every block (and any other Dask values, computed in the same pass)."""
-    dask = _dask()
+    dask = require_dask()
     scan = dask.delayed(_scan_block, pure=True)
     parts = [scan(x, c, min_confidence, CHUNK_COLUMNS) for x, c, _ in _blocks(tracks)]
     values = dask.compute(*parts, *extra)
@@ -750,7 +740,7 @@ def _rms(sq_sum: FloatArray, count: FloatArray) -> FloatArray:
 
 def _plain(data: ChunkedTracks, camera: str, min_confidence: float, scan: _Scan) -> Reconstruction:
     """Algorithm S on the complete columns; the others triangulated (pass 2, lazy)."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     if scan.n_complete == 0:
         check_columns(0)
@@ -817,7 +807,7 @@ def _robust(
     scan: _Scan,
 ) -> Reconstruction:
     """Run the robust Algorithm S: model on the gathered frames, then every block with it."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     from mvfactor.affine.robust import check_views, fit_robust_model, normalise_cameras
 
@@ -916,7 +906,7 @@ def _triangulated(
     sigma: float | None = None,
 ) -> Reconstruction:
     """Every block triangulated with fixed pinhole cameras (lazy) and the error sums."""
-    dask = _dask()
+    dask = require_dask()
     da = dask.array
     from mvfactor.triangulation import check_cameras
 
