@@ -408,15 +408,15 @@ def test_in_ci_a_missing_browser_fails_the_browser_test(shared_data, tmp_path):
 
 
 def test_the_world_row_says_what_was_done():
-    from mvfactor.report import _world_text
+    from mvfactor.report import world_text
 
     said = "assumed from average adult proportions, about ±10%"
     assumed = {"up": "auto", "up_axis": "y", "scale": f"{said}: the limbs' lengths set to ..."}
-    assert _world_text(assumed) == (
+    assert world_text(assumed) == (
         "levelled, Y up; metres assumed from average adult proportions, about ±10%"
     )
     kept = {"up": "none", "scale": "the calibration file's unit"}
-    assert _world_text(kept, "calibrated") == "the calibration file's world and unit"
+    assert world_text(kept, "calibrated") == "the calibration file's world and unit"
     plain = {"up": "none", "scale": "arbitrary: give a known length"}
-    assert _world_text(plain, "weak-perspective").startswith("camera 1's axes")
-    assert _world_text(plain, "weak-perspective").endswith("; scale arbitrary")
+    assert world_text(plain, "weak-perspective").startswith("camera 1's axes")
+    assert world_text(plain, "weak-perspective").endswith("; scale arbitrary")

@@ -135,7 +135,11 @@ def _figures(
 ) -> list[Path]:
     from matplotlib.figure import Figure
 
-    from mvfactor.plots import plot_recovered_points, plot_relative_error, plot_stick_figures
+    from mvfactor.report.plots import (
+        plot_recovered_points,
+        plot_relative_error,
+        plot_stick_figures,
+    )
 
     written = []
     s_result = results["S"]

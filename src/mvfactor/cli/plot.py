@@ -48,7 +48,7 @@ def plot(
     reprojection error per keypoint and frame, the singular values, as PNG and/or SVG;
     and motion.gif (or .mp4), the stick figure moving, seen from the front and the side.
     """
-    from mvfactor.figures import write_figures
+    from mvfactor.report.figures import write_figures
 
     written, notes = write_figures(
         outdir, out, formats=formats or ("png",), animation=animation, max_frames=max_frames

@@ -65,6 +65,3 @@ __all__ = [
     "world_text",
     "write_report",
 ]
-
-#: The name :func:`world_text` had when the report was one module (kept for old imports).
-_world_text = world_text
