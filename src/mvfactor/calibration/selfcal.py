@@ -338,13 +338,10 @@ def self_calibrate(
     intrinsics = Intrinsics() if intrinsics is None else intrinsics
     weights = np.ones(xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     weights = np.where(np.isnan(xy[..., 0]), 0.0, weights)
-    observed = weights > 0
-    frames = calibration_frames(observed, max_frames)
+    frames = calibration_frames(weights > 0, max_frames)
     if frames.size == 0:
         raise FactorizationError("No frame has a point seen by two views: nothing to calibrate.")
-    estimate_principal: bool | str = intrinsics.principal_point
     if image_sizes is None:
-        estimate_principal = True
         warnings.warn(
             "No image size given: the principal points are estimated from the detections, "
             "which determine them poorly; give the image size (--image-size W H) to fix them "
@@ -352,6 +349,105 @@ def self_calibrate(
             DegenerateDataWarning,
             stacklevel=3,
         )
+    images = _images(xy, image_sizes, known_intrinsics)
+    # "auto" sharing: one focal length for cameras of one image size, tested below
+    share_auto = intrinsics.shared == AUTO and not intrinsics.fixed and len(views) > 1
+    same_size = image_sizes is not None and len({tuple(size) for size in image_sizes}) == 1
+    model = replace(
+        intrinsics,
+        principal_point=True if image_sizes is None else intrinsics.principal_point,
+        shared=same_size if intrinsics.shared == AUTO else bool(intrinsics.shared),
+    )
+    model, steps = automatic_base(model)  # "auto": start simple, grow below
+    adjust = _Adjuster(
+        xy[:, frames], weights[:, frames], model, images, bones, bone_weight, huber_px,
+        max_iterations,
+    )  # fmt: skip
+    # the hypotheses are scored on the same observations of a few frames, so that their
+    # costs compare and the probing stays cheap
+    probe_frames = calibration_frames(adjust.weights > 0, PROBE_FRAMES)
+    hypotheses = _start_hypotheses(
+        (affine_rotations, affine_scales, affine_offsets, affine_points),
+        frames, probe_frames, adjust, images, known_intrinsics is not None,
+    )  # fmt: skip
+    probe = _probe_starts(adjust, hypotheses, probe_frames)
+    n_affine = sum(name.startswith("affine") for name, _, _ in hypotheses)
+    costs = probe.costs[:2] if n_affine else np.full(2, np.nan)
+    ranked = [
+        int(i) for i in np.argsort(probe.costs, kind="stable") if np.isfinite(probe.costs[i])
+    ]
+    if not ranked:
+        raise FactorizationError("No start hypothesis could be adjusted.")
+    limit = AFFINE_LIMIT * float(np.max(images.sizes))
+    bundle, kept = _refine_best(adjust, hypotheses, probe, ranked, views, limit)
+    if kept != ranked[0]:
+        warnings.warn(
+            f"The start that fitted best after {PROBE_ITERATIONS} iterations "
+            f"({hypotheses[ranked[0]][0]}) ended beyond the affine limit; the next one "
+            f"({hypotheses[kept][0]}) was kept. The detections may hold gross errors (a "
+            "camera following another person); check the calibration.",
+            DegenerateDataWarning,
+            stacklevel=3,
+        )
+    bundle, model, chosen = _choose_intrinsics(adjust, bundle, model, steps, share_auto)
+    advice: tuple[str, ...] = ()
+    if np.any(bundle.cameras.focal > limit):
+        advice = (affine_limit_advice(),)
+        sentence = advice[0][0].upper() + advice[0][1:] + "."
+        warnings.warn(sentence, DegenerateDataWarning, stacklevel=3)
+    size_list = [(int(w), int(h)) for w, h in np.round(images.sizes)]
+    uncertainty = camera_uncertainty(
+        bundle,
+        adjust.xy,
+        adjust.weights,
+        model,
+        views,
+        huber_px=huber_px,
+        principal_prior_px=images.principal_prior if model.principal_point else None,
+    )
+    return SelfCalibration(
+        cameras=bundle.cameras.to_cameras(views, size_list),
+        frames=frames,
+        mirror_costs=costs,
+        mirrored=kept == 1 if kept < n_affine else bool(costs[1] < costs[0]),
+        bundle=bundle,
+        principal_point_estimated=bool(model.principal_point),
+        uncertainty=uncertainty,
+        model=model,
+        model_steps=tuple(chosen),
+        start_costs=tuple(
+            (name, float(cost)) for (name, _, _), cost in zip(hypotheses, probe.costs, strict=True)
+        ),
+        start_kept=hypotheses[kept][0],
+        advice=advice,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Images:
+    """What the self-calibration knows of the images, per camera.
+
+    ``sizes`` (F, 2): width and height, pixels (without them: twice the detections' largest
+    coordinates); ``principal`` (F, 2): the principal points' start (the image centre, or
+    the centre of the detections, or the known ones); ``focal_guess``: f0, the larger image
+    side (or each camera's known focal length, (F,)); ``principal_prior``: the standard
+    deviation of the principal points' prior, pixels (weak, the image size, when the start
+    is the detections' centre).
+    """
+
+    sizes: FloatArray
+    principal: FloatArray
+    focal_guess: float | FloatArray
+    principal_prior: float
+
+
+def _images(
+    xy: FloatArray,
+    image_sizes: list[tuple[int, int]] | None,
+    known_intrinsics: tuple[FloatArray, FloatArray] | None,
+) -> _Images:
+    """Return the image sizes, principal points and focal guess (see :class:`_Images`)."""
+    if image_sizes is None:
         low = np.nanmin(xy, axis=(1, 2))
         high = np.nanmax(xy, axis=(1, 2))
         principal = 0.5 * (low + high)
@@ -363,48 +459,98 @@ def self_calibrate(
     if known_intrinsics is not None:
         focal_guess = np.asarray(known_intrinsics[0], dtype=np.float64)
         principal = np.asarray(known_intrinsics[1], dtype=np.float64)
-    # "auto" sharing: one focal length for cameras of one image size, tested below
-    share_auto = intrinsics.shared == AUTO and not intrinsics.fixed and len(views) > 1
-    same_size = image_sizes is not None and len({tuple(size) for size in image_sizes}) == 1
-    shared = same_size if intrinsics.shared == AUTO else bool(intrinsics.shared)
-    model = replace(intrinsics, principal_point=estimate_principal, shared=shared)
     # without the image size the start (the detections' centre) is a guess: a weak prior
-    principal_prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))
-    sub_xy = xy[:, frames]
-    sub_weights = weights[:, frames]
-    reflect = np.array([1.0, 1.0, -1.0])
+    prior = PRINCIPAL_PRIOR_PX if image_sizes is not None else float(np.max(sizes))
+    return _Images(sizes, principal, focal_guess, prior)
 
-    model, steps = automatic_base(model)  # "auto": start simple, grow below
 
-    def adjust(
+@dataclass(frozen=True, eq=False)
+class _Adjuster:
+    """The bundle adjustments of one self-calibration, on its calibration frames.
+
+    ``xy`` (F, k, n_points, 2) and ``weights`` (F, k, n_points): the observations of the k
+    calibration frames; ``model``: the intrinsics adjusted unless another is asked for.
+    """
+
+    xy: FloatArray
+    weights: FloatArray
+    model: Intrinsics
+    images: _Images
+    bones: tuple[tuple[int, int], ...]
+    bone_weight: float
+    huber_px: float
+    max_iterations: int
+
+    def __call__(
+        self,
         start: PinholeParameters,
         points: FloatArray,
         observations: tuple[FloatArray, FloatArray] | None = None,
-        model: Intrinsics = model,
-        sigma_px: float = huber_px,
+        model: Intrinsics | None = None,
+        sigma_px: float | None = None,
         **options: Any,
     ) -> BundleResult:
-        # on the probe frames (``observations``): no keypoint offsets, a costly refinement
+        """Adjust from ``start`` on the calibration frames, or on ``observations``.
+
+        On the probe frames (``observations`` given): no keypoint offsets, a costly
+        refinement. The principal points' prior is against data of scale ``sigma_px``
+        (default the Huber threshold): it weakens as they fit better.
+        """
+        model = self.model if model is None else model
+        sigma_px = self.huber_px if sigma_px is None else sigma_px
+        huber_px = self.huber_px
         return bundle_adjust(
             start,
             points,
-            *((sub_xy, sub_weights) if observations is None else observations),
+            *((self.xy, self.weights) if observations is None else observations),
             model,
-            bones=bones,
-            bone_weight=bone_weight,
+            bones=self.bones,
+            bone_weight=self.bone_weight,
             bias_px=model.keypoint_offsets_px if observations is None else None,
-            # a prior against data of scale sigma: it weakens as they fit better
-            principal_prior_px=principal_prior * huber_px / min(max(sigma_px, 1e-6), huber_px),
-            principal_centre=principal,
+            principal_prior_px=self.images.principal_prior
+            * huber_px
+            / min(max(sigma_px, 1e-6), huber_px),
+            principal_centre=self.images.principal,
             huber_px=huber_px,
             **options,
         )
 
-    # the hypotheses are scored on the same observations of a few frames, so that their
-    # costs compare and the probing stays cheap
-    probe_frames = calibration_frames(sub_weights > 0, PROBE_FRAMES)
-    probe_xy = sub_xy[:, probe_frames]
-    hypotheses = []
+    def readjust(
+        self, result: BundleResult, candidate: Intrinsics, iterations: int = 0
+    ) -> BundleResult:
+        """Adjust ``candidate`` from an adjustment's solution, the prior at its residual scale."""
+        return self(
+            result.cameras,
+            result.points,
+            model=candidate,
+            sigma_px=_residual_scale(result, self.xy, self.weights),
+            max_iterations=iterations or self.max_iterations,
+        )
+
+
+#: A start hypothesis: its name, its cameras, its points on the probe frames.
+_Hypothesis = tuple[str, PinholeParameters, FloatArray]
+
+
+def _start_hypotheses(
+    affine: tuple[FloatArray | None, FloatArray | None, FloatArray | None, FloatArray | None],
+    frames: IntArray,
+    probe_frames: IntArray,
+    adjust: _Adjuster,
+    images: _Images,
+    known_focal: bool,
+) -> list[_Hypothesis]:
+    """Return the start hypotheses (step 1 of the module's notes), on the probe frames.
+
+    The affine start as factorized and mirrored (depth reversed: ``R -> R diag(1, 1, -1)``
+    on its first two rows, the points' z negated), when the factorization gave one; then
+    :func:`pinhole_from_epipolar` at each focal guess ``f0 x``
+    :data:`EPIPOLAR_FOCAL_FACTORS` (only ``f0`` when the focal lengths are known).
+    """
+    affine_rotations, affine_scales, affine_offsets, affine_points = affine
+    reflect = np.array([1.0, 1.0, -1.0])
+    probe_xy = adjust.xy[:, probe_frames]
+    hypotheses: list[_Hypothesis] = []
     if (
         affine_rotations is not None
         and affine_scales is not None
@@ -424,15 +570,18 @@ def self_calibrate(
                 )
             )
             start = pinhole_from_affine(
-                rotations, affine_scales, affine_offsets, principal, focal_guess
+                rotations, affine_scales, affine_offsets, images.principal, images.focal_guess
             )
             name = "affine mirrored" if mirrored else "affine as factorized"
             hypotheses.append((name, start, affine_points[frames][probe_frames] * flip))
     # known focal lengths need no guesses
-    for factor in EPIPOLAR_FOCAL_FACTORS if known_intrinsics is None else (1.0,):
+    for factor in (1.0,) if known_focal else EPIPOLAR_FOCAL_FACTORS:
         try:
             epipolar = pinhole_from_epipolar(
-                probe_xy, sub_weights[:, probe_frames] > 0, principal, factor * focal_guess
+                probe_xy,
+                adjust.weights[:, probe_frames] > 0,
+                images.principal,
+                factor * images.focal_guess,
             )
         except FactorizationError:
             continue  # not enough common observations: the affine hypotheses remain
@@ -445,13 +594,38 @@ def self_calibrate(
             "same rig (mvfactor calibrate), give --intrinsics if the lenses are known, or "
             "record more motion that several cameras see at once."
         )
+    return hypotheses
+
+
+@dataclass(frozen=True, eq=False)
+class _Probe:
+    """Each start hypothesis after :data:`PROBE_ITERATIONS` iterations on the probe frames.
+
+    ``frames``: the probe frames, indices into the calibration frames; ``results``: the
+    adjustments (None: not scored, or could not be adjusted); ``costs``
+    their robust costs (inf for None); ``xy``, ``weights``: the common observations they
+    were scored on (the points every scored start triangulates).
+    """
+
+    results: list[BundleResult | None]
+    costs: FloatArray
+    frames: IntArray
+    xy: FloatArray
+    weights: FloatArray
+
+
+def _probe_starts(
+    adjust: _Adjuster, hypotheses: list[_Hypothesis], probe_frames: IntArray
+) -> _Probe:
+    """Adjust every start briefly on the same observations (step 2 of the module's notes)."""
+    probe_xy = adjust.xy[:, probe_frames]
     # a start that leaves many points behind its cameras (NaN) is not scored: it would
     # shrink the observations every start is scored on
     finite = [np.isfinite(points[..., 0]) for _, _, points in hypotheses]
     coverage = np.array([np.count_nonzero(f) for f in finite])
     scored = coverage >= MIN_COVERAGE * coverage.max()
     common = np.all([f for f, ok in zip(finite, scored, strict=True) if ok], axis=0)
-    probe_weights = np.where(common[None], sub_weights[:, probe_frames], 0.0)
+    probe_weights = np.where(common[None], adjust.weights[:, probe_frames], 0.0)
     probes: list[BundleResult | None] = []
     for (name, start, points), ok in zip(hypotheses, scored, strict=True):
         if not ok:
@@ -469,114 +643,91 @@ def self_calibrate(
             )
         except FactorizationError:  # a start with points behind a camera
             probes.append(None)
-    all_costs = np.array([np.inf if p is None else p.cost for p in probes])
-    affine_names = [name for name, _, _ in hypotheses if name.startswith("affine")]
-    costs = all_costs[:2] if affine_names else np.full(2, np.nan)
-    mirrored = bool(costs[1] < costs[0])
-    ranked = [int(i) for i in np.argsort(all_costs, kind="stable") if np.isfinite(all_costs[i])]
-    if not ranked:
-        raise FactorizationError("No start hypothesis could be adjusted.")
-    limit = AFFINE_LIMIT * float(np.max(sizes))
-    # a refinement that ends at the affine limit is the sign of a wrong start when the
-    # next start ends within it (a few gross errors can make the affine limit cheaper);
-    # when every start ends there, perspective is too weak to measure
+    costs = np.array([np.inf if p is None else p.cost for p in probes])
+    return _Probe(probes, costs, probe_frames, probe_xy, probe_weights)
+
+
+def _refine_best(
+    adjust: _Adjuster,
+    hypotheses: list[_Hypothesis],
+    probe: _Probe,
+    ranked: list[int],
+    views: tuple[str, ...],
+    limit: float,
+) -> tuple[BundleResult, int]:
+    """Refine the best-probed start on all the calibration frames; return it and its index.
+
+    The best start is refined on the probe frames, its points triangulated on the others,
+    and refined on all. A refinement that ends at the affine limit (a focal length beyond
+    ``limit``) is the sign of a wrong start when the next start ends within it (a few gross
+    errors can make the affine limit cheaper), so the next of :data:`REFINED_STARTS` is then
+    tried; when every start ends there, perspective is too weak to measure and the first
+    is kept.
+    """
     for attempt, best in enumerate(ranked[:REFINED_STARTS]):
-        winner = probes[best]
+        winner = probe.results[best]
         assert winner is not None
-        if probe_frames.size < frames.size:  # on the few frames first: a third of the time
+        if probe.frames.size < adjust.xy.shape[1]:  # on the few frames first: a third of the time
             winner = adjust(
                 winner.cameras,
                 winner.points,
-                (probe_xy, probe_weights),
-                max_iterations=max_iterations,
+                (probe.xy, probe.weights),
+                max_iterations=adjust.max_iterations,
                 description=f"start: {hypotheses[best][0]}, refined",
             )
         # the frames and points the probe left out, seen through its cameras
-        points = _triangulate(winner.cameras, sub_xy, sub_weights, views, sizes)
-        probed = points[probe_frames]
-        points[probe_frames] = np.where(np.isfinite(winner.points), winner.points, probed)
-        refined = adjust(winner.cameras, points, max_iterations=max_iterations)
+        points = _triangulate(
+            winner.cameras, adjust.xy, adjust.weights, views, adjust.images.sizes
+        )
+        probed = points[probe.frames]
+        points[probe.frames] = np.where(np.isfinite(winner.points), winner.points, probed)
+        refined = adjust(winner.cameras, points, max_iterations=adjust.max_iterations)
         if attempt == 0:
             bundle, kept = refined, best
         if np.all(refined.cameras.focal <= limit):
             bundle, kept = refined, best
             break
-    if kept != ranked[0]:
-        warnings.warn(
-            f"The start that fitted best after {PROBE_ITERATIONS} iterations "
-            f"({hypotheses[ranked[0]][0]}) ended beyond the affine limit; the next one "
-            f"({hypotheses[kept][0]}) was kept. The detections may hold gross errors (a "
-            "camera following another person); check the calibration.",
-            DegenerateDataWarning,
-            stacklevel=3,
-        )
+    return bundle, kept
 
-    def readjust(result: BundleResult, candidate: Intrinsics, iterations: int = 0) -> BundleResult:
-        return adjust(
-            result.cameras,
-            result.points,
-            model=candidate,
-            sigma_px=_residual_scale(result, sub_xy, sub_weights),
-            max_iterations=iterations or max_iterations,
-        )
 
-    # one focal length or one each, decided before the distortion: a shared focal length
-    # that misfits cameras of different lenses would be taken up by distortion terms
+def _choose_intrinsics(
+    adjust: _Adjuster,
+    bundle: BundleResult,
+    model: Intrinsics,
+    steps: tuple[tuple[str, dict[str, object]], ...],
+    share_auto: bool,
+) -> tuple[BundleResult, Intrinsics, list[ModelStep]]:
+    """Choose the intrinsics the data determine (step 3, ``"auto"``) and re-adjust.
+
+    One focal length or one each, decided before the distortion: a shared focal length
+    that misfits cameras of different lenses would be taken up by distortion terms. Then
+    the distortion, principal point, aspect and skew (:func:`choose_model`). Last, the
+    principal points' prior weakens as the data fit better: again while they do (at most
+    :data:`PRIOR_ROUNDS` times, each while the residual scale still halves).
+    """
+    xy, weights, huber_px = adjust.xy, adjust.weights, adjust.huber_px
     sharing: list[ModelStep] = []
     if share_auto and model.shared:
         bundle, model, step = choose_sharing(
-            lambda result, candidate: readjust(result, candidate, TRIAL_ITERATIONS),
-            lambda result, candidate: readjust(result, candidate),
-            bundle, model, sub_xy, sub_weights,
+            lambda result, candidate: adjust.readjust(result, candidate, TRIAL_ITERATIONS),
+            adjust.readjust,
+            bundle, model, xy, weights,
         )  # fmt: skip
         sharing.append(step)
     elif share_auto:
         sharing.append(unshared_step(bundle, "the image sizes differ or are not given"))
     bundle, model, chosen = choose_model(
-        readjust, bundle, model, steps, sub_xy, sub_weights, sizes, huber_px
+        adjust.readjust, bundle, model, steps, xy, weights, adjust.images.sizes, huber_px
     )
-    chosen = [*sharing, *chosen]
-    # the principal points' prior weakens as the data fit better: again while they do
-    scale = _residual_scale(bundle, sub_xy, sub_weights)
+    scale = _residual_scale(bundle, xy, weights)
     for _ in range(PRIOR_ROUNDS if model.principal_point else 0):
         if not scale < huber_px:
             break
-        bundle = readjust(bundle, model)
-        scale, previous = _residual_scale(bundle, sub_xy, sub_weights), scale
+        bundle = adjust.readjust(bundle, model)
+        scale, previous = _residual_scale(bundle, xy, weights), scale
         if not scale < 0.5 * previous:
             break
-    advice: tuple[str, ...] = ()
-    if np.any(bundle.cameras.focal > limit):
-        advice = (affine_limit_advice(),)
-        sentence = advice[0][0].upper() + advice[0][1:] + "."
-        warnings.warn(sentence, DegenerateDataWarning, stacklevel=3)
-    size_list = [(int(w), int(h)) for w, h in np.round(sizes)]
-    cameras = bundle.cameras.to_cameras(views, size_list)
-    uncertainty = camera_uncertainty(
-        bundle,
-        sub_xy,
-        sub_weights,
-        model,
-        views,
-        huber_px=huber_px,
-        principal_prior_px=principal_prior if model.principal_point else None,
-    )
-    return SelfCalibration(
-        cameras=cameras,
-        frames=frames,
-        mirror_costs=costs,
-        mirrored=kept == 1 if kept < len(affine_names) else mirrored,
-        bundle=bundle,
-        principal_point_estimated=bool(model.principal_point),
-        uncertainty=uncertainty,
-        model=model,
-        model_steps=tuple(chosen),
-        start_costs=tuple(
-            (name, float(cost)) for (name, _, _), cost in zip(hypotheses, all_costs, strict=True)
-        ),
-        start_kept=hypotheses[kept][0],
-        advice=advice,
-    )
+    return bundle, model, [*sharing, *chosen]
 
 
 def affine_limit_advice() -> str:
