@@ -172,16 +172,74 @@ def pinhole_from_epipolar(
     """
     import cv2
 
-    from mvfactor.triangulation import triangulate_normalised
-
     cv2.setRNGSeed(seed)
     rng = np.random.default_rng(seed)
     n_views, n_frames, n_points = observed.shape
     focals = np.broadcast_to(np.asarray(focal, dtype=np.float64), (n_views,)).copy()
     seen = (observed & np.isfinite(xy[..., 0])).reshape(n_views, -1)
-    flat = xy.reshape(n_views, -1, 2)
+    normalised = _normalised(xy.reshape(n_views, -1, 2), seen, principal, focals, distortions)
+    threshold = threshold_px / float(np.median(focals))
+    inliers, relative = _relative_poses(normalised, seen, threshold, rng)
+    if not relative:
+        raise FactorizationError(
+            "No pair of cameras shares enough observations for its epipolar geometry."
+        )
+    rig = _Rig(
+        normalised, seen, focals, threshold_px, threshold,
+        np.tile(np.eye(3), (n_views, 1, 1)), np.zeros((n_views, 3)),
+    )  # fmt: skip
+    # the seed: the pair with the most inliers, its inlier correspondences triangulated
+    a, b = max(relative, key=lambda pair: inliers[pair])
+    rig.rotations[b], rig.translations[b], seed_inliers = relative[a, b]
+    registered = [a, b]
+    points = np.full((n_frames * n_points, 3), np.nan)
+    points[seed_inliers] = rig.triangulate(registered, seed_inliers)
+    while len(registered) < n_views:
+        best = _register_next(rig, registered, points)
+        registered.append(best)
+        # every point two registered cameras see; the seed's outliers are down-weighted now
+        everything = np.flatnonzero(np.count_nonzero(seen[registered], axis=0) >= 2)
+        points[:] = np.nan
+        points[everything] = rig.triangulate(registered, everything)
+    everything = np.flatnonzero(np.count_nonzero(seen, axis=0) >= 2)
+    # each camera again on all the points (the early ones were placed on few): one sweep
+    for _ in range(POLISH_SWEEPS):
+        points[:] = np.nan
+        points[everything] = rig.triangulate(registered, everything)
+        _polish(rig, points)
+    points[:] = np.nan
+    points[everything] = rig.triangulate(registered, everything)
+    cameras = PinholeParameters(
+        rotations=rig.rotations,
+        translations=rig.translations,
+        focal=focals,
+        principal=np.asarray(principal, dtype=np.float64).copy(),
+        distortion=np.zeros((n_views, 5)),
+    )
+    return EpipolarStart(
+        cameras=cameras,
+        points=points.reshape(n_frames, n_points, 3),
+        order=tuple(registered),
+        pair_inliers=inliers,
+    )
+
+
+def _normalised(
+    flat: FloatArray,
+    seen: BoolArray,
+    principal: FloatArray,
+    focals: FloatArray,
+    distortions: FloatArray | None,
+) -> FloatArray:
+    """Return the detections (F, m, 2) in normalised image coordinates, NaN where not seen.
+
+    ``(u - c) / f`` under the focal guess, undistorted by ``cv2.undistortPoints`` where the
+    distortion is known.
+    """
+    import cv2
+
     normalised = np.full(flat.shape, np.nan)
-    for v in range(n_views):
+    for v in range(len(focals)):
         matrix = np.array(
             [[focals[v], 0.0, principal[v, 0]], [0.0, focals[v], principal[v, 1]], [0, 0, 1]]
         )
@@ -190,11 +248,30 @@ def pinhole_from_epipolar(
             continue
         coefficients = None if distortions is None else np.asarray(distortions[v], np.float64)
         normalised[v, seen[v]] = cv2.undistortPoints(pixels, matrix, coefficients).reshape(-1, 2)
-    threshold = threshold_px / float(np.median(focals))
-    eye = np.eye(3)
+    return normalised
 
+
+#: A pair's relative pose: rotation (3, 3), unit translation (3,), its inliers' indices.
+_RelativePose = tuple[FloatArray, FloatArray, NDArray[np.intp]]
+
+
+def _relative_poses(
+    normalised: FloatArray, seen: BoolArray, threshold: float, rng: np.random.Generator
+) -> tuple[NDArray[np.int64], dict[tuple[int, int], _RelativePose]]:
+    """Estimate each camera pair's essential matrix and relative pose.
+
+    Per pair ``a < b`` with :data:`MIN_PAIR_CORRESPONDENCES` common observations (at most
+    :data:`MAX_PAIR_CORRESPONDENCES` drawn): ``cv2.findEssentialMat`` (USAC MAGSAC++,
+    ``threshold`` in normalised units), then ``cv2.recoverPose``; a pair whose inliers lie
+    mostly behind a camera has no consistent pose and is left out. Returns the inlier
+    counts (F, F) and the poses ``(R, t, inliers)`` of camera b relative to camera a.
+    """
+    import cv2
+
+    n_views = len(normalised)
+    eye = np.eye(3)
     inliers = np.zeros((n_views, n_views), dtype=np.int64)
-    relative: dict[tuple[int, int], tuple[FloatArray, FloatArray, NDArray[np.intp]]] = {}
+    relative: dict[tuple[int, int], _RelativePose] = {}
     for a in range(n_views):
         for b in range(a + 1, n_views):
             common = np.flatnonzero(seen[a] & seen[b])
@@ -221,108 +298,118 @@ def pinhole_from_epipolar(
                 np.asarray(translation, dtype=np.float64).ravel(),
                 common[kept],
             )
-    if not relative:
-        raise FactorizationError(
-            "No pair of cameras shares enough observations for its epipolar geometry."
+    return inliers, relative
+
+
+@dataclass(eq=False)
+class _Rig:
+    """The cameras being registered, in normalised coordinates (their poses change in place).
+
+    ``normalised`` (F, m, 2) and ``seen`` (F, m): the observations, the m (frame, point)
+    pairs flattened; ``focals`` (F,): the focal guess (the triangulation's pixel scale);
+    ``threshold_px`` and ``threshold``: the inlier threshold in pixels and in normalised
+    units; ``rotations`` (F, 3, 3), ``translations`` (F, 3): the world-to-camera poses.
+    """
+
+    normalised: FloatArray
+    seen: BoolArray
+    focals: FloatArray
+    threshold_px: float
+    threshold: float
+    rotations: FloatArray
+    translations: FloatArray
+
+    def triangulate(self, cameras: list[int], subset: NDArray[np.intp]) -> FloatArray:
+        """Triangulate the pairs ``subset`` (Huber-weighted) through the ``cameras``."""
+        from mvfactor.triangulation import triangulate_normalised
+
+        projections = np.concatenate(
+            [self.rotations[cameras], self.translations[cameras, :, None]], axis=2
         )
-
-    a, b = max(relative, key=lambda pair: inliers[pair])
-    rotations = np.tile(eye, (n_views, 1, 1))
-    translations = np.zeros((n_views, 3))
-    rotations[b], translations[b], seed_inliers = relative[a, b]
-    registered = [a, b]
-    points = np.full((n_frames * n_points, 3), np.nan)
-
-    def triangulate(cameras: list[int], subset: NDArray[np.intp]) -> FloatArray:
-        projections = np.concatenate([rotations[cameras], translations[cameras, :, None]], axis=2)
         return triangulate_normalised(
-            normalised[cameras][:, subset],
+            self.normalised[cameras][:, subset],
             projections,
-            seen[cameras][:, subset].astype(np.float64),
-            scales=focals[cameras],
-            huber=threshold_px,
+            self.seen[cameras][:, subset].astype(np.float64),
+            scales=self.focals[cameras],
+            huber=self.threshold_px,
         )
 
-    points[seed_inliers] = triangulate(registered, seed_inliers)
-    while len(registered) < n_views:
-        known = np.isfinite(points[:, 0])
-        candidates = [v for v in range(n_views) if v not in registered]
-        counts = [int(np.count_nonzero(known & seen[v])) for v in candidates]
-        best = candidates[int(np.argmax(counts))]
-        usable = np.flatnonzero(known & seen[best])
-        if usable.size < MIN_REGISTRATION_POINTS:
-            raise FactorizationError(
-                f"Camera {best + 1} sees only {usable.size} of the points triangulated by the "
-                "others: it cannot be registered."
-            )
-        try:
-            found, rvec, tvec, pnp_inliers = cv2.solvePnPRansac(
-                points[usable],
-                normalised[best, usable],
-                eye,
-                None,
-                iterationsCount=200,
-                reprojectionError=threshold,
-                confidence=0.999,
-                flags=cv2.SOLVEPNP_SQPNP,
-            )
-        except cv2.error as exc:
-            # OpenCV asserts on degenerate samples (SQPnP: "num_null_vectors_ <= 6" when
-            # the points are nearly collinear or coplanar): this start is not available
-            raise FactorizationError(
-                f"Camera {best + 1} could not be registered (PnP failed on degenerate points)."
-            ) from exc
-        if not found or pnp_inliers is None or len(pnp_inliers) < MIN_REGISTRATION_POINTS:
-            raise FactorizationError(f"Camera {best + 1} could not be registered (PnP failed).")
-        chosen = usable[np.asarray(pnp_inliers).ravel().astype(np.intp)]
-        rvec, tvec = cv2.solvePnPRefineLM(
-            points[chosen], normalised[best, chosen], eye, None, rvec, tvec
+
+def _register_next(rig: _Rig, registered: list[int], points: FloatArray) -> int:
+    """Register the unregistered camera that sees most triangulated points; return it.
+
+    ``cv2.solvePnPRansac`` (SQPnP) on the points (m, 3) it sees, then
+    ``cv2.solvePnPRefineLM`` on its inliers; the pose is set in ``rig``.
+    """
+    import cv2
+
+    n_views = len(rig.focals)
+    eye = np.eye(3)
+    known = np.isfinite(points[:, 0])
+    candidates = [v for v in range(n_views) if v not in registered]
+    counts = [int(np.count_nonzero(known & rig.seen[v])) for v in candidates]
+    best = candidates[int(np.argmax(counts))]
+    usable = np.flatnonzero(known & rig.seen[best])
+    if usable.size < MIN_REGISTRATION_POINTS:
+        raise FactorizationError(
+            f"Camera {best + 1} sees only {usable.size} of the points triangulated by the "
+            "others: it cannot be registered."
         )
-        rotations[best] = cv2.Rodrigues(rvec)[0]
-        translations[best] = tvec.ravel()
-        registered.append(best)
-        # every point two registered cameras see; the seed's outliers are down-weighted now
-        everything = np.flatnonzero(np.count_nonzero(seen[registered], axis=0) >= 2)
-        points[:] = np.nan
-        points[everything] = triangulate(registered, everything)
-    everything = np.flatnonzero(np.count_nonzero(seen, axis=0) >= 2)
-    # each camera again on all the points (the early ones were placed on few): one sweep
-    for _ in range(POLISH_SWEEPS):
-        points[:] = np.nan
-        points[everything] = triangulate(registered, everything)
-        for v in range(n_views):
-            usable = np.flatnonzero(np.isfinite(points[:, 0]) & seen[v])
-            residual = _pnp_residual(
-                points[usable], normalised[v, usable], rotations[v], translations[v]
-            )
-            near = usable[residual < threshold]
-            if near.size < MIN_REGISTRATION_POINTS:
-                continue
-            rvec, tvec = cv2.solvePnPRefineLM(
-                points[near],
-                normalised[v, near],
-                eye,
-                None,
-                cv2.Rodrigues(rotations[v])[0],
-                translations[v].reshape(3, 1).copy(),
-            )
-            rotations[v] = cv2.Rodrigues(rvec)[0]
-            translations[v] = tvec.ravel()
-    points[:] = np.nan
-    points[everything] = triangulate(registered, everything)
-    cameras = PinholeParameters(
-        rotations=rotations,
-        translations=translations,
-        focal=focals,
-        principal=np.asarray(principal, dtype=np.float64).copy(),
-        distortion=np.zeros((n_views, 5)),
+    try:
+        found, rvec, tvec, pnp_inliers = cv2.solvePnPRansac(
+            points[usable],
+            rig.normalised[best, usable],
+            eye,
+            None,
+            iterationsCount=200,
+            reprojectionError=rig.threshold,
+            confidence=0.999,
+            flags=cv2.SOLVEPNP_SQPNP,
+        )
+    except cv2.error as exc:
+        # OpenCV asserts on degenerate samples (SQPnP: "num_null_vectors_ <= 6" when
+        # the points are nearly collinear or coplanar): this start is not available
+        raise FactorizationError(
+            f"Camera {best + 1} could not be registered (PnP failed on degenerate points)."
+        ) from exc
+    if not found or pnp_inliers is None or len(pnp_inliers) < MIN_REGISTRATION_POINTS:
+        raise FactorizationError(f"Camera {best + 1} could not be registered (PnP failed).")
+    chosen = usable[np.asarray(pnp_inliers).ravel().astype(np.intp)]
+    rvec, tvec = cv2.solvePnPRefineLM(
+        points[chosen], rig.normalised[best, chosen], eye, None, rvec, tvec
     )
-    return EpipolarStart(
-        cameras=cameras,
-        points=points.reshape(n_frames, n_points, 3),
-        order=tuple(registered),
-        pair_inliers=inliers,
-    )
+    rig.rotations[best] = cv2.Rodrigues(rvec)[0]
+    rig.translations[best] = tvec.ravel()
+    return best
+
+
+def _polish(rig: _Rig, points: FloatArray) -> None:
+    """Refine every camera's pose on all the points (m, 3) it sees within the threshold.
+
+    ``cv2.solvePnPRefineLM`` from the current pose; a camera with fewer than
+    :data:`MIN_REGISTRATION_POINTS` such points keeps its pose.
+    """
+    import cv2
+
+    eye = np.eye(3)
+    for v in range(len(rig.focals)):
+        usable = np.flatnonzero(np.isfinite(points[:, 0]) & rig.seen[v])
+        residual = _pnp_residual(
+            points[usable], rig.normalised[v, usable], rig.rotations[v], rig.translations[v]
+        )
+        near = usable[residual < rig.threshold]
+        if near.size < MIN_REGISTRATION_POINTS:
+            continue
+        rvec, tvec = cv2.solvePnPRefineLM(
+            points[near],
+            rig.normalised[v, near],
+            eye,
+            None,
+            cv2.Rodrigues(rig.rotations[v])[0],
+            rig.translations[v].reshape(3, 1).copy(),
+        )
+        rig.rotations[v] = cv2.Rodrigues(rvec)[0]
+        rig.translations[v] = tvec.ravel()
 
 
 def _pnp_residual(
