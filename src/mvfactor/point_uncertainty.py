@@ -28,11 +28,15 @@ Per point, ``sigma`` is the root mean square length of the error vector,
 ``sqrt(trace(covariance))``: for Gaussian errors the length is within 2 sigma in 95-99 %
 of cases (95 % for an error along one axis, 99 % for an isotropic one).
 
-The same propagation serves every camera model: the pinhole cameras of a
-self-calibration (their bundle adjustment's Jacobians), the affine cameras of the
+The same propagation (:func:`propagate`) serves every camera model: the pinhole cameras
+of a self-calibration (their bundle adjustment's Jacobians,
+:func:`mvfactor.calibration.uncertainty.point_sigma`), the affine cameras of the
 factorization (a rotation increment, the log scale for weak perspective, and the image
-offset per camera), and given cameras (``--calibration``: the file states no
-uncertainty of its cameras, so detection noise only, and ``source`` says so).
+offset per camera; :func:`affine_uncertainty`), and given cameras (``--calibration``: the
+file states no uncertainty of its cameras, so detection noise only, and ``source`` says
+so; :func:`given_camera_uncertainty`). :func:`propagate` is defined in
+:mod:`mvfactor.calibration.uncertainty`, beside the camera covariances it propagates (this
+module builds on that one, never the reverse), and importable from here.
 
 What it cannot know: errors the camera model does not describe (a lens it does not fit;
 perspective seen through an affine model), a detector bias common to every view, and a
@@ -49,6 +53,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from mvfactor.calibration.bundle import huber_weights
+from mvfactor.calibration.uncertainty import (
+    noise_scale,
+    parameter_covariances,
+    propagate,
+    reduced_system,
+)
 from mvfactor.cameras import AffineCamera
 from mvfactor.io.calibration import CalibratedCamera
 
@@ -73,8 +84,6 @@ WITH_CAMERAS = "detection noise and the cameras' uncertainty (estimated from the
 DETECTION_NOISE_ONLY = (
     "detection noise only: the cameras were given and their file states no uncertainty"
 )
-#: Points per block of the propagation (its arrays are points x camera parameters).
-_BLOCK = 20_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,111 +224,6 @@ def affine_gauge(rotations: FloatArray, scales: FloatArray, orthographic: bool) 
     return gauge
 
 
-def propagate(
-    observations: tuple[IntArray, IntArray, IntArray],
-    jacobians: tuple[FloatArray, FloatArray, IntArray],
-    weights: FloatArray,
-    shape: tuple[int, int],
-    points3d: FloatArray,
-    sigma_px: float,
-    camera_covariances: Sequence[FloatArray] = (),
-) -> FloatArray:
-    """Return each point's sigma, (n_frames, n_points), in the points' units.
-
-    Parameters
-    ----------
-    observations : (view, frame, point), each (m,)
-        The observations the points were triangulated from.
-    jacobians : (jc, jp, cols)
-        Camera side (m, 2, k), point side (m, 2, 3), camera columns (m, k).
-    weights : (m,) array
-        Confidence times the robust weight of each observation.
-    shape : (n_frames, n_points)
-    points3d : (n_frames, n_points, 3) array
-        The points, in the units of the Jacobians' point side.
-    sigma_px : float
-        Detection noise, pixels per coordinate (for a weight of 1).
-    camera_covariances : sequence of (n_c, n_c) arrays
-        The cameras' covariances (none for given cameras); the larger camera term of the
-        two per point is taken.
-
-    """
-    from mvfactor.calibration.bundle import scatter
-
-    view, frame, point = observations
-    jc, jp, cols = jacobians
-    n_frames, n_points = shape
-    flat = frame * n_points + point
-    keys, block = np.unique(flat, return_inverse=True)
-    block = block.ravel()
-    n_blocks = len(keys)
-    sigma = np.full(n_frames * n_points, np.nan)
-    if n_blocks == 0:
-        return sigma.reshape(shape)
-    wjp = jp * weights[:, None, None]
-    v = scatter(
-        (block[:, None] * 9 + np.arange(9)).ravel(),
-        (wjp.transpose(0, 2, 1) @ jp).ravel(),
-        n_blocks * 9,
-    ).reshape(n_blocks, 3, 3)
-    v_inverse = np.linalg.pinv(v, hermitian=True)
-    determined = np.linalg.matrix_rank(v, hermitian=True) == 3
-    own = sigma_px**2 * np.trace(v_inverse, axis1=1, axis2=2)
-    total = own
-    if camera_covariances:
-        n_c = camera_covariances[0].shape[0]
-        x = points3d.reshape(-1, 3)[keys]
-        centre = np.mean(x[determined], axis=0) if determined.any() else np.zeros(3)
-        similarity = _similarity_basis(x - centre)  # (b, 3, 7)
-        gram = np.einsum("bki,bkj->ij", similarity[determined], similarity[determined])
-        # first pass: the part of the point displacements a similarity absorbs
-        projected = np.zeros((7, n_c))
-        displacements = []
-        order = np.argsort(block, kind="stable")
-        bounds = np.searchsorted(block[order], np.arange(0, n_blocks + _BLOCK, _BLOCK))
-        for start in range(0, n_blocks, _BLOCK):
-            stop = min(start + _BLOCK, n_blocks)
-            rows = order[bounds[start // _BLOCK] : bounds[start // _BLOCK + 1]]
-            weighted = jc[rows] * weights[rows, None, None]
-            index = ((block[rows][:, None] - start) * n_c + cols[rows])[:, :, None] * 3
-            w_b = scatter(
-                (index + np.arange(3)).ravel(),
-                (weighted.transpose(0, 2, 1) @ jp[rows]).ravel(),
-                (stop - start) * n_c * 3,
-            ).reshape(stop - start, n_c, 3)
-            d = -v_inverse[start:stop] @ w_b.transpose(0, 2, 1)  # (b, 3, n_c)
-            d[~determined[start:stop]] = 0.0
-            displacements.append(d)
-            projected += similarity[start:stop].reshape(-1, 7).T @ d.reshape(-1, n_c)
-        coefficients = np.linalg.lstsq(gram, projected, rcond=None)[0]  # (7, n_c)
-        camera_terms = np.zeros(n_blocks)
-        for start, d in zip(range(0, n_blocks, _BLOCK), displacements, strict=True):
-            stop = start + len(d)
-            aligned = d - similarity[start:stop] @ coefficients
-            camera_terms[start:stop] = np.max(
-                [np.sum((aligned @ c) * aligned, axis=(1, 2)) for c in camera_covariances],
-                axis=0,
-            )
-        total = own + np.maximum(camera_terms, 0.0)
-    values = np.where(determined, np.sqrt(np.maximum(total, 0.0)), np.nan)
-    sigma[keys] = values
-    finite_points = np.isfinite(points3d[..., 0]).ravel()
-    sigma[~finite_points] = np.nan
-    return sigma.reshape(shape)
-
-
-def _similarity_basis(x: FloatArray) -> FloatArray:
-    """(b, 3, 7): a point's displacement per rotation, translation and scale of the world."""
-    basis = np.zeros((len(x), 3, 7))
-    # omega x X = -[X]x omega
-    basis[:, 0, 1], basis[:, 0, 2] = x[:, 2], -x[:, 1]
-    basis[:, 1, 0], basis[:, 1, 2] = -x[:, 2], x[:, 0]
-    basis[:, 2, 0], basis[:, 2, 1] = x[:, 1], -x[:, 0]
-    basis[:, :, 3:6] = np.eye(3)
-    basis[:, :, 6] = x
-    return basis
-
-
 def affine_uncertainty(
     cameras: Sequence[AffineCamera],
     points3d: FloatArray,
@@ -336,8 +240,6 @@ def affine_uncertainty(
     :func:`mvfactor.calibration.uncertainty.parameter_covariances`). None when too few
     observations determine the cameras.
     """
-    from mvfactor.calibration.uncertainty import parameter_covariances, reduced_system
-
     orthographic = cameras[0].model == "orthographic"
     rotations = np.stack([camera.rotation for camera in cameras])
     scales = np.array([1.0 if orthographic else camera.scale for camera in cameras])
@@ -377,9 +279,6 @@ def given_camera_uncertainty(
     Jacobian is taken by central differences of each camera's own projection (any lens
     model the camera has).
     """
-    from mvfactor.calibration.bundle import huber_weights
-    from mvfactor.calibration.uncertainty import noise_scale
-
     used = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points3d[None, ..., 0])
     view, frame, point = np.nonzero(used)
     x = points3d[frame, point]

@@ -36,6 +36,10 @@ variance ``sigma^2`` per pixel coordinate, the parameters' covariance is
   ``A`` the map to the four points' displacements); the standard deviations below are
   those of the errors such a comparison reports.
 
+The same normal equations carry the cameras' covariance into the 3-D points
+(:func:`propagate`, for any camera model; :func:`point_sigma` for these cameras): the
+notes of :mod:`mvfactor.point_uncertainty`, which builds on this module.
+
 Per camera: the focal length's standard deviation (pixels and percent), the centre's and
 the orientation's -- the root mean square of the length of the error vector (a centre
 error within 2 sigma of it in at least about 95 % of cases when the errors are
@@ -53,6 +57,7 @@ larger than with them) and the per-camera keypoint offsets (left out: smaller).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,6 +79,7 @@ __all__ = [
     "parameter_covariances",
     "pinhole_jacobians",
     "point_sigma",
+    "propagate",
     "reduced_camera_system",
     "reduced_system",
 ]
@@ -83,6 +89,8 @@ IntArray = NDArray[np.intp]
 
 #: 1 / the standard normal's median absolute value.
 _MAD_TO_SIGMA = 1.482602218505602
+#: Points per block of the propagation (its arrays are points x camera parameters).
+_BLOCK = 20_000
 #: Eigenvalues of the gauge-free reduced matrix below this fraction of the largest are
 #: directions the data do not determine: their variance is this bound's inverse.
 _RCOND = 1e-14
@@ -242,6 +250,114 @@ def pinhole_jacobians(
     return jc, jp, cols, n_c, n_intr, group
 
 
+def propagate(
+    observations: tuple[IntArray, IntArray, IntArray],
+    jacobians: tuple[FloatArray, FloatArray, IntArray],
+    weights: FloatArray,
+    shape: tuple[int, int],
+    points3d: FloatArray,
+    sigma_px: float,
+    camera_covariances: Sequence[FloatArray] = (),
+) -> FloatArray:
+    """Return each point's sigma, (n_frames, n_points), in the points' units.
+
+    The propagation of :mod:`mvfactor.point_uncertainty` (see its notes), for any camera
+    model: per point, ``sigma^2 = sigma_px^2 trace(V^-1) + trace(dX C dX^T)``, the camera
+    term after the similarity alignment a comparison makes (``dX = -V^-1 W^T dp``,
+    Triggs et al. 2000, section 6).
+
+    Parameters
+    ----------
+    observations : (view, frame, point), each (m,)
+        The observations the points were triangulated from.
+    jacobians : (jc, jp, cols)
+        Camera side (m, 2, k), point side (m, 2, 3), camera columns (m, k).
+    weights : (m,) array
+        Confidence times the robust weight of each observation.
+    shape : (n_frames, n_points)
+    points3d : (n_frames, n_points, 3) array
+        The points, in the units of the Jacobians' point side.
+    sigma_px : float
+        Detection noise, pixels per coordinate (for a weight of 1).
+    camera_covariances : sequence of (n_c, n_c) arrays
+        The cameras' covariances (none for given cameras); the larger camera term of the
+        two per point is taken.
+
+    """
+    view, frame, point = observations
+    jc, jp, cols = jacobians
+    n_frames, n_points = shape
+    flat = frame * n_points + point
+    keys, block = np.unique(flat, return_inverse=True)
+    block = block.ravel()
+    n_blocks = len(keys)
+    sigma = np.full(n_frames * n_points, np.nan)
+    if n_blocks == 0:
+        return sigma.reshape(shape)
+    wjp = jp * weights[:, None, None]
+    v = scatter(
+        (block[:, None] * 9 + np.arange(9)).ravel(),
+        (wjp.transpose(0, 2, 1) @ jp).ravel(),
+        n_blocks * 9,
+    ).reshape(n_blocks, 3, 3)
+    v_inverse = np.linalg.pinv(v, hermitian=True)
+    determined = np.linalg.matrix_rank(v, hermitian=True) == 3
+    own = sigma_px**2 * np.trace(v_inverse, axis1=1, axis2=2)
+    total = own
+    if camera_covariances:
+        n_c = camera_covariances[0].shape[0]
+        x = points3d.reshape(-1, 3)[keys]
+        centre = np.mean(x[determined], axis=0) if determined.any() else np.zeros(3)
+        similarity = _similarity_basis(x - centre)  # (b, 3, 7)
+        gram = np.einsum("bki,bkj->ij", similarity[determined], similarity[determined])
+        # first pass: the part of the point displacements a similarity absorbs
+        projected = np.zeros((7, n_c))
+        displacements = []
+        order = np.argsort(block, kind="stable")
+        bounds = np.searchsorted(block[order], np.arange(0, n_blocks + _BLOCK, _BLOCK))
+        for start in range(0, n_blocks, _BLOCK):
+            stop = min(start + _BLOCK, n_blocks)
+            rows = order[bounds[start // _BLOCK] : bounds[start // _BLOCK + 1]]
+            weighted = jc[rows] * weights[rows, None, None]
+            index = ((block[rows][:, None] - start) * n_c + cols[rows])[:, :, None] * 3
+            w_b = scatter(
+                (index + np.arange(3)).ravel(),
+                (weighted.transpose(0, 2, 1) @ jp[rows]).ravel(),
+                (stop - start) * n_c * 3,
+            ).reshape(stop - start, n_c, 3)
+            d = -v_inverse[start:stop] @ w_b.transpose(0, 2, 1)  # (b, 3, n_c)
+            d[~determined[start:stop]] = 0.0
+            displacements.append(d)
+            projected += similarity[start:stop].reshape(-1, 7).T @ d.reshape(-1, n_c)
+        coefficients = np.linalg.lstsq(gram, projected, rcond=None)[0]  # (7, n_c)
+        camera_terms = np.zeros(n_blocks)
+        for start, d in zip(range(0, n_blocks, _BLOCK), displacements, strict=True):
+            stop = start + len(d)
+            aligned = d - similarity[start:stop] @ coefficients
+            camera_terms[start:stop] = np.max(
+                [np.sum((aligned @ c) * aligned, axis=(1, 2)) for c in camera_covariances],
+                axis=0,
+            )
+        total = own + np.maximum(camera_terms, 0.0)
+    values = np.where(determined, np.sqrt(np.maximum(total, 0.0)), np.nan)
+    sigma[keys] = values
+    finite_points = np.isfinite(points3d[..., 0]).ravel()
+    sigma[~finite_points] = np.nan
+    return sigma.reshape(shape)
+
+
+def _similarity_basis(x: FloatArray) -> FloatArray:
+    """(b, 3, 7): a point's displacement per rotation, translation and scale of the world."""
+    basis = np.zeros((len(x), 3, 7))
+    # omega x X = -[X]x omega
+    basis[:, 0, 1], basis[:, 0, 2] = x[:, 2], -x[:, 1]
+    basis[:, 1, 0], basis[:, 1, 2] = -x[:, 2], x[:, 0]
+    basis[:, 2, 0], basis[:, 2, 1] = x[:, 1], -x[:, 0]
+    basis[:, :, 3:6] = np.eye(3)
+    basis[:, :, 6] = x
+    return basis
+
+
 def point_sigma(
     bundle: BundleResult,
     intrinsics: Intrinsics,
@@ -255,10 +371,8 @@ def point_sigma(
 
     ``points3d`` (n_frames, n_points, 3) in the adjustment's world, triangulated from
     ``xy`` (F, n_frames, n_points, 2) with ``weights`` (F, n_frames, n_points); returns
-    (n_frames, n_points) in that world's units (:func:`mvfactor.point_uncertainty.propagate`).
+    (n_frames, n_points) in that world's units (:func:`propagate`).
     """
-    from mvfactor.point_uncertainty import propagate
-
     cams = bundle.cameras
     observed = (weights > 0) & np.isfinite(xy[..., 0]) & np.isfinite(points3d[None, ..., 0])
     view, frame, point = np.nonzero(observed)
