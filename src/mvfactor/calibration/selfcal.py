@@ -31,8 +31,8 @@ has all of it: tangential p1 p2, k3, aspect ratio and skew. The cameras are retu
 3. **Bundle adjustment** (:func:`bundle_adjust`) of the rotations, translations, focal
    lengths (per camera, or one shared), optionally principal points, distortion, aspect
    and skew (``"auto"``: chosen by the data, :mod:`~mvfactor.calibration.selection`), and
-   the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), with
-   ``scipy.optimize.least_squares`` (trust region, sparse Jacobian pattern), a Huber loss
+   the 3-D points of a well-spread subset of frames (:func:`calibration_frames`), by
+   Levenberg-Marquardt with the points eliminated (the Schur complement), a Huber loss
    on the reprojection error in pixels, and residuals weighted by the square root of the
    detection confidence. Optionally the body itself adds a constraint: the distance
    between the two ends of each bone stays the same over the recording (one unknown
@@ -350,21 +350,13 @@ def self_calibrate(
             stacklevel=3,
         )
     images = _images(xy, image_sizes, known_intrinsics)
-    # "auto" sharing: one focal length for cameras of one image size, tested below
-    share_auto = intrinsics.shared == AUTO and not intrinsics.fixed and len(views) > 1
-    same_size = image_sizes is not None and len({tuple(size) for size in image_sizes}) == 1
-    model = replace(
-        intrinsics,
-        principal_point=True if image_sizes is None else intrinsics.principal_point,
-        shared=same_size if intrinsics.shared == AUTO else bool(intrinsics.shared),
-    )
-    model, steps = automatic_base(model)  # "auto": start simple, grow below
+    model, steps, share_auto = _first_model(intrinsics, image_sizes, len(views))
     adjust = _Adjuster(
         xy[:, frames], weights[:, frames], model, images, bones, bone_weight, huber_px,
         max_iterations,
     )  # fmt: skip
-    # the hypotheses are scored on the same observations of a few frames, so that their
-    # costs compare and the probing stays cheap
+    # 1. the starts; 2. their choice: the hypotheses are scored on the same observations
+    # of a few frames, so that their costs compare and the probing stays cheap
     probe_frames = calibration_frames(adjust.weights > 0, PROBE_FRAMES)
     hypotheses = _start_hypotheses(
         (affine_rotations, affine_scales, affine_offsets, affine_points),
@@ -389,6 +381,7 @@ def self_calibrate(
             DegenerateDataWarning,
             stacklevel=3,
         )
+    # 3. the bundle adjustment of the model the data determine
     bundle, model, chosen = _choose_intrinsics(adjust, bundle, model, steps, share_auto)
     advice: tuple[str, ...] = ()
     if np.any(bundle.cameras.focal > limit):
@@ -396,15 +389,7 @@ def self_calibrate(
         sentence = advice[0][0].upper() + advice[0][1:] + "."
         warnings.warn(sentence, DegenerateDataWarning, stacklevel=3)
     size_list = [(int(w), int(h)) for w, h in np.round(images.sizes)]
-    uncertainty = camera_uncertainty(
-        bundle,
-        adjust.xy,
-        adjust.weights,
-        model,
-        views,
-        huber_px=huber_px,
-        principal_prior_px=images.principal_prior if model.principal_point else None,
-    )
+    uncertainty = adjust.uncertainty(bundle, model, views)
     return SelfCalibration(
         cameras=bundle.cameras.to_cameras(views, size_list),
         frames=frames,
@@ -421,6 +406,26 @@ def self_calibrate(
         start_kept=hypotheses[kept][0],
         advice=advice,
     )
+
+
+def _first_model(
+    intrinsics: Intrinsics, image_sizes: list[tuple[int, int]] | None, n_views: int
+) -> tuple[Intrinsics, tuple[tuple[str, dict[str, object]], ...], bool]:
+    """Return the intrinsics to start from, the ``"auto"`` steps to try, and ``share_auto``.
+
+    Without the image size the principal points are estimated. ``"auto"`` sharing starts
+    from one focal length for cameras of one image size (``share_auto``: tested later);
+    ``"auto"`` distortion etc. start simple and grow (:func:`automatic_base`).
+    """
+    share_auto = intrinsics.shared == AUTO and not intrinsics.fixed and n_views > 1
+    same_size = image_sizes is not None and len({tuple(size) for size in image_sizes}) == 1
+    model = replace(
+        intrinsics,
+        principal_point=True if image_sizes is None else intrinsics.principal_point,
+        shared=same_size if intrinsics.shared == AUTO else bool(intrinsics.shared),
+    )
+    model, steps = automatic_base(model)
+    return model, steps, share_auto
 
 
 @dataclass(frozen=True, eq=False)
@@ -513,6 +518,20 @@ class _Adjuster:
             principal_centre=self.images.principal,
             huber_px=huber_px,
             **options,
+        )
+
+    def uncertainty(
+        self, bundle: BundleResult, model: Intrinsics, views: tuple[str, ...]
+    ) -> CameraUncertainty:
+        """Return the cameras' standard deviations at an adjustment's solution."""
+        return camera_uncertainty(
+            bundle,
+            self.xy,
+            self.weights,
+            model,
+            views,
+            huber_px=self.huber_px,
+            principal_prior_px=self.images.principal_prior if model.principal_point else None,
         )
 
     def readjust(
