@@ -212,3 +212,11 @@ def test_the_size_of_several_people_is_each_persons_not_the_gap_between_them():
     two = np.concatenate([one, one + [5.0, 0.0, 0.0]], axis=1)  # 5 m apart
     assert subject_size(two) > 4.0  # one scene: the gap counts
     assert subject_size(two, [1] * 10 + [2] * 10) == pytest.approx(alone)
+
+
+def test_the_propagation_is_one_function_under_both_names():
+    # it moved to calibration.uncertainty, beside the covariances it propagates
+    from mvfactor.calibration import uncertainty
+    from mvfactor.point_uncertainty import propagate
+
+    assert propagate is uncertainty.propagate
