@@ -243,11 +243,12 @@ def as_tracks(tracks: Tracks | ArrayLike, confidence: ArrayLike | None = None) -
 def detection_weights(xy: FloatArray, confidence: FloatArray | None) -> FloatArray:
     """Return each detection's weight, (n_views, n_frames, n_points).
 
-    ``xy`` (n_views, n_frames, n_points, 2) pixels, NaN where not seen; ``confidence``
-    (n_views, n_frames, n_points) or None. The weight is the confidence (1 without one,
-    or where it is NaN), 0 where not seen.
+    ``xy`` (n_views, n_frames, n_points, 2) pixels, NaN where not seen (or any leading
+    axes, e.g. several people's slots); ``confidence`` of ``xy``'s shape without its last
+    axis, or None. The weight is the confidence (1 without one, or where it is NaN), 0
+    where not seen.
     """
-    weights = np.ones(xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
+    weights = np.ones(xy.shape[:-1]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
     return np.where(np.isnan(xy[..., 0]), 0.0, weights)
 
 

@@ -74,6 +74,7 @@ from mvfactor.errors import (
     option_text,
 )
 from mvfactor.io.calibration import CalibratedCamera
+from mvfactor.tracks import detection_weights
 
 __all__ = [
     "AFFINE_LIMIT",
@@ -336,8 +337,7 @@ def self_calibrate(
 
     """
     intrinsics = Intrinsics() if intrinsics is None else intrinsics
-    weights = np.ones(xy.shape[:3]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
-    weights = np.where(np.isnan(xy[..., 0]), 0.0, weights)
+    weights = detection_weights(xy, confidence)
     frames = calibration_frames(weights > 0, max_frames)
     if frames.size == 0:
         raise FactorizationError("No frame has a point seen by two views: nothing to calibrate.")

@@ -93,7 +93,7 @@ from mvfactor.people.tracklets import (
     mirror_index,
     tracklets,
 )
-from mvfactor.tracks import Tracks
+from mvfactor.tracks import Tracks, detection_weights
 
 __all__ = [
     "GATE",
@@ -519,8 +519,7 @@ def associate_people(
     xy, confidence, labels, flips, beyond = _clean(
         detections, xy, confidence, _sizes(image_size, cameras, detections.n_views)
     )
-    weight = np.ones(xy.shape[:4]) if confidence is None else np.nan_to_num(confidence, nan=1.0)
-    weight = np.where(np.isnan(xy[..., 0]), 0.0, weight)
+    weight = detection_weights(xy, confidence)
 
     seed: Seed | None = None
     seed_fit = None
