@@ -15,6 +15,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mvfactor import reconstruct
+from mvfactor.alignment import align_similarity
 from mvfactor.calibration import Intrinsics, calibration_frames, self_calibrate
 from mvfactor.calibration.start import pinhole_from_epipolar
 from mvfactor.cameras import AffineCamera
@@ -197,12 +198,24 @@ def test_camera_1_following_another_person_does_not_trap_the_calibration():
     assert summary["mirror"]["cost_ratio"] is None  # no affine start, no mirror test
 
 
-def test_strong_perspective_is_calibrated_and_the_start_reported():
+@pytest.fixture(scope="module")
+def close():
     # cameras 1.6 m from the subject with wide lenses (700 px)
-    close = simulate_lab(
+    return simulate_lab(
         n_frames=600, n_points=20, distance=1.6, focal=700.0, principal_offset=0.0, seed=1
     )
-    result = calibrate(*affine_start(close), intrinsics=Intrinsics(distortion="k1"))
+
+
+@pytest.mark.parametrize("mirror_the_start", [False, True])
+def test_strong_perspective_is_calibrated_and_the_start_reported(close, mirror_the_start):
+    subset, cameras, points = affine_start(close)
+    rotations = np.stack([c.rotation for c in cameras])
+    if mirror_the_start:  # the affine start's mirror image: the other hypothesis is true
+        reflect = np.array([1.0, 1.0, -1.0])
+        rotations = rotations * reflect
+        rotations[:, 2] = np.cross(rotations[:, 0], rotations[:, 1])
+        points = points * reflect
+    result = calibrate(subset, cameras, points, rotations, intrinsics=Intrinsics(distortion="k1"))
     summary = result.to_dict()
     start = summary["start"]
     costs = {h["name"]: h["cost"] for h in start["hypotheses"]}
@@ -211,7 +224,15 @@ def test_strong_perspective_is_calibrated_and_the_start_reported():
     # the mirror test is the two affine hypotheses' costs
     pair = [costs["affine as factorized"], costs["affine mirrored"]]
     assert summary["mirror"]["cost_ratio"] == pytest.approx(max(pair) / min(pair))
-    assert summary["mirror"]["kept"] == "mirrored" if pair[1] < pair[0] else "as factorized"
+    # the mirror kept is the cheaper of the two ...
+    assert summary["mirror"]["kept"] == ("mirrored" if pair[1] < pair[0] else "as factorized")
+    # ... and the true one: the start's points are the truth's mirror image exactly when a
+    # reflection aligns them (on the truth's frames that affine_start took)
+    truth = close.points3d[calibration_frames(close.tracks.observed, FRAMES)]
+    reflected = align_similarity(points, truth, allow_reflection=True).is_reflection
+    assert reflected == mirror_the_start  # the reconstruction's handedness is the body's
+    assert summary["mirror"]["kept"] == ("mirrored" if reflected else "as factorized")
+    assert summary["mirror"]["cost_ratio"] > 3.0  # strong perspective: a clear choice
     orientation, focal = errors(result.cameras, close.cameras)
     assert orientation.max() < 2.0
     assert np.abs(focal).max() < 3.0  # percent
