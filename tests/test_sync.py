@@ -217,18 +217,37 @@ def _assert_honest(estimate, truth):
 def test_offsets_the_motion_does_not_determine_say_so(shared_data):
     """The Pose2Sim demo's balancing trial: hardware-synchronised cameras (every offset 0),
     a subject nearly still. Every camera's offset is either right to the frame or covered
-    by its uncertainty, and those whose whole frame the motion does not determine are
-    named in the warning and in ``status`` (the old code reported cam02 +9 at +-2)."""
+    by its uncertainty, that uncertainty is no wider than the range searched, and those
+    whose whole frame the motion does not determine are named, with it, in the warning and
+    in ``status`` (the old code reported cam02 +9 at +-2). Measured: cam02 +1, cam03 0,
+    cam04 +1, all three "not determined" at +-33 frames (the whole search)."""
     tracks = _demo(shared_data)
+    search = tracks.n_frames // 3  # the range the offsets are searched over by default
     with pytest.warns(InputWarning, match="does not determine the time offset") as told:
         estimate = estimate_offsets(tracks, subframe=False)
     _assert_honest(estimate, [0, 0, 0, 0])
+    reference, *others = tracks.views
+    assert estimate.offsets_frames[reference] == 0 and estimate.uncertainty_frames[reference] == 0
+    for view in others:  # every camera, whatever its offset came out as
+        error = abs(estimate.offsets_frames[view])  # the truth: 0
+        sigma = estimate.uncertainty_frames[view]
+        assert error <= search, (view, error)  # within the search
+        # no better than the rounding (no sub-frame step), no wider than the search
+        assert 0.5 <= sigma <= search, (view, sigma)
+        assert error <= 2 * sigma, (view, error, sigma)
+        if estimate.status[view] == "not determined":  # the search's minimum says nothing
+            assert sigma == pytest.approx(search), (view, sigma)
+        else:
+            assert estimate.status[view] == "whole frames only" and error < 1, view
     undetermined = estimate.undetermined()
     assert undetermined  # measured: the thirds disagree by 0.8-1.5 frames RMS
-    message = " ".join(str(w.message) for w in told)
-    for view in undetermined:
-        assert view in message
-    assert estimate.summary()["status"][tracks.views[0]] == "reference"
+    said = [str(w.message) for w in told if "does not determine" in str(w.message)]
+    assert len(said) == 1, said  # one warning names them all ...
+    for view in undetermined:  # ... each with its uncertainty
+        assert f"{view} (+-{estimate.uncertainty_frames[view]:.2f} frames)" in said[0]
+    for view in set(tracks.views) - set(undetermined):
+        assert view not in said[0], (view, said[0])  # and no other camera
+    assert estimate.summary()["status"][reference] == "reference"
 
 
 def test_the_demo_started_late_with_known_cameras_is_exact_or_undetermined(shared_data):
