@@ -58,26 +58,34 @@ def cases():
 
 
 def test_the_true_errors_lie_within_two_sigma(cases):
-    covered = {"focal": [], "centre": [], "orientation": []}
+    """As often as BENCHMARKS.md claims (93-98% within 2 sigma over 159 cameras), and
+    the sigmas are not inflated: the errors fill them as a normal error does (within
+    1 sigma about 2/3 of the time, median error about 0.7 sigma).
+
+    Measured on these 24 cameras: within 2 sigma 95.8% (focal), 91.7% (centre), 100%
+    (orientation); within 1 sigma 67%, 71%, 46%; median error / sigma 0.64, 0.80, 1.09.
+    Tenfold sigmas would put every error within 1 sigma at a median of 0.1.
+    """
+    ratios = {"focal": [], "centre": [], "orientation": []}  # true error / sigma
     for cameras, sigma, truth, distance in cases:
         comparison = compare_calibrations(cameras, truth)
         # the centres' sigma is in units of the cameras' mean distance from the points
         unit = comparison.scale * distance
         for f, camera in enumerate(comparison.cameras):
-            covered["focal"].append(abs(camera.focal_error) <= 2 * sigma.focal_percent[f])
-            covered["centre"].append(camera.centre_error <= 2 * sigma.centre[f] * unit)
-            covered["orientation"].append(camera.orientation_error <= 2 * sigma.orientation_deg[f])
-    for quantity, hits in covered.items():
-        assert np.mean(hits) >= 0.7, quantity
-    # and the sigmas are not so large that anything passes: the errors are comparable
-    errors = [
-        abs(c.focal_error) / s
-        for cameras, sigma, truth, _ in cases
-        for c, s in zip(
-            compare_calibrations(cameras, truth).cameras, sigma.focal_percent, strict=True
-        )
-    ]
-    assert 0.2 < np.median(errors) < 1.5
+            ratios["focal"].append(abs(camera.focal_error) / sigma.focal_percent[f])
+            ratios["centre"].append(camera.centre_error / (sigma.centre[f] * unit))
+            ratios["orientation"].append(camera.orientation_error / sigma.orientation_deg[f])
+    for quantity, values in ratios.items():
+        values = np.array(values)
+        assert len(values) == 24
+        # the claim: at most 3 of 24 cameras outside 2 sigma (93-98% over 159 measured)
+        assert np.mean(values <= 2.0) >= 0.875, (quantity, np.sort(values))
+        # not inflated: errors beyond 1 sigma are common, the median error is a fair
+        # part of sigma (a normal |error| has its median at 0.67 sigma)
+        assert np.mean(values <= 1.0) <= 0.85, (quantity, np.sort(values))
+        assert 0.35 < np.median(values) < 1.6, (quantity, np.median(values))
+    pooled = np.concatenate([np.array(v) for v in ratios.values()])
+    assert np.mean(pooled <= 2.0) >= 0.92  # 95.8% measured (72 camera quantities)
 
 
 def test_sigma_shrinks_with_less_noise_and_more_frames():
