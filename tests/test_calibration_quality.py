@@ -190,13 +190,37 @@ def test_the_iteration_cap_is_never_converged(lab):
 
 
 def test_the_summary_says_converged_and_the_cap(tmp_path):
+    """An easy recording (4 cameras, 0.5 px noise) converges well before the cap, and
+    "converged" is true of the result: its cameras and points reproject the detections
+    as the least-squares minimum does, sigma * sqrt(2 (n - p) / n) for n coordinates and
+    p parameters, not the truth's sigma * sqrt(2), nor anything more. Measured: 3 of 200
+    iterations, 0.549 px against 0.557 expected (the truth's cameras and points: 0.705);
+    focal -0.17%, orientations 0.04-0.05 deg."""
+    from helpers import true_cameras
+    from mvfactor.evaluate import compare_calibrations
     from mvfactor.simulate import simulate
 
-    sim = simulate("sit-stand", n_views=4, camera="perspective", noise_px=0.5, seed=1)
+    noise = 0.5
+    sim = simulate("sit-stand", n_views=4, camera="perspective", noise_px=noise, seed=1)
     result = reconstruct(sim.tracks, camera="perspective", image_size=(640, 480))
     bundle = result.summary()["calibration"]["bundle_adjustment"]
     assert bundle["max_iterations"] == 200
-    assert bundle["converged"] == (bundle["iterations"] < 200)
+    assert bundle["converged"] is True and bundle["stop"] in ("tolerance", "no descent")
+    assert bundle["iterations"] < 50  # far from the cap
+    assert result.calibration["model"]["shared_intrinsics"] is True  # one focal length
+    # the fit, recomputed from what was written: the output cameras and points
+    xy = np.stack([c.project(result.points3d) for c in result.cameras])
+    rms = float(np.sqrt(np.nanmean(np.sum((xy - sim.tracks.xy) ** 2, axis=-1))))
+    assert rms == pytest.approx(bundle["rms_px"], rel=1e-3)
+    seen = np.isfinite(sim.tracks.xy[..., 0])
+    n = 2 * np.count_nonzero(seen)  # coordinates
+    p = 3 * np.count_nonzero(seen.sum(axis=0) >= 2) + 6 * 4 + 1 - 7  # points, poses, focal
+    minimum = noise * np.sqrt(2 * (n - p) / n)
+    assert rms == pytest.approx(minimum, rel=0.05)  # a stop short of it fits worse
+    # and the minimum is the truth's cameras
+    comparison = compare_calibrations(result.cameras, true_cameras(sim))
+    assert max(abs(c.focal_error) for c in comparison.cameras) < 1.0  # percent
+    assert max(c.orientation_error for c in comparison.cameras) < 0.2  # degrees
     assert result.calibration["quality"]["status"] == "good"
     assert len(result.calibration["uncertainty"]) == 4
 
@@ -324,11 +348,27 @@ def test_the_gate_is_right_about_the_sleap_mouse(shared_data, sleap_inputs, tmp_
     points = triangulate(tracks, ours)
     error = np.linalg.norm(align_similarity(points, reference)(points) - reference, axis=-1)
     percent = 100 * np.nanmedian(error) / subject_size(reference)
-    cameras = compare_calibrations(ours, board).cameras
+    errors = {c.name: c for c in compare_calibrations(ours, board).cameras}
+    sigmas = {u["name"]: u for u in summary["calibration"]["uncertainty"]}
     if refused:
-        worst_focal = max(abs(c.focal_error) for c in cameras)
-        worst_orientation = max(c.orientation_error for c in cameras)
-        assert percent > 3.0 or worst_focal > 10.0 or worst_orientation > 5.0
+        # the cameras the gate names are really off against the board's, and their
+        # sigmas say so (measured: all four "not determined", refused on convergence;
+        # orientations 29-43 deg off at sigmas of 39-43 deg, focal lengths +0.1% to
+        # +3,100% at sigmas of 23% to 1,900%; centres 85-243 mm)
+        named = [c["name"] for c in quality["cameras"] if c["status"] != "good"]
+        assert named, quality["cameras"]
+        for name in named:
+            error, sigma = errors[name], sigmas[name]
+            assert error.orientation_error > 10.0, (name, error.orientation_error)
+            assert error.orientation_error <= 2.5 * sigma["orientation_deg"], name
+            assert abs(error.focal_error) <= 2.5 * sigma["focal_percent"], name
+            assert sigma["orientation_deg"] > 2.5 or sigma["focal_percent"] > 3.0, name
+        # the ones it calls good are the board's (none measured)
+        for camera in quality["cameras"]:
+            if camera["status"] == "good":
+                name = camera["name"]
+                assert errors[name].orientation_error < 5.0, name
+                assert abs(errors[name].focal_error) < 10.0, name
     else:
         assert percent < 3.0
 
