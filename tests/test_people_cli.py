@@ -8,7 +8,9 @@ Pose2Sim demo Pose2Sim's own association (its ``pose-associated`` folders) of th
 
 from __future__ import annotations
 
+import itertools
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,6 +18,7 @@ from scipy.optimize import linear_sum_assignment
 
 from helpers import assert_user_error, run
 from mvfactor import reconstruct
+from mvfactor.alignment import align_similarity
 from mvfactor.io import read_points3d
 from mvfactor.metrics import point_error
 
@@ -55,43 +58,65 @@ def test_every_person_comes_out_with_a_person_column(two_people):
         assert summary["people"][person]["n_frames"] == 120  # both stay the whole time
 
 
-def test_each_person_is_one_true_person_as_the_true_association_gives(two_people):
-    """Each output person is a different true person (an assignment), and one similarity
-    (the affine model's mirror allowed, one for both) places both. Against the same
-    reconstruction of the simulator's own association: what the association costs.
-    (Against each person alone, the default affine model fits two people metres apart
-    less well than one: 25 mm against 15-17 mm measured here with the true association
-    too; bench_people measures the perspective model.)"""
-    sim, out, _ = two_people
-    points = read_points3d(out / "points3d.csv")
-    n_frames, n_keypoints = sim.points3d.shape[1], sim.points3d.shape[2]
-    ours = points.xyz.reshape(n_frames, 2, n_keypoints, 3)
-    cost = np.array(
+def placed_people(estimate, truth, order):
+    """One similarity for all people: ``estimate`` (T, P, K, 3) onto ``truth[:, order]``.
+
+    No reflection: the result's handedness is the body's (``world.handedness``), which a
+    reflection would hide. Returns the (P, P) mean distance of every output person to
+    every true person after that one similarity.
+    """
+    n_frames, n_people = estimate.shape[:2]
+    transform = align_similarity(
+        estimate.reshape(n_frames, -1, 3), truth[:, list(order)].reshape(n_frames, -1, 3)
+    )
+    moved = transform(estimate.reshape(n_frames, -1, 3)).reshape(estimate.shape)
+    return np.array(
         [
-            [point_error(ours[:, i], sim.points3d[p], allow_reflection=True).mean for p in (0, 1)]
-            for i in (0, 1)
+            [
+                np.nanmean(np.linalg.norm(moved[:, i] - truth[:, p], axis=-1))
+                for p in range(n_people)
+            ]
+            for i in range(n_people)
         ]
     )
+
+
+def test_each_person_is_one_true_person_as_the_true_association_gives(two_people):
+    """Each output person is a different true person (an assignment), placed by one
+    similarity for both people (no reflection: the body's handedness decides the mirror)
+    and as close as the same reconstruction of the simulator's own association.
+    Measured: 39 and 44 mm (the true association: 40 and 46 mm), the other pairing
+    0.76-1.26 m off. (The default affine model fits two people metres apart less well
+    than one: each person alone, 15-17 mm; bench_people measures the perspective model.)
+    """
+    sim, out, _ = two_people
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["world"]["handedness"]["determined"] is True
+    points = read_points3d(out / "points3d.csv")
+    n_frames, n_people, n_keypoints = sim.points3d.shape[1], 2, sim.points3d.shape[2]
+    ours = points.xyz.reshape(n_frames, n_people, n_keypoints, 3)
+    truth = np.moveaxis(sim.points3d, 0, 1)  # (T, P, K, 3)
+    # the similarity of the pairing that fits best, then who is whom under it
+    orders = list(itertools.permutations(range(n_people)))
+    fits = [placed_people(ours, truth, order) for order in orders]
+    best = int(
+        np.argmin([np.mean(c[np.arange(n_people), o]) for c, o in zip(fits, orders, strict=True)])
+    )
+    cost = fits[best]
     rows, cols = linear_sum_assignment(cost)
-    assert sorted(cols.tolist()) == [0, 1]  # two different true people
-
-    def together_error(estimate, order):  # one similarity for both people
-        truth = np.stack([sim.points3d[p] for p in order], axis=1)
-        error = point_error(
-            estimate.reshape(n_frames, -1, 3), truth.reshape(n_frames, -1, 3),
-            allow_reflection=True,
-        )  # fmt: skip
-        return np.nanmean(error.per_point.reshape(n_frames, 2, n_keypoints), axis=(0, 2))
-
-    mine = together_error(ours[:, rows], cols)
-    # the other pairing is metres off: no doubt who is who
-    assert together_error(ours[:, rows], cols[::-1]).min() > 5 * mine.max()
+    assert tuple(cols) == orders[best]  # one true person each, the pairing fitted
+    mine = cost[rows, cols]
+    # the other pairings are metres off: no doubt who is who
+    other = np.ones(cost.shape, dtype=bool)
+    other[rows, cols] = False
+    assert cost[other].min() > 5 * mine.max()
     true_association = np.concatenate([sim.person_tracks(p).xy for p in range(2)], axis=2)
     together = reconstruct(true_association).points3d.reshape(ours.shape)
-    reference = together_error(together, (0, 1))
-    # 1.0x measured; 5% for the detections a gate leaves out
+    reference = np.diag(placed_people(together, truth, range(n_people)))
+    # 0.97x measured; 5% for the detections a gate leaves out
     for k, who in enumerate(cols):
         assert mine[k] <= 1.05 * reference[who]
+    assert mine.max() < 0.06  # metres (44 mm measured; the people 16 m away)
 
 
 def test_the_exports_have_a_person_axis(two_people):
@@ -150,8 +175,12 @@ def test_the_raw_pose2sim_folders_give_pose2sims_association(shared_data, tmp_pa
 def test_evaluate_compares_the_cameras_of_several_people(two_people, tmp_path):
     """With the true cameras given, --people all associates with them, and evaluate
     compares cameras only: whose detection is whose is not in the folder. A round trip
-    (the cameras are the reference's own); the accuracy of self-calibrated cameras of
-    several people against a wand calibration is test_people_pose2sim's."""
+    (the cameras are the reference's own), then what evaluate must see: a reference whose
+    focal lengths are 2% longer (every camera -1.96% = 1/1.02 - 1), and the poses that
+    the two people determine with the intrinsics known (--intrinsics), against the
+    simulator's cameras (measured: 0.03 deg, 8-9 mm, the people 16 m away; K exactly the
+    file's). The accuracy of self-calibrated cameras of several people against a wand
+    calibration is test_people_pose2sim's."""
     from mvfactor.io.calibration import write_calibration
 
     sim, out, _ = two_people
@@ -171,6 +200,33 @@ def test_evaluate_compares_the_cameras_of_several_people(two_people, tmp_path):
     assert report["reference_points"] is None
     # the cameras are the reference's own: nothing off but rounding
     assert report["cameras"]["summary"]["max_orientation_error_deg"] < 1e-6
+    # a reference that differs by a known amount is seen to differ by it
+    longer = tmp_path / "longer.toml"
+    write_calibration(
+        longer, [replace(c, matrix=c.matrix * [[1.02], [1.02], [1]]) for c in sim.cameras]
+    )
+    evaluated = run(tmp_path, "evaluate", str(result), "--reference-calibration", str(longer))
+    assert evaluated.returncode == 0, evaluated.stderr
+    cameras = json.loads((result / "evaluation.json").read_text())["cameras"]["cameras"]
+    for camera in cameras:
+        assert camera["focal_error_percent"] == pytest.approx(100 * (1 / 1.02 - 1), abs=1e-6)
+        assert camera["orientation_error_deg"] < 1e-6
+    # the poses the people determine, the intrinsics known: against the truth
+    posed = tmp_path / "posed"
+    done = run(
+        tmp_path, "reconstruct", str(out.parent / "two.nc"), "-o", str(posed),
+        "--people", "all", "--camera", "perspective", "--intrinsics", str(truth),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    evaluated = run(tmp_path, "evaluate", str(posed), "--reference-calibration", str(truth))
+    assert evaluated.returncode == 0, evaluated.stderr
+    cameras = json.loads((posed / "evaluation.json").read_text())["cameras"]["cameras"]
+    assert len(cameras) == 4
+    for camera in cameras:
+        assert camera["focal_error_percent"] == 0.0  # the file's (round trip)
+        assert camera["orientation_error_deg"] < 0.15  # degrees; 0.03 measured
+        assert camera["centre_error"] < 0.03  # metres; 8-9 mm measured, 16 m away
+        assert camera["orientation_error_deg"] > 0.0  # estimated, not the reference's
 
 
 @pytest.mark.parametrize("option", [("--sync", "auto"), ("--fps", "cam1=30")])
