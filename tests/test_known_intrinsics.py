@@ -5,6 +5,7 @@ Qualisys wand calibration.
 """
 
 import json
+import tomllib
 import warnings
 from dataclasses import replace
 
@@ -33,6 +34,43 @@ def scrambled_poses(cameras):
     return tuple(replace(c, rotation=np.zeros(3), translation=np.zeros(3)) for c in cameras)
 
 
+def image_gap(ours, reference, points):
+    """Per camera, the pixels between where our camera and the reference's see ``points``.
+
+    ``points`` (..., 3) in the reference's world; our cameras are placed in it by the
+    similarity compare_calibrations fits. Every part of the camera counts: K, the
+    distortion and the pose.
+    """
+    transform = compare_calibrations(ours, reference).transform
+    local = (np.asarray(points) - transform.translation) @ transform.rotation / transform.scale
+    return np.array(
+        [
+            np.linalg.norm(o.project(local) - r.project(points), axis=-1)
+            for o, r in zip(ours, reference, strict=True)
+        ]
+    )
+
+
+def file_intrinsics(path):
+    """Each camera's ``(matrix, distortions, size)`` read from the TOML text itself."""
+    with open(path, "rb") as handle:
+        sections = tomllib.load(handle)
+    return [
+        (np.array(c["matrix"]), np.array(c["distortions"]), tuple(c["size"]))
+        for c in sections.values()
+        if isinstance(c, dict) and "matrix" in c
+    ]
+
+
+def assert_same_intrinsics(path, reference):
+    ours, theirs = file_intrinsics(path), file_intrinsics(reference)
+    assert len(ours) == len(theirs) > 0
+    for (matrix, distortions, size), (k, d, s) in zip(ours, theirs, strict=True):
+        np.testing.assert_allclose(matrix, k, rtol=1e-12)
+        np.testing.assert_allclose(distortions, d, rtol=1e-12, atol=1e-15)
+        assert size == s
+
+
 @pytest.fixture(scope="module")
 def known_result(lab):
     with warnings.catch_warnings():
@@ -57,6 +95,11 @@ def test_known_intrinsics_recover_the_extrinsics(lab, known_result):
         assert ours.size == truth.size
     info = known_result.calibration["known_intrinsics"]
     assert info["matched_by"] == "name"
+    # and the whole cameras, distortion included, see the true points where the true
+    # cameras do (measured: 0.27-0.69 px median, 0.74 px at most; the same poses without
+    # their distortion: up to 1.27 px)
+    gap = image_gap(known_result.cameras, lab.cameras, lab.points3d)
+    assert np.nanmax(gap) < 1.0
 
 
 def test_cameras_are_matched_by_name_in_any_order_else_by_order(lab):
@@ -104,6 +147,8 @@ def test_cli_intrinsics_writes_the_files_k_and_says_how_it_matched(lab, tmp_path
     )
     assert process.returncode == 0, process.stderr
     assert "matched to the views by order" in process.stdout
+    # the file's text, not mvfactor's reading of it: K, distortion and size as given
+    assert_same_intrinsics(tmp_path / "out" / "calibration.toml", tmp_path / "intrinsics.toml")
     written = read_calibration(tmp_path / "out" / "calibration.toml")
     for ours, truth in zip(written, lab.cameras, strict=True):
         assert ours.name == truth.name  # the views' names
@@ -136,7 +181,7 @@ CALIBRATION = "pose2sim-demo/S00_Calibration/Calib_qualisys.toml"
 
 
 @pytest.fixture(scope="module")
-def demo_evaluation(shared_data, tmp_path_factory):
+def demo_out(shared_data, tmp_path_factory):
     """The brief's run: the balancing trial with the Qualisys intrinsics, then evaluate."""
     out = tmp_path_factory.mktemp("known") / "out"
     calibration = shared_data / CALIBRATION
@@ -158,7 +203,25 @@ def demo_evaluation(shared_data, tmp_path_factory):
     assert process.returncode == 0, process.stderr
     process = run(out.parent, "evaluate", out, "--reference-calibration", calibration)
     assert process.returncode == 0, process.stderr
-    return json.loads((out / "evaluation.json").read_text())
+    return out
+
+
+@pytest.fixture(scope="module")
+def demo_evaluation(demo_out):
+    return json.loads((demo_out / "evaluation.json").read_text())
+
+
+def test_demo_known_intrinsics_are_the_wands_and_the_poses_near_its(shared_data, demo_out):
+    """The K and distortion written are the wand calibration's (its text, not our reading
+    of it), and the poses, estimated from the subject, are near the wand's without being
+    its: measured orientations 0.37-0.80 deg, centres 2.4-4.7 cm after the similarity."""
+    wand = shared_data / CALIBRATION
+    assert_same_intrinsics(demo_out / "calibration.toml", wand)
+    comparison = compare_calibrations(read_calibration(demo_out / "calibration.toml"),
+                                      read_calibration(wand))  # fmt: skip
+    for camera in comparison.cameras:
+        assert 0.05 < camera.orientation_error < 1.0, camera.name  # degrees
+        assert 0.005 < camera.centre_error < 0.05, camera.name  # metres
 
 
 def test_demo_known_intrinsics_beat_humancalib_on_the_cameras(demo_evaluation):
