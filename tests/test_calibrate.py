@@ -23,7 +23,7 @@ from mvfactor.calibration.trials import (
 )
 from mvfactor.errors import InputError
 from mvfactor.evaluate import compare_calibrations
-from mvfactor.io import write_tracks
+from mvfactor.io import read_points3d, write_tracks
 from mvfactor.simulate_lab import simulate_lab
 from mvfactor.tracks import Tracks
 
@@ -160,6 +160,16 @@ def test_cli_calibrate_then_reconstruct_a_trial(trials, tmp_path):
     again = run(tmp_path, "reconstruct", paths[0], "--calibration", out / "calibration.toml",
                 "-o", tmp_path / "again")  # fmt: skip
     assert again.returncode == 0, again.stderr
+    # the trial's 3-D with the new calibration, against the simulator's (measured: 3.66 mm,
+    # as with the true cameras)
+    points = read_points3d(tmp_path / "again" / "points3d.csv")
+    assert points.points == trials[0].tracks.points
+    error = point_error(points.xyz, trials[0].points3d).mean
+    assert error < 0.005  # metres, after the points' similarity
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        truth = reconstruct(trials[0].tracks, calibration=trials[0].cameras)
+    assert error < 1.1 * point_error(truth.points3d, trials[0].points3d).mean
 
 
 def test_cli_evaluate_compares_a_calibrate_folder_over_every_trial(trials, tmp_path):
@@ -269,3 +279,44 @@ def test_cli_trial_of_one_file_per_camera(shared_data, tmp_path):
     reference = read_calibration(mouse / "calibration.toml")
     for ours, theirs in zip(read_calibration(out / "calibration.toml"), reference, strict=True):
         np.testing.assert_array_equal(ours.matrix, theirs.matrix)
+    # the poses against the board's: as loose as the gate says (measured 10.2-26.4 deg
+    # off, at 2.5-4.3 of their sigmas of 3.6-6.2 deg: see the xfail below)
+    poses = compare_calibrations(read_calibration(out / "calibration.toml"), reference)
+    sigmas = {u["name"]: u["orientation_deg"] for u in summary["calibration"]["uncertainty"]}
+    for camera in poses.cameras:
+        assert camera.orientation_error > 5.0, camera.name  # really not determined
+        assert camera.orientation_error < 5.0 * sigmas[camera.name], camera.name
+    # the command line's reconstruction with the new calibration: the same 3-D
+    again = tmp_path / "again"
+    process = run(tmp_path, "reconstruct", *files, "--calibration", out / "calibration.toml",
+                  "-o", again)  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    written = read_points3d(again / "points3d.csv")
+    assert written.points == tracks.points and written.xyz.shape == board.shape
+    error = np.linalg.norm(align_similarity(written.xyz, board)(written.xyz) - board, axis=-1)
+    assert 100 * np.nanmedian(error) / subject_size(board) < 1.5  # 0.69% measured
+    assert np.isfinite(written.xyz[..., 0]).sum() >= 0.99 * np.isfinite(board[..., 0]).sum()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not reached: the mouse trial's orientations are 10.2-26.4 deg off the board's "
+    "at sigmas of 3.6-6.2 deg (2.5-4.3 sigma): the pose sigmas of a calibration the data "
+    "do not determine understate its error",
+)
+def test_cli_trial_of_one_file_per_camera_orientations_within_2_sigma(shared_data, tmp_path):
+    mouse = shared_data / "sleap-anipose-mouse"
+    files = [
+        mouse / name / f"minimal_{name}_proofread.analysis.h5"
+        for name in ("back", "mid", "side", "top")
+    ]
+    out = tmp_path / "calib"
+    process = run(tmp_path, "calibrate", "--trial", os.pathsep.join(map(str, files)),
+                  "--intrinsics", mouse / "calibration.toml", "-o", out)  # fmt: skip
+    assert process.returncode == 0, process.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    sigmas = {u["name"]: u["orientation_deg"] for u in summary["calibration"]["uncertainty"]}
+    reference = read_calibration(mouse / "calibration.toml")
+    poses = compare_calibrations(read_calibration(out / "calibration.toml"), reference)
+    for camera in poses.cameras:
+        assert camera.orientation_error <= 2.0 * sigmas[camera.name], camera.name
