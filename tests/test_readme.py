@@ -252,6 +252,54 @@ def report_megabytes(folder: Path, name: str) -> float:
     return (folder / name / "report.html").stat().st_size / 1e6
 
 
+def uncertainty(folder: Path, name: str, key: str, factor: float = 1.0) -> float:
+    """A figure of summary.json's ``points3d.uncertainty`` (``factor``: e.g. m -> mm)."""
+    summary = json.loads((folder / name / "summary.json").read_text())
+    return factor * summary["points3d"]["uncertainty"][key]
+
+
+PEOPLE_TRIAL = POSE2SIM / "S00_P01_MultiParticipants/S00_P01_T02_Participants1-2"
+
+
+def person_mean_mm(folder: Path, name: str, person: int) -> float:
+    """True ``person``'s (1 or 2) mean distance (mm) from Pose2Sim's TRC of that person.
+
+    The output people are assigned to Pose2Sim's two (an assignment on the per-pair
+    error), then one similarity for everyone places both (their relative placement
+    counts); no reflection: the handedness is the body's.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    from mvfactor.alignment import align_similarity
+    from mvfactor.io.load import read_points3d
+
+    trcs = [
+        read_points3d(next((PEOPLE_TRIAL / "pose-3d").glob(f"*_P{p}_0-100.trc"))) for p in (1, 2)
+    ]
+    names = trcs[0].points
+    truth = np.stack([t.xyz for t in trcs], axis=1)  # (T, 2, M, 3) metres
+    points = read_points3d(folder / name / "points3d.csv")
+    numbers = sorted({int(label.split(":")[0]) for label in points.points})
+    assert len(numbers) == 2, numbers  # no ghost
+    ours = np.stack(
+        [points.xyz[:, [points.points.index(f"{n}:{m}") for m in names]] for n in numbers],
+        axis=1,
+    )
+    cost = np.zeros((2, 2))
+    for i in range(2):
+        for j in range(2):
+            transform = align_similarity(ours[:, i], truth[:, j])
+            cost[i, j] = np.nanmean(np.linalg.norm(transform(ours[:, i]) - truth[:, j], axis=-1))
+    rows, cols = linear_sum_assignment(cost)
+    n_frames = truth.shape[0]
+    transform = align_similarity(
+        ours[:, rows].reshape(n_frames, -1, 3), truth[:, cols].reshape(n_frames, -1, 3)
+    )
+    placed = transform(ours.reshape(n_frames, -1, 3)).reshape(ours.shape)
+    i = int(rows[list(cols).index(person - 1)])
+    return 1000 * float(np.nanmean(np.linalg.norm(placed[:, i] - truth[:, person - 1], axis=-1)))
+
+
 @dataclass(frozen=True)
 class Figure:
     """A figure a page quotes: the sentence (a regex, one group per number) and, per
@@ -303,6 +351,22 @@ FIGURES = (
         ),
     ),
     Figure(
+        "README.md",
+        r"on this trial a median of (\d+) mm, about (\d+)% of the body's size",
+        (
+            (lambda f: uncertainty(f, "balancing", "median", 1000), 2.0),
+            (lambda f: uncertainty(f, "balancing", "median_percent_of_size"), 0.5),
+        ),
+    ),
+    Figure(
+        "README.md",
+        r"within (\d+) and (\d+) mm \(mean\) of Pose2Sim's wand-calibrated triangulation",
+        (
+            (lambda f: person_mean_mm(f, "everyone", 1), 2.0),
+            (lambda f: person_mean_mm(f, "everyone", 2), 3.0),
+        ),
+    ),
+    Figure(
         "docs/outputs.md",
         r"one self-contained file \(about (\d+) MB",
         ((lambda f: report_megabytes(f, "balancing"), 2.0),),
@@ -322,6 +386,43 @@ def test_the_figures_quoted_are_what_the_commands_give(ran, figure):
     for number, (compute, tolerance) in zip(quoted, figure.values, strict=True):
         value = compute(folder)
         assert abs(value - float(number)) <= tolerance, (figure.page, number, value)
+
+
+def test_what_the_readme_says_of_its_recipes_outputs(ran):
+    """The README's words about what its recipes write, checked on what they wrote."""
+    folder, real, _, _ = ran
+    if not real:
+        pytest.skip(f"the recordings are not here ({SHARED_DATA}); they are in CI")
+    import mvfactor
+    from mvfactor.io.load import read_points3d
+
+    # "Both people are found, with no switch and no ghost"
+    everyone = json.loads((folder / "everyone" / "summary.json").read_text())
+    assert sorted(everyone["people"]) == ["1", "2"]
+    # the fly: "Without a known length an animal keeps an arbitrary scale, so no TRC or
+    # C3D is written"
+    fly = json.loads((folder / "fly" / "summary.json").read_text())
+    assert fly["units"].startswith("arbitrary"), fly["units"]
+    assert not list((folder / "fly").glob("*.trc")) and not list((folder / "fly").glob("*.c3d"))
+    # the mouse: "the points are triangulated in the file's world and unit": millimetres,
+    # and the board's cameras, as the file holds them, project them onto the detections
+    # (measured 1.9-10.3 px median per camera, no similarity applied)
+    units = json.loads((folder / "mouse" / "summary.json").read_text())["units"]
+    assert units.startswith("mm"), units
+    mouse = SHARED_DATA / "sleap-anipose-mouse"
+    files = [
+        mouse / n / f"minimal_{n}_proofread.analysis.h5" for n in ("back", "mid", "side", "top")
+    ]
+    tracks = mvfactor.read_tracks(files)
+    board = mvfactor.read_calibration(mouse / "calibration.toml")
+    points = read_points3d(folder / "mouse" / "points3d.csv")
+    assert list(points.points) == list(tracks.points)
+    rows = np.searchsorted(tracks.frames, points.frames)
+    for v, camera in enumerate(board):
+        distance = np.linalg.norm(camera.project(points.xyz) - tracks.xy[v, rows], axis=-1)
+        assert np.nanmedian(distance) < 12.0, (camera.name, np.nanmedian(distance))
+    # the simulation: "sim/tracks.csv, sim/truth.csv"
+    assert (folder / "sim" / "tracks.csv").is_file() and (folder / "sim" / "truth.csv").is_file()
 
 
 # --- links, the options' reference, mkdocs ---------------------------------------------
