@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from mvfactor.affine.measurement import image_centroids
 from mvfactor.cameras import AffineCamera, project
 from mvfactor.io.atomic import to_jsonable, write_json_atomic
-from mvfactor.measurement import image_centroids
 from mvfactor.metrics import point_error, relative_recovery_error
-from mvfactor.reconstruct import Reconstruction, reconstruct
-from mvfactor.simulate import MOTIONS, SKELETON_EDGES, Simulation, simulate
+from mvfactor.pipeline import reconstruct
+from mvfactor.result import Reconstruction
+from mvfactor.simulation import MOTIONS, SKELETON_EDGES, Simulation, simulate
 
 __all__ = ["PAPER_SECONDS", "run_demo"]
 
@@ -134,7 +135,11 @@ def _figures(
 ) -> list[Path]:
     from matplotlib.figure import Figure
 
-    from mvfactor.plots import plot_recovered_points, plot_relative_error, plot_stick_figures
+    from mvfactor.report.plots import (
+        plot_recovered_points,
+        plot_relative_error,
+        plot_stick_figures,
+    )
 
     written = []
     s_result = results["S"]

@@ -59,14 +59,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, atomic_write
-from mvfactor.io.generic_csv import (
-    _is_blank,
-    _parse_float,
-    _parse_frame,
-    _prefixed,
-    _read_text,
+from mvfactor.io.points3d import Points3D, validated_points3d
+from mvfactor.io.text import (
+    file_error,
+    is_blank,
+    parse_float,
+    parse_frame,
+    read_text,
 )
-from mvfactor.io.points3d import Points3D, _as_points3d_data
 
 __all__ = ["read_trc", "write_trc"]
 
@@ -131,7 +131,7 @@ def write_trc(
         file cannot be written.
 
     """
-    data = _as_points3d_data(xyz, frames, points, fps, units)
+    data = validated_points3d(xyz, frames, points, fps, units)
     if data.fps is None:
         raise InputError("Expected `fps` to be a positive number (the TRC DataRate), got None.")
     if data.units is None or any(c.isspace() for c in data.units):
@@ -216,7 +216,25 @@ def read_trc(path: PathLike) -> Points3D:
 
     """
     name = os.fspath(path)
-    text = _read_text(path, _EXPECTED)
+    lines = _trc_lines(name, read_text(path, _EXPECTED))
+    fps, n_frames, n_markers, units = _header_values(name, lines)
+    markers = _marker_names(name, lines, n_markers)
+    frames, rows = _data_rows(name, lines, n_markers, n_frames)
+    xyz = np.asarray(rows, dtype=np.float64).reshape(len(rows), n_markers, 3)
+    try:
+        return Points3D(
+            xyz=xyz,
+            frames=np.asarray(frames, dtype=np.int64),
+            points=tuple(markers),
+            fps=fps,
+            units=units,
+        )
+    except InputError as exc:
+        raise file_error(name, exc) from None
+
+
+def _trc_lines(name: str, text: str) -> list[str]:
+    """Split a TRC file into lines (CRLF endings accepted); check line 1 and the header length."""
     lines = [line.rstrip("\r") for line in text.split("\n")]
     if not any(line.strip() for line in lines):
         raise InputError(f"{name}: the file is empty; expected {_EXPECTED}.")
@@ -231,6 +249,11 @@ def read_trc(path: PathLike) -> Points3D:
             f"{_HEADER_LINES}: PathFileType, the keys, their values, the marker names and "
             f"X1 Y1 Z1...); expected {_EXPECTED}."
         )
+    return lines
+
+
+def _header_values(name: str, lines: list[str]) -> tuple[float, int, int, str]:
+    """Return ``DataRate``, ``NumFrames``, ``NumMarkers`` and ``Units`` of lines 2 and 3."""
     keys = _fields(lines[1])
     if tuple(keys) != _KEYS:
         hint = " (the fields must be separated by tabs)" if "\t" not in lines[1] else ""
@@ -246,15 +269,18 @@ def read_trc(path: PathLike) -> Points3D:
         )
     header = dict(zip(_KEYS, values, strict=True))
     where = f"{name}, line 3"
-    fps = _parse_float(header["DataRate"], "DataRate", where)
+    fps = parse_float(header["DataRate"], "DataRate", where)
     if not fps > 0:  # also NaN (an empty or 'nan' DataRate)
         raise InputError(
             f"{where}: expected a positive frame rate for `DataRate`, got {header['DataRate']!r}."
         )
     n_frames = _parse_count(header["NumFrames"], "NumFrames", where)
     n_markers = _parse_count(header["NumMarkers"], "NumMarkers", where)
-    units = header["Units"]
+    return fps, n_frames, n_markers, header["Units"]
 
+
+def _marker_names(name: str, lines: list[str], n_markers: int) -> list[str]:
+    """Return the marker names of line 4; check them and the coordinate labels of line 5."""
     labels = [field.strip() for field in lines[3].split("\t")]
     if labels[:2] != ["Frame#", "Time"]:
         raise InputError(
@@ -288,7 +314,18 @@ def read_trc(path: PathLike) -> Points3D:
             f"{name}, line 5: expected the coordinate labels X1 Y1 Z1 ... X{n_markers} "
             f"Y{n_markers} Z{n_markers}, got {got} where {want} belongs."
         )
+    return markers
 
+
+def _data_rows(
+    name: str, lines: list[str], n_markers: int, n_frames: int
+) -> tuple[list[int], list[list[float]]]:
+    """Return the frame numbers and the coordinates (3 per marker) of the data rows.
+
+    Blank lines before the first row and after the last are skipped; one between rows is
+    refused (OpenSim stops reading there), as are a repeated frame number and a count of
+    rows other than ``NumFrames``.
+    """
     n_fields = 2 + 3 * n_markers
     frames: list[int] = []
     rows: list[list[float]] = []
@@ -310,13 +347,13 @@ def read_trc(path: PathLike) -> Points3D:
                 "one row per frame up to the end of the file."
             )
         fields = line.split("\t")
-        if len(fields) < n_fields or (len(fields) > n_fields and not _is_blank(fields[n_fields:])):
+        if len(fields) < n_fields or (len(fields) > n_fields and not is_blank(fields[n_fields:])):
             raise InputError(
                 f"{where}: expected {n_fields} tab-separated fields (Frame#, Time and X, Y, Z "
                 f"of {n_markers} markers), got {len(fields)}."
             )
-        frame = _parse_frame(fields[0], "Frame#", where)
-        time = _parse_float(fields[1], "Time", where)
+        frame = parse_frame(fields[0], "Frame#", where)
+        time = parse_float(fields[1], "Time", where)
         if math.isnan(time):
             raise InputError(f"{where}: expected a time in seconds in column `Time`, got none.")
         earlier = first_line.get(frame)
@@ -339,17 +376,7 @@ def read_trc(path: PathLike) -> Points3D:
             f"{name}, line 3: NumFrames is {n_frames} but the file has {len(rows)} data rows "
             f"(lines {data_lines[0]}-{data_lines[-1]})."
         )
-    xyz = np.asarray(rows, dtype=np.float64).reshape(len(rows), n_markers, 3)
-    try:
-        return Points3D(
-            xyz=xyz,
-            frames=np.asarray(frames, dtype=np.int64),
-            points=tuple(markers),
-            fps=fps,
-            units=units,
-        )
-    except InputError as exc:
-        raise _prefixed(name, exc) from None
+    return frames, rows
 
 
 def _fields(line: str) -> list[str]:
@@ -377,7 +404,7 @@ def _parse_coordinates(fields: list[str], where: str) -> list[float]:
     """X, Y, Z of every marker; empty or 'nan' is NaN, anything else must be a finite number."""
     try:
         if any("_" in field for field in fields):
-            raise ValueError  # float() would take '1_0'; _parse_float says why not
+            raise ValueError  # float() would take '1_0'; parse_float says why not
         values = [float(field) for field in fields]
     except ValueError:
         values = []
@@ -386,5 +413,5 @@ def _parse_coordinates(fields: list[str], where: str) -> list[float]:
     parsed: NDArray[np.float64] = np.empty(len(fields))
     for k, field in enumerate(fields):
         column = f"{'XYZ'[k % 3]}{k // 3 + 1}"
-        parsed[k] = _parse_float(field, column, where)
+        parsed[k] = parse_float(field, column, where)
     return parsed.tolist()
