@@ -296,6 +296,12 @@ def test_cli_trial_of_one_file_per_camera(shared_data, tmp_path):
     error = np.linalg.norm(align_similarity(written.xyz, board)(written.xyz) - board, axis=-1)
     assert 100 * np.nanmedian(error) / subject_size(board) < 1.5  # 0.69% measured
     assert np.isfinite(written.xyz[..., 0]).sum() >= 0.99 * np.isfinite(board[..., 0]).sum()
+    # no known length: the calibration says its unit is arbitrary (one unit was 398 mm
+    # here), and the reconstruction with it claims no metres and writes no TRC
+    assert 'units = "arbitrary"' in (out / "calibration.toml").read_text()
+    units = json.loads((again / "summary.json").read_text())["units"]
+    assert units.startswith("arbitrary") and "m (" not in units
+    assert not list(again.glob("*.trc"))
 
 
 @pytest.mark.xfail(

@@ -17,7 +17,11 @@ def run_tool(*args: str) -> subprocess.CompletedProcess[str]:
 
 @pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff is not installed")
 def test_ruff_finds_nothing():
-    process = run_tool("ruff", "check", "src", "tests", "benchmarks")
+    # without the cache: a file's cached verdict can hide what moved around it (an import
+    # sorted by where a module used to be)
+    process = run_tool("ruff", "check", "--no-cache", "src", "tests", "benchmarks")
+    assert process.returncode == 0, process.stdout + process.stderr
+    process = run_tool("ruff", "format", "--no-cache", "--check", "src", "tests", "benchmarks")
     assert process.returncode == 0, process.stdout + process.stderr
 
 

@@ -18,8 +18,10 @@ __all__ = [
     "REJECTED",
     "UNITS",
     "USED",
+    "ARBITRARY_UNIT",
     "ambiguities",
     "check_choice",
+    "is_metric",
     "length_unit",
 ]
 
@@ -48,6 +50,23 @@ UNITS: dict[str, str] = {
     "calibrated": "those of the calibration file's translations (metres in Pose2Sim's, the "
     "board's unit, often millimetres, in anipose's)",
 }
+
+
+#: A calibration file's ``[metadata] units`` when its translations have no metric unit:
+#: cameras self-calibrated without a known length (one unit is then the mean distance of
+#: the cameras from the subject, or whatever the world step chose).
+ARBITRARY_UNIT = "arbitrary"
+
+
+def is_metric(units: str, camera_model: str) -> bool:
+    """Return whether a result's lengths are real ones (for TRC, C3D, OpenSim).
+
+    A world scaled to metres (``units`` ``"m (...)"``), or a given calibration's world
+    unless its file states an arbitrary unit (:data:`ARBITRARY_UNIT`).
+    """
+    if units.startswith(ARBITRARY_UNIT):
+        return False
+    return units.startswith("m (") or camera_model == "calibrated"
 
 
 def check_choice(value: str, choices: tuple[str, ...], name: str) -> str:

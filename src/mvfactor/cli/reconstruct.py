@@ -37,6 +37,7 @@ from mvfactor.errors import MvfactorError
 from mvfactor.io.atomic import check_output_folder, staged_folder
 from mvfactor.io.results import EXPORT_FORMATS
 from mvfactor.tracks import Tracks
+from mvfactor.vocabulary import ARBITRARY_UNIT, is_metric
 
 
 @click.command()
@@ -568,6 +569,11 @@ def _calibration_units(path: Path, cameras: Any) -> str:
     from mvfactor.io.calibration import guess_calibration_units, read_calibration_units
 
     stated = read_calibration_units(path)
+    if stated == ARBITRARY_UNIT:
+        return (
+            f"{ARBITRARY_UNIT}: the calibration file states no metric unit (cameras "
+            "self-calibrated without a known length); only ratios of lengths are meaningful"
+        )
     if stated is not None:
         return f"{stated} (the calibration file's unit, stated in its [metadata])"
     if len(cameras) < 2:
@@ -596,7 +602,7 @@ def _exports(result: Any, asked: tuple[str, ...]) -> list[str]:
     scale = (result.world or {}).get("scale")
     if isinstance(scale, str) and scale.startswith("assumed"):
         click.echo(f"Scale: {scale}.")
-    metric = result.units.startswith("m (") or result.camera_model == "calibrated"
+    metric = is_metric(result.units, result.camera_model)
     if metric or result.fps is None:  # without the frame rate: that error first
         return exports
     dropped = [name for name in exports if name in ("trc", "c3d")]

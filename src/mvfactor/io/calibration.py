@@ -54,6 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 from mvfactor.errors import InputError
 from mvfactor.io.atomic import PathLike, write_text_atomic
 from mvfactor.io.text import read_text
+from mvfactor.vocabulary import ARBITRARY_UNIT
 
 __all__ = [
     "LENGTH_UNITS",
@@ -365,9 +366,10 @@ def read_calibration_units(path: PathLike) -> str | None:
     units = metadata.get("units") if isinstance(metadata, dict) else None
     if units is None:
         return None
-    if units not in LENGTH_UNITS:
+    if units not in LENGTH_UNITS and units != ARBITRARY_UNIT:
         raise InputError(
-            f"{name}, [metadata]: expected `units` to be one of {', '.join(LENGTH_UNITS)}, "
+            f"{name}, [metadata]: expected `units` to be one of "
+            f"{', '.join([*LENGTH_UNITS, ARBITRARY_UNIT])}, "
             f"got {units!r}."
         )
     return str(units)

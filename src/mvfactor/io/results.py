@@ -25,7 +25,7 @@ from mvfactor.io.calibration import LENGTH_UNITS, CalibratedCamera, write_calibr
 from mvfactor.io.load import write_points3d
 from mvfactor.io.points3d import Points3D, by_person, write_points3d_csv, write_points3d_npz
 from mvfactor.result import Reconstruction
-from mvfactor.vocabulary import length_unit
+from mvfactor.vocabulary import ARBITRARY_UNIT, is_metric, length_unit
 
 __all__ = ["CALIBRATION_FILE", "EXPORT_FORMATS", "RESULT_FILES", "write_reconstruction"]
 
@@ -115,7 +115,7 @@ def write_reconstruction(
     summary = result.summary()
     if extra_summary:
         summary.update(extra_summary)
-    metric = result.units.startswith("m (") or result.camera_model == "calibrated"
+    metric = is_metric(result.units, result.camera_model)
     if not metric and any(name in ("trc", "c3d") for name in exports):
         # OpenSim and C3D readers take the numbers as real lengths
         raise InputError(f"TRC and C3D exports need metric points; {METRIC_HINT}")
@@ -211,6 +211,12 @@ def _mean_rms(result: Reconstruction) -> float:
 
 
 def _units_metadata(units: str) -> dict[str, str]:
-    """Return ``{"units": "m"}`` (cm, mm) for calibration.toml when the world's unit is known."""
+    """Return calibration.toml's ``{"units": ...}`` entry.
+
+    m, cm or mm when the world's unit is known, "arbitrary" when the world has none (no
+    known length); nothing for a given calibration's unit, which its file may not state.
+    """
     unit = length_unit(units)
-    return {"units": unit} if unit in LENGTH_UNITS else {}
+    if unit in LENGTH_UNITS:
+        return {"units": unit}
+    return {"units": ARBITRARY_UNIT} if units.startswith(ARBITRARY_UNIT) else {}

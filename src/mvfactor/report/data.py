@@ -21,6 +21,7 @@ from mvfactor.io.atomic import to_jsonable
 from mvfactor.io.calibration import CalibratedCamera
 from mvfactor.io.result_folder import ResultFolder
 from mvfactor.skeletons import skeleton_of_people
+from mvfactor.vocabulary import is_metric as metric_units
 
 FloatArray = NDArray[np.float64]
 
@@ -49,7 +50,7 @@ def _rounded(values: FloatArray, decimals: int) -> list[Any]:
 def is_metric(result: ResultFolder) -> bool:
     """Return whether the result is in metres (levelled and scaled, or a calibration's)."""
     units = str(result.summary.get("units", ""))
-    return units.startswith("m (") or result.summary.get("camera_model") == "calibrated"
+    return metric_units(units, str(result.summary.get("camera_model")))
 
 
 def _range(points: FloatArray) -> list[list[float]]:
