@@ -19,15 +19,16 @@ Data:
   S00_P01_T02_Participants1-2``, raw OpenPose, confidence >= 0.3), against Pose2Sim's own
   triangulation of each person (not ground truth: it reprojects 8-18 px from the
   detections); its known cameras: the wand calibration ``S00_Calibration/Calib_qualisys.toml``;
-- simulated scenes of 2-5 people (:func:`mvfactor.simulate_lab.simulate_people`, 4
-  cameras, 8 m, 1 % outliers, 5 % missing, one 2-D track switch per camera) with the
-  detector faults of :func:`mvfactor.people.faults.detector_faults` (2 % split, 2 %
-  left/right swapped, 2 % merged limbs, each person missed by one camera for 60 frames);
+- simulated scenes of 2-5 people (``--people``; :func:`mvfactor.simulate_lab.simulate_people`,
+  4 cameras (``--views N``: N), 8 m, 1 % outliers, 5 % missing, one 2-D track switch per
+  camera) with the detector faults of :func:`mvfactor.people.faults.detector_faults` (2 %
+  split, 2 % left/right swapped, 2 % merged limbs, each person missed by one camera for 60
+  frames);
 - speed: 5 cameras, 4 people, 3,000 frames end to end (association and reconstruction),
   wall time and peak memory (the process's maximum resident set).
 
     python benchmarks/bench_people.py [--part all|trial|simulated|speed] [--quick]
-        [--write BENCHMARKS.md]
+        [--views N] [--people N [N ...]] [--write BENCHMARKS.md]
 """
 
 from __future__ import annotations
@@ -198,10 +199,11 @@ def trial() -> list[dict[str, Any]]:
 
 
 def simulated(
-    n_people: int, n_frames: int, seed: int, faults: bool = True
+    n_people: int, n_frames: int, seed: int, faults: bool = True, n_views: int = 4
 ) -> list[dict[str, Any]]:
-    """One simulated scene with detector faults, calibration-free and known cameras."""
-    sim = simulate_people(n_people, n_frames=n_frames, seed=seed)
+    """One simulated scene with detector faults seen by ``n_views`` cameras,
+    calibration-free and known cameras."""
+    sim = simulate_people(n_people, n_views=n_views, n_frames=n_frames, seed=seed)
     detections = sim.detections
     if faults:
         faulty = detector_faults(
@@ -250,7 +252,8 @@ def simulated(
             figures["seen2"] = seen2[person]
             figures["bound"] = bound[person]
             figures["filled"] = filled[person]
-        rows.append({"data": f"simulated, {n_people} people", "cameras": label,
+        data = f"simulated, {n_people} people" + (f", {n_views} cameras" if n_views != 4 else "")
+        rows.append({"data": data, "cameras": label,
                      "seconds": seconds, "found": len(association.people), **scored,
                      "dropped": association.outlier_views_dropped})  # fmt: skip
         print(rows[-1], flush=True)
@@ -312,29 +315,45 @@ def main() -> None:
     parser.add_argument("--part", choices=["all", "trial", "simulated", "speed"], default="all")
     parser.add_argument("--quick", action="store_true", help="fewer frames and scenes")
     parser.add_argument("--write", type=Path, help="replace the section in this file")
+    parser.add_argument(
+        "--views", type=int, default=4, metavar="N",
+        help="cameras of the simulated scenes (default 4; the issue's benchmark has 5)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--people", type=int, nargs="+", metavar="N",
+        help="simulated scenes of these numbers of people, 1-5 (default 2 3 4 5; --quick: 2 3)",
+    )  # fmt: skip
     args = parser.parse_args()
+    if args.views < 2:
+        parser.error(f"--views: expected 2 or more cameras, got {args.views}")
+    if args.people is not None and not all(1 <= n <= 5 for n in args.people):
+        parser.error(f"--people: expected numbers of people from 1 to 5, got {args.people}")
     warnings.simplefilter("ignore")
     rows: list[dict[str, Any]] = []
     if args.part in ("all", "trial") and TRIAL.is_dir():
         rows += trial()
     if args.part in ("all", "simulated"):
         frames = 150 if args.quick else 300
-        for n_people in (2, 3) if args.quick else (2, 3, 4, 5):
-            rows += simulated(n_people, frames, seed=n_people)
+        scenes = args.people or ((2, 3) if args.quick else (2, 3, 4, 5))
+        for n_people in scenes:
+            rows += simulated(n_people, frames, seed=n_people, n_views=args.views)
+    command = " --write BENCHMARKS.md" + (f" --views {args.views}" if args.views != 4 else "")
+    if args.people:
+        command += " --people " + " ".join(str(n) for n in args.people)
     lines = [
         "## Every person, scored by PCP and MPJPE (`benchmarks/bench_people.py`)",
         "",
         f"Machine: {machine_description()}.",
         "",
-        "Command: `python benchmarks/bench_people.py --write BENCHMARKS.md`.",
+        f"Command: `python benchmarks/bench_people.py{command}`.",
         "",
         "PCP: a limb is correct when the mean of its two endpoints' errors is below half "
         "its length. Calibration-free: perspective self-calibration on everyone, one "
         "similarity for all people; known cameras: no alignment. People assigned to the "
         "truth by the Hungarian method; per person in the truth's order. The two-person "
         "trial's truth is Pose2Sim's own triangulation (wand calibration), not ground truth. "
-        "Simulated: 4 cameras at 8 m, with 2 % split detections, 2 % left/right swaps, "
-        "2 % merged limbs and each person missed by one camera for 60 frames "
+        f"Simulated: {args.views} cameras at 8 m, with 2 % split detections, 2 % left/right "
+        "swaps, 2 % merged limbs and each person missed by one camera for 60 frames "
         "(`mvfactor.people.faults.detector_faults`).",
         "",
         "*PCP bound* (simulated scenes only): the limbs whose two ends are each seen by two "
