@@ -496,3 +496,26 @@ def test_reconstruct_is_deterministic(tmp_path):
             content = (first / name).read_bytes()
             assert content == (second / name).read_bytes(), (algorithm, name)
             assert len(content) > 1000  # real content, not two empty files
+
+
+def test_relative_and_absolute_inputs_together(shared_data, tmp_path):
+    # os.path.commonpath refuses to compare them: it was a traceback, not a run
+    mouse = shared_data / "sleap-anipose-mouse"
+    files = [next((mouse / name).glob("*.analysis.h5")) for name in ("back", "mid", "side")]
+    inputs = [os.path.relpath(files[0], tmp_path), *files[1:]]
+    assert not os.path.isabs(inputs[0]) and os.path.isabs(inputs[1])
+    process = run(tmp_path, "reconstruct", *inputs, "-o", tmp_path / "out")
+    assert process.returncode == 0, process.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["views"] == [f"minimal_{n}_proofread" for n in ("back", "mid", "side")]
+
+
+def test_input_label_is_the_common_folder():
+    from pathlib import Path
+
+    from mvfactor.io.multiview import input_label
+
+    assert input_label(["a/b/x.csv", "a/b/y.csv"]) == Path("a/b")
+    assert input_label(["a/x.csv"]) == Path("a/x.csv")
+    mixed = input_label(["x.csv", os.path.abspath("y.csv")])
+    assert mixed == Path(os.getcwd())  # both are in the working folder

@@ -7,7 +7,6 @@ or associate the people), reconstruct into the world, post-process, write, repor
 from __future__ import annotations
 
 import dataclasses
-import os
 import warnings
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from mvfactor.cli.options import (
 from mvfactor.cli.reading import about, read_inputs, read_synchronised, reading
 from mvfactor.errors import MvfactorError
 from mvfactor.io.atomic import check_output_folder, staged_folder
+from mvfactor.io.multiview import input_label
 from mvfactor.io.results import EXPORT_FORMATS
 from mvfactor.tracks import Tracks
 from mvfactor.vocabulary import ARBITRARY_UNIT, is_metric
@@ -244,7 +244,7 @@ def _reconstruct(o: _Options) -> None:
     if o.filter_name == "none" and o.cutoff is not None:
         raise click.UsageError("--cutoff applies to --filter butterworth only.")
     _refuse_stray_numbers(o.inputs, bool(o.image_sizes))
-    label = o.inputs[0] if len(o.inputs) == 1 else Path(os.path.commonpath(o.inputs))
+    label = input_label(o.inputs)
     if o.image_sizes and o.camera != "perspective":
         raise click.UsageError("--image-size applies to --camera perspective only.")
     check_scale(o.known_length, o.subject_height)

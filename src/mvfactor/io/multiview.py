@@ -32,6 +32,7 @@ __all__ = [
     "ViewDetections",
     "ViewTracks",
     "as_paths",
+    "input_label",
     "keep_every_frame",
     "named_after_folders",
     "parse_frame_offsets",
@@ -41,6 +42,25 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+
+def input_label(inputs: Sequence[PathLike]) -> Path:
+    """Return what messages call several inputs: their common folder (one input: itself).
+
+    Relative and absolute paths together are compared as absolute ones; inputs with no
+    common folder at all (Windows drives) are called after the first.
+    """
+    paths = [Path(p) for p in inputs]
+    if len(paths) == 1:
+        return paths[0]
+    try:
+        return Path(os.path.commonpath(paths))
+    except ValueError:  # relative beside absolute, or different drives
+        try:
+            return Path(os.path.commonpath([p.absolute() for p in paths]))
+        except ValueError:
+            return paths[0]
+
 
 # True inside keep_every_frame(): stack_views keeps every frame of every camera.
 _EVERY_FRAME: ContextVar[bool] = ContextVar("mvfactor_every_frame", default=False)

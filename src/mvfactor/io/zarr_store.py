@@ -376,16 +376,16 @@ def reconstruct_to_zarr(
 
     """
     import dataclasses
-    import os as _os
 
     from mvfactor.chunked import as_chunked_tracks, chunked_counts
     from mvfactor.errors import MvfactorError
     from mvfactor.io.atomic import to_jsonable, write_json_atomic
+    from mvfactor.io.multiview import input_label
     from mvfactor.io.results import cameras_document
     from mvfactor.pipeline import reconstruct
 
     fps = read_args[-1]
-    label = inputs[0] if len(inputs) == 1 else Path(_os.path.commonpath(inputs))
+    label = input_label(inputs)
     if any(is_zarr_path(p) for p in inputs):
         if len(inputs) != 1:
             raise InputError(
