@@ -995,10 +995,6 @@ def _perspective(
         fps=data.fps,
     )
     subset = subset.with_min_confidence(min_confidence)
-    if not subset.is_complete:
-        from mvfactor.affine.overlap import require_connected
-
-        require_connected(subset.observed, subset.views)
     setup = perspective_setup(
         subset,
         image_size,

@@ -164,10 +164,6 @@ intrinsics, refine_aspect, refine_skew
             raise InputError("Give `calibration` (known cameras) or `intrinsics`, not both.")
         return reconstruct_with_cameras(tracks, tuple(calibration))
     if camera == "perspective":
-        if not tracks.is_complete:
-            from mvfactor.affine.overlap import require_connected
-
-            require_connected(tracks.observed, tracks.views)
         setup = perspective_setup(tracks, intrinsics=intrinsics, **options)
         return self_calibrated_reconstruction(tracks, setup, robust, accept_poor_calibration)
     if intrinsics is not None:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mvfactor.affine.alignment import SimilarityTransform
+from mvfactor.affine.overlap import require_connected
 from mvfactor.affine.stage import reconstruct_affine
 from mvfactor.calibration.known import ideal_pixels, match_cameras, with_poses_of
 from mvfactor.calibration.pinhole import AUTO, Intrinsics
@@ -195,6 +196,8 @@ def self_calibrated_reconstruction(
     calibration frames are spread over the trials, and the affine start does not take a
     junction for motion. ``robust``: of the affine start (:func:`affine_start_robust`).
     """
+    if not tracks.is_complete:  # cameras that share no point, directly or through others
+        require_connected(tracks.observed, tracks.views)
     known = setup.known
     work = tracks
     focal = principal = None
