@@ -25,10 +25,13 @@ A benchmark-only comparison for issue 23, item 2; nothing in ``src/`` uses it. P
    true cameras, confidence-weighted, Huber-robust); a cluster with fewer than
    ``MIN_POINTS`` keypoints triangulated is dropped.
 4. **Linking over frames** (MVPose has none; needed to score per person): the Hungarian
-   method on the 3-D centroid distance between each track's last position and this
-   frame's people (the median of the keypoints), gated at ``LINK_M`` metres; an unmatched
+   method on the median keypoint distance between each track's last position of each
+   keypoint and this frame's people, gated at ``LINK_M`` metres plus
+   ``LINK_M_PER_FRAME`` per frame since the track was last seen (at most
+   ``LINK_MAX_M``); an unmatched
    person opens a new track if seen by ``BIRTH_VIEWS`` cameras with ``BIRTH_POINTS``
-   keypoints; a track younger than ``YOUNG`` frames pays ``YOUNG_M`` more;
+   keypoints; a track younger than ``YOUNG`` frames pays ``YOUNG_M`` more, one unseen for
+   over ``MAX_GAP`` frames is not continued;
    of two people of one frame nearer than ``DUPLICATE_M`` only the fuller is kept; tracks
    shorter than ``MIN_TRACK`` frames are dropped.
 
@@ -70,7 +73,7 @@ from mvfactor.skeletons import skeleton_for  # noqa: E402
 from mvfactor.triangulation import triangulate, undistort_pixels  # noqa: E402
 
 #: Epipolar distance (pixels) at which the affinity reaches 0.
-THRESHOLD_PX = 10.0
+THRESHOLD_PX = 25.0
 #: Fewest keypoints two detections must share for an affinity.
 MIN_SHARED = 3
 #: Least cosine similarity of a detection's spectral row to join a cluster.
@@ -78,7 +81,11 @@ MIN_SIMILARITY = 0.5
 #: Fewest keypoints a triangulated cluster must have to be a person.
 MIN_POINTS = 5
 #: Gate of the linking over frames, metres between consecutive 3-D centroids.
-LINK_M = 1.0
+LINK_M = 0.2
+#: ... plus this much per frame since the track was last seen (people walk ~3 cm a frame).
+LINK_M_PER_FRAME = 0.05
+#: ... at most.
+LINK_MAX_M = 1.0
 #: Two people of one frame nearer than this (metres between centroids) are one: the one
 #: with fewer keypoints is dropped.
 DUPLICATE_M = 0.2
@@ -86,6 +93,8 @@ DUPLICATE_M = 0.2
 #: established track keeps its person.
 YOUNG = 10
 YOUNG_M = 0.2
+#: A track unseen for more frames than this is not continued.
+MAX_GAP = 60
 #: Tracks of fewer frames are not returned (``bench_people.score`` would match a true
 #: person to a 2-frame fragment whose few frames are accurate).
 MIN_TRACK = 10
@@ -239,8 +248,9 @@ def mvpose_people(detections: Any, cameras: Any) -> tuple[np.ndarray, np.ndarray
 def link(
     points: np.ndarray, frame_of: np.ndarray, views_of: np.ndarray, n_frames: int
 ) -> list[dict[int, int]]:
-    """Join the frames' people (n, K, 3) into tracks (frame -> person) by nearest 3-D
-    centroid; tracks shorter than ``MIN_TRACK`` frames left out."""
+    """Join the frames' people (n, K, 3) into tracks (frame -> person): the Hungarian
+    method on the median keypoint distance to each track's last position of each keypoint;
+    tracks shorter than ``MIN_TRACK`` frames left out."""
     count = np.isfinite(points[..., 0]).sum(-1)
     keep = count >= MIN_POINTS
     with warnings.catch_warnings():
@@ -253,23 +263,30 @@ def link(
             if keep[a]:
                 keep[here[near & (here != a)]] = False
     tracks: list[dict[int, int]] = []  # frame -> cluster index
-    last: list[np.ndarray] = []
+    last: list[np.ndarray] = []  # each track's last position of every keypoint (K, 3)
     for t in range(n_frames):
         here = np.flatnonzero((frame_of == t) & keep)
         taken = set()
         if tracks and len(here):
-            cost = np.linalg.norm(np.array(last)[:, None] - centroid[here][None], axis=-1)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                apart = np.linalg.norm(np.array(last)[:, None] - points[here][None], axis=-1)
+                cost = np.nanmedian(apart, axis=-1)  # (tracks, here): the median keypoint
+            cost = np.nan_to_num(cost, nan=1e3)
+            cost[[t - max(track) > MAX_GAP for track in tracks]] = 1e3  # lost: not continued
             young = np.array([len(track) < YOUNG for track in tracks])
             for r, c in zip(*linear_sum_assignment(cost + YOUNG_M * young[:, None]), strict=True):
-                if cost[r, c] < LINK_M:
+                gate = min(LINK_M + LINK_M_PER_FRAME * (t - max(tracks[r])), LINK_MAX_M)
+                if cost[r, c] < gate:
                     tracks[r][t] = int(here[c])
-                    last[r] = centroid[here[c]]
+                    seen = np.isfinite(points[here[c], :, 0])
+                    last[r][seen] = points[here[c], seen]
                     taken.add(int(c))
         for c in range(len(here)):
             born = count[here[c]] >= BIRTH_POINTS and views_of[here[c]] >= BIRTH_VIEWS
             if c not in taken and born:
                 tracks.append({t: int(here[c])})
-                last.append(centroid[here[c]])
+                last.append(points[here[c]].copy())
     return [track for track in tracks if len(track) >= MIN_TRACK]
 
 
