@@ -238,9 +238,9 @@ def mvpose_people(detections: Any, cameras: Any) -> tuple[np.ndarray, np.ndarray
     out = np.full((n_frames, len(tracks)) + points.shape[1:], np.nan)
     assignment = np.zeros((n_views, n_frames, n_slots), np.int64)
     for i, track in enumerate(tracks):
-        for t, c in track.items():
-            out[t, i] = points[c]
-            for v, slot in slots_of[c].items():
+        for t, k in track.items():
+            out[t, i] = points[k]
+            for v, slot in slots_of[k].items():
                 assignment[v, t, slot] = i + 1
     return out, assignment
 
@@ -343,7 +343,9 @@ def per_frame_pcp(estimate: np.ndarray, truth: np.ndarray, bones: np.ndarray) ->
     return [100 * float(correct[p][known[p]].mean()) for p in range(n_true)]
 
 
-def _row(name: str, estimate: np.ndarray, truth: np.ndarray, bones: np.ndarray, seconds: float):
+def _row(
+    name: str, estimate: np.ndarray, truth: np.ndarray, bones: np.ndarray, seconds: float
+) -> dict[str, Any]:
     scored = score(estimate, truth, bones, False)
     people = [scored["people"][j] for j in sorted(scored["people"])]
     pcp = [p["pcp"] for p in people]
