@@ -11,9 +11,10 @@ A benchmark-only comparison for issue 23, item 2; nothing in ``src/`` uses it. P
    1)``, 0 when fewer than ``MIN_SHARED`` keypoints are shared. MVPose's appearance term
    (a re-identification network on image crops) is not available here: we have no
    images, so it is left out.
-2. **Cycle-consistent matching.** MVPose solves a convex relaxation (the matrix P of all
-   detections, positive semidefinite, low rank, by ADMM). Here the simpler spectral
-   permutation synchronisation (Pachauri, Kondor and Singh, NIPS 2013): the top-k
+2. **Cycle-consistent matching**, two ways. MVPose's own: a convex relaxation (the matrix
+   X of all detections' matches, low rank by a nuclear norm, by ADMM:
+   :func:`svt_clusters`). And the simpler spectral permutation synchronisation
+   (Pachauri, Kondor and Singh, NIPS 2013; :func:`spectral_clusters`): the top-k
    eigenvectors of the block affinity matrix (identity blocks on the diagonal, k = the
    most detections any camera has in the frame), each row scaled by the square roots of
    the eigenvalues and normalised; rounded view by view (most detections first) to
@@ -61,6 +62,8 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -78,6 +81,9 @@ THRESHOLD_PX = 25.0
 MIN_SHARED = 3
 #: Least cosine similarity of a detection's spectral row to join a cluster.
 MIN_SIMILARITY = 0.5
+#: MVPose's weights of the convex relaxation (xrmocap's MVPose configurations: 0.5, 50).
+SVT_ALPHA = 0.5
+SVT_LAMBDA = 50.0
 #: Fewest keypoints a triangulated cluster must have to be a person.
 MIN_POINTS = 5
 #: Gate of the linking over frames, metres between consecutive 3-D centroids.
@@ -189,8 +195,102 @@ def spectral_clusters(w: np.ndarray, sizes: list[int]) -> list[dict[int, int]]:
     return [c for c in clusters if len(c) >= 2]
 
 
-def mvpose_people(detections: Any, cameras: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Associate, triangulate and link.
+def _cap_rows(y: np.ndarray) -> np.ndarray:
+    """Project each row of ``y`` onto {x >= 0, sum(x) <= 1} (Euclidean)."""
+    x = np.maximum(y, 0.0)
+    over = x.sum(axis=1) > 1.0
+    if over.any():
+        z = y[over]
+        u = -np.sort(-z, axis=1)
+        excess = np.cumsum(u, axis=1) - 1.0
+        rank = np.arange(1, z.shape[1] + 1)
+        rho = (u - excess / rank > 0).sum(axis=1) - 1
+        theta = excess[np.arange(len(z)), rho] / (rho + 1)
+        x[over] = np.maximum(z - theta[:, None], 0.0)
+    return x
+
+
+def _substochastic(x: np.ndarray, starts: np.ndarray, steps: int = 10) -> np.ndarray:
+    """Every block (between ``starts``) projected onto the doubly substochastic matrices
+    (rows and columns of sum <= 1, entries >= 0) by Dykstra's alternating projections."""
+
+    def rows(y: np.ndarray) -> np.ndarray:
+        out = np.empty_like(y)
+        for a, b in zip(starts[:-1], starts[1:], strict=True):
+            if b > a:
+                out[:, a:b] = _cap_rows(y[:, a:b])
+        return out
+
+    start = x
+    inc_c = np.zeros_like(x)
+    for _ in range(steps):
+        x1 = rows(start + inc_c)
+        inc_r = x1 - (start + inc_c)
+        x2 = rows((start + inc_r).T).T
+        inc_c = x2 - (start + inc_r)
+        change = np.abs(x2 - x).mean()
+        x = x2
+        if change < 1e-2:
+            break
+    return x
+
+
+def svt_clusters(w: np.ndarray, sizes: list[int]) -> list[dict[int, int]]:
+    """MVPose's convex relaxation: minimise ``<SVT_ALPHA - W, X> + SVT_LAMBDA ||X||_*``
+    over X in [0, 1] with unit diagonal, zero blocks within a camera and doubly
+    substochastic blocks, by ADMM with singular value thresholding (Zhou, Zhu and
+    Daniilidis, ICCV 2015, as MVPose uses it); X > 0.5, transitive closure (connected
+    components); of two detections of one camera in a component, the one with the larger
+    sum of X to the others is kept. Clusters {view: index} of two cameras or more."""
+    n = len(w)
+    starts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    s = w.copy()
+    np.fill_diagonal(s, 0.0)
+    s = 0.5 * (s + s.T)
+    x = s.copy()
+    y = np.zeros_like(s)
+    cost = SVT_ALPHA - s
+    mu = 64.0
+    for _ in range(500):
+        previous = x
+        u, sv, vt = np.linalg.svd(y / mu + x)
+        q = (u * np.maximum(sv - SVT_LAMBDA / mu, 0.0)) @ vt
+        x = q - (cost + y) / mu
+        for a, b in zip(starts[:-1], starts[1:], strict=True):
+            x[a:b, a:b] = 0.0
+        np.fill_diagonal(x, 1.0)
+        x = _substochastic(np.clip(x, 0.0, 1.0), starts)
+        x = 0.5 * (x + x.T)
+        y = y + mu * (x - q)
+        primal = np.linalg.norm(x - q) / n
+        dual = mu * np.linalg.norm(x - previous) / n
+        if primal < 5e-4 and dual < 5e-4:
+            break
+        if primal > 10 * dual:
+            mu *= 2.0
+        elif dual > 10 * primal:
+            mu /= 2.0
+    x = 0.5 * (x + x.T)
+    _, label = connected_components(csr_matrix(x > 0.5), directed=False)
+    view_of = np.repeat(np.arange(len(sizes)), sizes)
+    clusters = []
+    for group in range(label.max() + 1 if n else 0):
+        members = np.flatnonzero(label == group)
+        cluster: dict[int, int] = {}
+        for v in np.unique(view_of[members]):
+            mine = members[view_of[members] == v]
+            best = mine[np.argmax(x[np.ix_(mine, members)].sum(axis=1))]
+            cluster[int(v)] = int(best - starts[v])
+        if len(cluster) >= 2:
+            clusters.append(cluster)
+    return clusters
+
+
+def mvpose_people(
+    detections: Any, cameras: Any, matcher: str = "spectral"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Associate (``matcher``: ``"spectral"``, :func:`spectral_clusters`, or ``"svt"``,
+    :func:`svt_clusters`), triangulate and link.
 
     Returns the people (T, n_tracks, K, 3), metres, NaN: not returned, and the assignment
     (V, T, slots): the track (from 1) each detection was given to, 0 for none.
@@ -220,7 +320,8 @@ def mvpose_people(detections: Any, cameras: Any) -> tuple[np.ndarray, np.ndarray
             essentials,
             focal,
         )
-        for cluster in spectral_clusters(w, [len(s) for s in slots]):
+        match = spectral_clusters if matcher == "spectral" else svt_clusters
+        for cluster in match(w, [len(s) for s in slots]):
             xy = np.full((n_views, n_points, 2), np.nan)
             c = np.zeros((n_views, n_points))
             for v, a in cluster.items():
@@ -387,12 +488,13 @@ def scene(n_people: int, n_frames: int, n_views: int) -> list[dict[str, Any]]:
     plain = triangulate_assignment(detections, association.assignment, sim.cameras)
     rows.append(_row("ours: its assignment, triangulated per frame", plain, truth, bones, 0.0))
     rows[-1]["accuracy"] = rows[-2]["accuracy"]
-    start = time.perf_counter()
-    theirs, assignment = mvpose_people(detections, sim.cameras)
-    seconds = time.perf_counter() - start
-    rows.append(_row("MVPose-style (spectral), triangulated per frame", theirs, truth, bones,
-                     seconds))  # fmt: skip
-    rows[-1]["accuracy"] = accuracy(assignment, owner)
+    for matcher, label in (("svt", "convex relaxation, ADMM"), ("spectral", "spectral")):
+        start = time.perf_counter()
+        theirs, assignment = mvpose_people(detections, sim.cameras, matcher)
+        seconds = time.perf_counter() - start
+        rows.append(_row(f"MVPose-style ({label}), triangulated per frame", theirs, truth,
+                         bones, seconds))  # fmt: skip
+        rows[-1]["accuracy"] = accuracy(assignment, owner)
     oracle = triangulate_assignment(detections, owner + 1, sim.cameras)
     rows.append(_row("true assignment, triangulated per frame", oracle, truth, bones, 0.0))
     rows[-1]["accuracy"] = accuracy(owner + 1, owner)
