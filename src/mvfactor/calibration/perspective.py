@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from mvfactor.affine.alignment import SimilarityTransform
 from mvfactor.affine.overlap import require_connected
+from mvfactor.affine.overlap.start import MIN_START_COLUMNS
 from mvfactor.affine.stage import reconstruct_affine
 from mvfactor.calibration.known import ideal_pixels, match_cameras, with_poses_of
 from mvfactor.calibration.pinhole import AUTO, Intrinsics
@@ -307,8 +308,6 @@ def affine_start_robust(tracks: Tracks, robust: bool | None) -> bool:
     the robust one when too few points are seen by every camera: it alone starts from
     cameras that see some points together (:mod:`mvfactor.affine.overlap`).
     """
-    from mvfactor.affine.overlap.start import MIN_START_COLUMNS
-
     if robust is not None:
         return robust
     return int(np.count_nonzero(tracks.observed.all(axis=0))) < MIN_START_COLUMNS
@@ -378,7 +377,7 @@ def _known_intrinsics(
 
 def normalised_world(
     cameras: tuple[CalibratedCamera, ...], points: FloatArray
-) -> tuple[tuple[CalibratedCamera, ...], Any]:
+) -> tuple[tuple[CalibratedCamera, ...], SimilarityTransform]:
     """Cameras in camera 1's axes, origin at the points' centroid, mean camera distance 1.
 
     Returns them and the similarity that took the adjustment's world there.
@@ -393,7 +392,10 @@ def normalised_world(
 
 
 def _point_uncertainty(
-    calibration: SelfCalibration, work: Tracks, points3d: FloatArray, transform: Any
+    calibration: SelfCalibration,
+    work: Tracks,
+    points3d: FloatArray,
+    transform: SimilarityTransform,
 ) -> PointUncertainty | None:
     """Return the points' sigmas (the normalised world's units) from the self-calibration."""
     cameras = calibration.uncertainty
