@@ -29,6 +29,9 @@ These modules were ``mvfactor.simulate`` and ``mvfactor.simulate_lab`` (and
 ``mvfactor.sync._lab``); those paths still import the same objects.
 """
 
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
 from mvfactor.simulation.body import POINT_NAMES, SKELETON_EDGES
 from mvfactor.simulation.cameras import (
     CAMERA_MODELS,
@@ -36,13 +39,27 @@ from mvfactor.simulation.cameras import (
     place_cameras,
     ring_cameras,
 )
-from mvfactor.simulation.lab import CENTRE_HEIGHT, LabSimulation, simulate_lab
-from mvfactor.simulation.markers import SEGMENTS, lab_points
 from mvfactor.simulation.paper import MOTIONS, Simulation, human_motion, simulate
-from mvfactor.simulation.people import PeopleSimulation, simulate_people
-from mvfactor.simulation.script import SCRIPT, SCRIPT_PERIOD, TURN_PERIOD, lab_motion
-from mvfactor.simulation.unsynchronised import unsynchronised_lab
-from mvfactor.simulation.visibility import SIDE_MARGIN_DEG, body_sides, hidden_by_own_body
+
+if TYPE_CHECKING:
+    from mvfactor.simulation.lab import CENTRE_HEIGHT, LabSimulation, simulate_lab
+    from mvfactor.simulation.markers import SEGMENTS, lab_points
+    from mvfactor.simulation.people import PeopleSimulation, simulate_people
+    from mvfactor.simulation.script import SCRIPT, SCRIPT_PERIOD, TURN_PERIOD, lab_motion
+    from mvfactor.simulation.unsynchronised import unsynchronised_lab
+    from mvfactor.simulation.visibility import SIDE_MARGIN_DEG, body_sides, hidden_by_own_body
+
+#: The lab's simulators, loaded when first asked for (PEP 562): ``import mvfactor`` binds
+#: the paper's :func:`simulate` only, so the command line does not start by reading them.
+_LAZY = {
+    "lab": ("CENTRE_HEIGHT", "LabSimulation", "simulate_lab"),
+    "markers": ("SEGMENTS", "lab_points"),
+    "people": ("PeopleSimulation", "simulate_people"),
+    "script": ("SCRIPT", "SCRIPT_PERIOD", "TURN_PERIOD", "lab_motion"),
+    "unsynchronised": ("unsynchronised_lab",),
+    "visibility": ("SIDE_MARGIN_DEG", "body_sides", "hidden_by_own_body"),
+}
+_HOME = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
     "CAMERA_MODELS",
@@ -71,3 +88,9 @@ __all__ = [
     "simulate_people",
     "unsynchronised_lab",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _HOME:
+        return getattr(import_module(f"mvfactor.simulation.{_HOME[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
